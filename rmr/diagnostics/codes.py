@@ -1,0 +1,212 @@
+"""The one registry of diagnostic codes.
+
+Every error (`E…`) and warning (`W…`) the toolchain reports is a row here:
+code, severity, one-line title, longer explanation (`rmrc explain CODE`).
+The CLI, the tests and the language server all read this table; quick fixes
+are keyed by these codes. Codes are stable: never renumber, only add.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from textwrap import dedent
+
+
+@dataclass(frozen=True, slots=True)
+class Code:
+    code: str
+    severity: str          # "error" or "warning"
+    title: str
+    explanation: str
+
+
+def _row(code: str, title: str, explanation: str) -> Code:
+    severity = "warning" if code.startswith("W") else "error"
+    return Code(code, severity, title, dedent(explanation).strip())
+
+
+CODES: dict[str, Code] = {c.code: c for c in [
+    # ------------------------------------------------------------ input
+    _row("E001", "invalid character", """
+        The source contains a character that is not part of RMR's syntax.
+        Names, variables, numbers, strings, comments and the punctuation of
+        the grammar are the only things a program may contain.
+        """),
+    _row("E002", "unterminated string", """
+        A string literal was opened with `"` but the line ended before the
+        closing `"`. Strings cannot span lines; use `\\n` for a newline.
+        """),
+    _row("E003", "unterminated block comment", """
+        A `/*` comment is never closed by `*/`. Everything after it would be
+        ignored, so the compiler reports it instead.
+        """),
+    _row("E004", "syntax error", """
+        The parser found a token that cannot continue the statement. The
+        message says what was expected; the parser skips to the next `.` and
+        goes on, so every syntax error of a file is reported in one run.
+        """),
+    _row("E005", "not a text file", """
+        RMR sources are UTF-8 text. The file contains bytes that are not
+        valid UTF-8, or NUL bytes (it is probably binary, e.g. an `.rmrb`).
+        """),
+    _row("E006", "file too large", """
+        The file is larger than the compiler accepts (16 MiB). Split the
+        program with `include`.
+        """),
+    _row("E007", "missing `.`", """
+        Every statement ends with `.`. A new statement started on a new line
+        before the previous one was ended.
+        """),
+    _row("E008", "not a statement", """
+        A statement without `-o` or `:-` must be a single fact, such as
+        `location(R, s).` or `!id(R, 3).`. Guards and lists of facts only
+        make sense in the body of a rule.
+        """),
+    _row("E009", "expression in a body pattern", """
+        The arguments of a fact in a rule body are patterns: variables,
+        constants and literals. Compute a value with a guard instead:
+        `count(R, N), M = N - 1 -o count(R, M).`
+        """),
+    _row("E010", "number out of range", """
+        Integers are 32-bit signed (-2147483648 to 2147483647); floats are
+        IEEE binary32 and must be finite.
+        """),
+    # ------------------------------------------------------------ files
+    _row("E020", "include file not found", """
+        An `include "file.rmr".` names a file that does not exist. Paths are
+        relative to the including file; the stdlib directory is searched
+        next (for example `include "formation.rmr".`).
+        """),
+    _row("E021", "include cycle", """
+        Files include each other in a cycle. Each file may be included once;
+        remove one of the includes of the cycle.
+        """),
+    # ------------------------------------------------------------ declarations
+    _row("E030", "unknown type", """
+        A declaration names a type that does not exist. The types are
+        `robot`, `int`, `float`, `bool`, `atom`, `area` and `string`.
+        """),
+    _row("E031", "duplicate declaration", """
+        The same fact or action is declared twice with different kinds (a
+        fact in one place and an action in another).
+        """),
+    _row("E032", "conflicting declaration", """
+        The same name is declared twice with different signatures. A
+        re-declaration is accepted only when it repeats the signature (as
+        the thesis' Fig. 3.4 repeats the prelude's `moveto`).
+        """),
+    _row("E033", "invalid ensures clause", """
+        The `ensures` clause of an action lists the facts its completion
+        inserts. Each must be a fact (not an action) and may only use the
+        parameters named in the declaration.
+        """),
+    _row("E034", "persistent and temporary uses conflict", """
+        A predicate is persistent when it is written `!p(...)` in an initial
+        fact or a rule head, temporary otherwise. The same predicate cannot
+        be both: write `!` on every derivation of it, or on none. (In a body
+        `!p(...)` only reads a temporary fact without consuming it.)
+        """),
+    # ------------------------------------------------------------ types
+    _row("E040", "arity mismatch", """
+        A fact or action is used with a different number of arguments than
+        its declaration or its other uses.
+        """),
+    _row("E041", "type mismatch", """
+        A value is used with two different types, for example an area in one
+        use of a predicate and a number in another. The note points at the
+        use that fixed the other type.
+        """),
+    _row("E042", "first argument is not a robot", """
+        Every fact and action is owned by a robot: its first argument must be
+        a robot (a variable or a robot constant such as `r1`).
+        """),
+    _row("E043", "undeclared action", """
+        Actions must be declared with `type action name(...)` before they are
+        used. Either the declaration comes later in the file, or the action
+        belongs to a stdlib module that is not included.
+        """),
+    _row("E044", "action used as a fact", """
+        An action is not stored in the fact database: it is handed to the
+        robot and disappears. It cannot be matched in a rule body, be an
+        initial fact, a goal, or a time assertion's start or finish. Match
+        the fact its completion inserts (its `ensures` clause) instead.
+        """),
+    _row("E045", "unbound variable", """
+        Range restriction: every variable of a rule's head, of a derived
+        persistent fact and of a guard must be bound by a fact of the body
+        (or by `X = expression` in the body). Otherwise the rule would have
+        to invent a value.
+        """),
+    _row("E046", "free variable in a fact", """
+        In a top-level fact or goal only the owner (first argument) may be a
+        variable: it means "every robot". Any other variable would leave the
+        fact's value undefined.
+        """),
+    _row("E047", "variable or constant expected", """
+        Variables start with an uppercase letter or `_`; constants, types,
+        predicate and action names with a lowercase letter. This position
+        needs the other kind.
+        """),
+    _row("E048", "comprehension variable clash", """
+        The variables listed in `{Vars | Body | Head}` are the ones the
+        comprehension iterates over. Each must be new (not bound by the
+        enclosing rule), listed once, and bound by the comprehension's body;
+        other variables of that body must be bound by the enclosing rule.
+        """),
+    _row("E049", "type error in expression", """
+        An operator is applied to values of the wrong type: arithmetic needs
+        `int` or `float` operands of the same type, `and`/`or`/`not` need
+        `bool`, and a guard must be a boolean expression.
+        """),
+    # ------------------------------------------------------------ assertions
+    _row("E050", "invalid assertion start or finish", """
+        In `assert(Start, Finish, Deadline, Violation)`, Start and Finish
+        must be facts (not actions or expressions) owned by the same robot.
+        """),
+    _row("E051", "invalid assertion deadline", """
+        The deadline of a time assertion is a positive number of seconds, or
+        a variable bound by its Start fact.
+        """),
+    _row("E052", "invalid assertion violation", """
+        The violation of a time assertion is an action or a fact, derived at
+        the robot that owns Start when the deadline passes.
+        """),
+    # ------------------------------------------------------------ locality
+    _row("E053", "body spans robots without a link", """
+        A rule runs at one robot, the owner of its first body fact. It may
+        read facts of another robot only through a link fact in the same
+        body, such as `!edge(A, B)` or the runtime's `neighbor(A, B)`, so
+        that the compiler can ship those facts along the link.
+        """),
+    # ------------------------------------------------------------ warnings
+    _row("W001", "derived but never used", """
+        A rule derives this fact but no rule, goal or assertion ever reads
+        it. That is fine for a result you only inspect; otherwise it may be
+        a misspelling.
+        """),
+    _row("W002", "used but never derived", """
+        A rule reads this fact but no initial fact, rule, action `ensures`
+        clause or runtime sensor ever produces it, so the rule can never
+        fire.
+        """),
+    _row("W003", "goal cannot be derived", """
+        No rule head (directly or through an action's `ensures` clause) can
+        produce a fact matching this goal, so it never changes rule priority.
+        """),
+    _row("W004", "duplicate declaration", """
+        The same declaration appears twice with the same signature. The
+        second one has no effect.
+        """),
+    _row("W005", "singleton variable", """
+        A variable occurs only once in its rule, so it matches anything and
+        is never used. Write `_` (or start its name with `_`) if that is
+        what you mean.
+        """),
+    _row("W006", "empty program", """
+        The file contains no statements.
+        """),
+]}
+
+
+def lookup(code: str) -> Code:
+    return CODES[code]
