@@ -205,6 +205,10 @@ CODES: dict[str, Code] = {c.code: c for c in [
     _row("W006", "empty program", """
         The file contains no statements.
         """),
+    # ------------------------------------------------------------ bytecode, targets (E1xx, owner: rmr/codegen)
+    # ------------------------------------------------------------ runtime, fleet (E2xx, owner: rmr/vm, rmr/fleet)
+    # ------------------------------------------------------------ scenarios, simulation (E3xx, owner: rmr/sim)
+    # ------------------------------------------------------------ formation (E4xx, owner: rmr/formation)
 ]}
 
 
