@@ -1,1 +1,16 @@
-"""(filled by its stage)"""
+"""rmr.codegen: the compiler back end (ensemble program -> node program -> `.rmrb`).
+
+Pipeline, one file per stage:
+
+    ir.py        the node IR (immutable, typed); the VM executes it
+    lower.py     CheckedProgram -> ir.Program (locality, sends, relays, goals)
+    format.py    THE table: every section, every opcode, every constant
+    encode.py    ir.Program -> bytes          decode.py   bytes -> ir.Program
+    verify.py    checks bytes / IR before anything runs (E1xx diagnostics)
+    disasm.py    readable text of a program (the golden-test oracle)
+    cheader.py   include/rmrb.h, generated from format.py
+    docgen.py    docs/bytecode.md tables, generated from format.py
+
+May import: rmr.parser.ast (spans), rmr.typecheck.program (CheckedProgram),
+rmr.diagnostics, rmr.profiles. Nothing here imports rmr.vm.
+"""
