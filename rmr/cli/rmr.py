@@ -8,6 +8,7 @@ from rmr import __version__
 from rmr.cli.base import LazyGroup, run_guarded
 
 COMMANDS: dict[str, str] = {
+    "lsp": "rmr.cli.lsp_cmd:lsp",
 }
 
 

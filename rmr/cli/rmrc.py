@@ -10,6 +10,7 @@ from rmr.cli.base import LazyGroup, run_guarded
 COMMANDS = {
     "check": "rmr.cli.check_cmd:check",
     "explain": "rmr.cli.check_cmd:explain",
+    "fmt": "rmr.cli.fmt_cmd:fmt",
 }
 
 

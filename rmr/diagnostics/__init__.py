@@ -1,7 +1,7 @@
 """Diagnostics shared by every stage: the code registry and the Diagnostic.
 
 Owns: `codes.CODES` (the registry), `Diagnostic`, rendering for terminals
-and JSON. Imports nothing from the rest of rmr except `rmr.parser.ast.Span`.
+and JSON. Imports nothing from the rest of rmr except `rmr.source.Span`.
 """
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from rmr.diagnostics.codes import CODES, Code, lookup
-from rmr.parser.ast import Span
+from rmr.source import Span
 
 
 @dataclass(frozen=True, slots=True)

@@ -62,9 +62,10 @@ CODES: dict[str, Code] = {c.code: c for c in [
         `location(R, s).` or `!id(R, 3).`. Guards and lists of facts only
         make sense in the body of a rule.
         """),
-    _row("E009", "expression in a body pattern", """
-        The arguments of a fact in a rule body are patterns: variables,
-        constants and literals. Compute a value with a guard instead:
+    _row("E009", "expression where a pattern is required", """
+        The arguments of a fact in a rule body are patterns, and those of a
+        top-level fact are values: variables, constants and literals only.
+        Compute a value with a guard instead:
         `count(R, N), M = N - 1 -o count(R, M).`
         """),
     _row("E010", "number out of range", """
@@ -178,6 +179,11 @@ CODES: dict[str, Code] = {c.code: c for c in [
         body, such as `!edge(A, B)` or the runtime's `neighbor(A, B)`, so
         that the compiler can ship those facts along the link.
         """),
+    _row("E054", "rule without a body fact", """
+        A rule runs at the robot that owns the first fact of its body, so its
+        body must match at least one fact; a body of guards alone belongs to
+        no robot.
+        """),
     # ------------------------------------------------------------ warnings
     _row("W001", "derived but never used", """
         A rule derives this fact but no rule, goal or assertion ever reads
@@ -208,6 +214,44 @@ CODES: dict[str, Code] = {c.code: c for c in [
     # ------------------------------------------------------------ bytecode, targets (E1xx, owner: rmr/codegen)
     # ------------------------------------------------------------ runtime, fleet (E2xx, owner: rmr/vm, rmr/fleet)
     # ------------------------------------------------------------ scenarios, simulation (E3xx, owner: rmr/sim)
+    _row("E300", "unreadable scenario file", """
+        A scenario file must be UTF-8 TOML. The message gives the line and
+        column where the TOML syntax went wrong.
+        """),
+    _row("E301", "unknown scenario key", """
+        The scenario has a table or key the simulator does not know, often
+        a misspelling. The message lists the keys that table accepts.
+        """),
+    _row("E302", "missing scenario field", """
+        A required table or key is missing: `[arena]` with `width` and
+        `height`, `[robots]` with `count` (or `positions` for explicit
+        placement).
+        """),
+    _row("E303", "invalid scenario value", """
+        A value has the wrong type or is out of range: sizes and ranges are
+        positive numbers in metres, rates in Hz, `loss` is a probability in
+        [0, 1], `seed` and `count` are integers.
+        """),
+    _row("E304", "invalid scenario geometry", """
+        An obstacle, area or region is malformed: `rect = [x0, y0, x1, y1]`
+        needs x0 < x1 and y0 < y1, a `polygon` needs at least three points
+        and an area, a circle needs `center = [x, y]` and a positive
+        `radius`, and all of them must lie inside the arena.
+        """),
+    _row("E305", "invalid or unknown area", """
+        Area names are RMR constants (a lowercase letter first), and a
+        placement `area = "NAME"` must name an area of the scenario.
+        """),
+    _row("E306", "robots cannot be placed", """
+        The initial placement is not collision-free (robots closer than two
+        radii, or overlapping an obstacle or the wall), or the simulator
+        could not find a random collision-free and connected placement
+        (thesis §4.2.1) for that many robots in the region. Enlarge the
+        region, reduce `count`, or give explicit positions.
+        """),
+    _row("E307", "unknown robot profile", """
+        `[robots] profile` names no robot profile in `robots/*.toml`.
+        """),
     # ------------------------------------------------------------ formation (E4xx, owner: rmr/formation)
 ]}
 

@@ -11,29 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Union
 
-
-@dataclass(frozen=True, slots=True)
-class Span:
-    file: str
-    line: int
-    col: int
-    end_line: int
-    end_col: int
-    start: int = 0
-    end: int = 0
-
-    def __str__(self) -> str:
-        return f"{self.file}:{self.line}:{self.col}"
-
-    def merge(self, other: "Span") -> "Span":
-        """The smallest span covering both (same file)."""
-        first, last = (self, other) if self.start <= other.start else (other, self)
-        end = self if self.end >= other.end else other
-        return Span(self.file, first.line, first.col, end.end_line, end.end_col,
-                    first.start, end.end)
-
-    def contains(self, line: int, col: int) -> bool:
-        return (self.line, self.col) <= (line, col) <= (self.end_line, self.end_col)
+from rmr.source import Span  # noqa: F401  (re-exported: every node has one)
 
 
 NO_SPAN = Span("<builtin>", 1, 1, 1, 1)

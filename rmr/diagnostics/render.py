@@ -1,0 +1,102 @@
+"""Printing diagnostics: for people (source line, caret, notes) and for tools
+(JSON lines). Every stage's CLI output goes through here."""
+
+from __future__ import annotations
+
+import json
+import os
+from typing import Callable, Iterable
+
+from rmr.diagnostics import Diagnostic
+
+SourceLookup = Callable[[str], "str | None"]
+
+
+def _read(path: str) -> str | None:
+    try:
+        with open(path, "rb") as f:
+            return f.read().decode("utf-8", errors="replace")
+    except OSError:
+        return None
+
+
+def _line(text: str | None, n: int) -> str | None:
+    if text is None:
+        return None
+    lines = text.splitlines()
+    return lines[n - 1] if 0 < n <= len(lines) else None
+
+
+def _display(path: str) -> str:
+    """Paths inside the installed stdlib read as `<stdlib>/name.rmr`."""
+    from rmr.typecheck.checker import stdlib_dir
+    base = stdlib_dir()
+    if path.startswith(base + os.sep):
+        return "<stdlib>/" + path[len(base) + 1:]
+    return path
+
+
+class Renderer:
+    """Human-readable output. `sources` maps a file to its text (falls back
+    to reading the file), so unsaved text can be shown too."""
+
+    def __init__(self, sources: dict[str, str] | None = None, color: bool = False):
+        self.sources = dict(sources or {})
+        self.color = color
+
+    def text_of(self, path: str) -> str | None:
+        if path not in self.sources:
+            self.sources[path] = _read(path)
+        return self.sources[path]
+
+    def _paint(self, s: str, code: str) -> str:
+        return f"\x1b[{code}m{s}\x1b[0m" if self.color else s
+
+    def render(self, d: Diagnostic) -> str:
+        sev = d.severity
+        head = self._paint(f"{sev}[{d.code}]", "1;31" if sev == "error" else "1;33")
+        out = [f"{_display(d.span.file)}:{d.span.line}:{d.span.col}: {head}: {d.message}"]
+        out.extend(self._excerpt(d.span))
+        for note in d.notes:
+            out.append(f"  {_display(note.span.file)}:{note.span.line}:{note.span.col}: "
+                       f"{self._paint('note', '1;36')}: {note.message}")
+            out.extend(self._excerpt(note.span))
+        return "\n".join(out)
+
+    def _excerpt(self, span) -> list[str]:
+        src = _line(self.text_of(span.file), span.line)
+        if src is None:
+            return []
+        gutter = f"{span.line:>4} | "
+        width = (span.end_col - span.col) if span.end_line == span.line else len(src) - span.col + 1
+        width = max(1, width)
+        lead = "".join("\t" if ch == "\t" else " " for ch in src[:span.col - 1])
+        marks = "^" + "~" * (width - 1)
+        return [gutter + src,
+                " " * (len(gutter) - 2) + "| " + lead + self._paint(marks, "1;32")]
+
+    def render_all(self, diags: Iterable[Diagnostic]) -> str:
+        return "\n".join(self.render(d) for d in diags)
+
+
+def to_json(d: Diagnostic) -> str:
+    """One JSON object per diagnostic; ranges are 1-based, end exclusive."""
+    def rng(s):
+        return {"start": {"line": s.line, "col": s.col}, "end": {"line": s.end_line, "col": s.end_col}}
+    return json.dumps({
+        "file": _display(d.span.file), "range": rng(d.span), "code": d.code,
+        "severity": d.severity, "message": d.message,
+        "notes": [{"file": _display(n.span.file), "range": rng(n.span), "message": n.message}
+                  for n in d.notes],
+    }, ensure_ascii=False)
+
+
+def summary(diags: list[Diagnostic]) -> str:
+    errors = sum(1 for d in diags if d.is_error)
+    warnings = len(diags) - errors
+    parts = []
+    if errors:
+        parts.append(f"{errors} error{'s' if errors != 1 else ''}")
+    if warnings:
+        parts.append(f"{warnings} warning{'s' if warnings != 1 else ''}")
+    return ", ".join(parts) if parts else "no problems"
