@@ -1,0 +1,16 @@
+"""The physical fleet simulation: a second host for the robot VM.
+
+Owns: scenario files (`scenario`), the pymunk world with differential-drive
+robots, sensing and contact counting (`world`), the radio message pool of
+thesis §3.5.1 (`radio`), grid A* path planning of §3.4.4 (`planning`),
+field-of-view collision avoidance of §3.4.5 (`avoidance`), the replay viewer
+(`replay`).
+
+May import: the standard library, numpy, pymunk, `rmr.diagnostics`,
+`rmr.parser.ast.Span` and `rmr.profiles` (robot profiles). It does not import
+the VM or the logical fleet; the fleet host imports this package and turns
+sensor readings into facts (`neighbor(R, N)`, `position(R, X, Y)`, ...).
+
+Units: metres, seconds, radians; headings are counter-clockwise from +x
+(the thesis' clockwise-from-y convention is converted at the fact boundary).
+"""

@@ -1,0 +1,619 @@
+"""Scenario files: the world a fleet runs in.
+
+A scenario is a TOML file::
+
+    seed = 1
+    [arena]      width, height (m), grid (N of the planning grid, default 30)
+    [[obstacle]] rect = [x0, y0, x1, y1]  or  polygon = [[x, y], ...]
+    [areas.NAME] rect = [...] | polygon = [...] | center = [x, y], radius = r
+    [robots]     profile, count, placement = "explicit" | "grid" | "random",
+                 positions = [[x, y, theta], ...] (explicit),
+                 region = [x0, y0, x1, y1] or area = "NAME" (grid, random),
+                 spacing (grid), radius / max_speed / max_turn_rate /
+                 control_rate (override the profile)
+    [sensing]    range, position_noise, heading_noise, neighbor_noise
+    [radio]      range, loss, bandwidth (bytes/s), latency (s)
+
+`load_scenario(path)` returns a `Scenario` or raises `ScenarioError`
+carrying every diagnostic of the file (codes E300-E309).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import re
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+from rmr.diagnostics import Diagnostic
+from rmr.parser.ast import Span
+
+# ---------------------------------------------------------------- geometry
+
+Point = tuple[float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class Polygon:
+    """A simple polygon, vertices counter-clockwise."""
+    vertices: tuple[Point, ...]
+
+    @staticmethod
+    def rect(x0: float, y0: float, x1: float, y1: float) -> "Polygon":
+        return Polygon(((x0, y0), (x1, y0), (x1, y1), (x0, y1)))
+
+    def contains(self, x: float, y: float) -> bool:
+        inside = False
+        vs = self.vertices
+        j = len(vs) - 1
+        for i in range(len(vs)):
+            (xi, yi), (xj, yj) = vs[i], vs[j]
+            if (yi > y) != (yj > y) and x < (xj - xi) * (y - yi) / (yj - yi) + xi:
+                inside = not inside
+            j = i
+        return inside
+
+    def distance(self, x: float, y: float) -> float:
+        """Distance from (x, y) to the polygon: 0 inside."""
+        if self.contains(x, y):
+            return 0.0
+        return min(_segment_distance(x, y, a, b) for a, b in self.edges())
+
+    def edges(self):
+        vs = self.vertices
+        return [(vs[i], vs[(i + 1) % len(vs)]) for i in range(len(vs))]
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        xs = [v[0] for v in self.vertices]
+        ys = [v[1] for v in self.vertices]
+        return min(xs), min(ys), max(xs), max(ys)
+
+    def centroid(self) -> Point:
+        xs = [v[0] for v in self.vertices]
+        ys = [v[1] for v in self.vertices]
+        return sum(xs) / len(xs), sum(ys) / len(ys)
+
+
+def _segment_distance(x: float, y: float, a: Point, b: Point) -> float:
+    ax, ay = a
+    bx, by = b
+    dx, dy = bx - ax, by - ay
+    length2 = dx * dx + dy * dy
+    t = 0.0 if length2 == 0 else max(0.0, min(1.0, ((x - ax) * dx + (y - ay) * dy) / length2))
+    return math.hypot(x - (ax + t * dx), y - (ay + t * dy))
+
+
+def _signed_area(vs) -> float:
+    return 0.5 * sum(vs[i][0] * vs[(i + 1) % len(vs)][1] - vs[(i + 1) % len(vs)][0] * vs[i][1]
+                     for i in range(len(vs)))
+
+
+@dataclass(frozen=True, slots=True)
+class Area:
+    """A named region; `area` values of a program name these."""
+    name: str
+    polygon: Polygon | None = None
+    center: Point | None = None
+    radius: float = 0.0
+
+    def contains(self, x: float, y: float) -> bool:
+        if self.polygon is not None:
+            return self.polygon.contains(x, y)
+        cx, cy = self.center
+        return math.hypot(x - cx, y - cy) <= self.radius
+
+    def anchor(self) -> Point:
+        """The point a robot sent to this area drives to."""
+        return self.center if self.polygon is None else self.polygon.centroid()
+
+    def bounds(self) -> tuple[float, float, float, float]:
+        if self.polygon is not None:
+            return self.polygon.bounds()
+        cx, cy = self.center
+        return cx - self.radius, cy - self.radius, cx + self.radius, cy + self.radius
+
+
+# ---------------------------------------------------------------- bodies
+
+@dataclass(frozen=True, slots=True)
+class RobotBody:
+    """What the simulation needs of a robot profile."""
+    profile: str
+    radius: float            # m, the smallest circle wrapping the robot
+    max_speed: float         # m/s
+    max_turn_rate: float     # rad/s
+    control_rate: float      # Hz, how often the controller (the VM) runs
+    sensing_range: float     # m
+    comm_range: float        # m
+
+
+# The thesis' PiBot (§3.5.2): 7 cm radius, 1/60 s control period. Speeds and
+# ranges are not in the thesis; these are assumptions stated in docs/simulation.md.
+PIBOT = RobotBody("pibot", radius=0.07, max_speed=0.2, max_turn_rate=3.0,
+                  control_rate=60.0, sensing_range=0.5, comm_range=1.0)
+
+
+def robot_body(profile: str) -> RobotBody | None:
+    """The body of a named profile: from `rmr.profiles` when it knows it,
+    else the thesis' PiBot figures for "pibot"; None when unknown."""
+    try:
+        from rmr import profiles  # written by the back end; optional here
+    except ImportError:
+        profiles = None
+    if profiles is not None:
+        try:
+            p = profiles.load(profile)
+        except Exception:
+            p = None
+        if p is not None:
+            def get(*names, default):
+                for n in names:
+                    v = getattr(p, n, None)
+                    if isinstance(v, (int, float)):
+                        return float(v)
+                return default
+            base = PIBOT
+            return RobotBody(
+                profile,
+                radius=get("radius", "body_radius", default=base.radius),
+                max_speed=get("max_speed", "speed", default=base.max_speed),
+                max_turn_rate=get("max_turn_rate", "max_angular_speed", default=base.max_turn_rate),
+                control_rate=get("control_rate", "control_hz", default=base.control_rate),
+                sensing_range=get("sensing_range", default=base.sensing_range),
+                comm_range=get("comm_range", "radio_range", default=base.comm_range))
+    if profile == "pibot":
+        return PIBOT
+    return None
+
+
+# ---------------------------------------------------------------- scenario
+
+@dataclass(frozen=True, slots=True)
+class Pose:
+    x: float
+    y: float
+    theta: float = 0.0
+
+
+@dataclass(frozen=True, slots=True)
+class Sensing:
+    range: float
+    position_noise: float = 0.0   # std of the localization error, m
+    heading_noise: float = 0.0    # std, rad
+    neighbor_noise: float = 0.0   # std of each relative-position coordinate, m
+
+
+@dataclass(frozen=True, slots=True)
+class Radio:
+    range: float
+    loss: float = 0.0             # probability a message is lost
+    bandwidth: float = 31250.0    # bytes/s a robot can send (802.15.4: 250 kbit/s)
+    latency: float = 0.005        # s, from the end of transmission to delivery
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    name: str
+    width: float
+    height: float
+    grid: int
+    obstacles: tuple[Polygon, ...]
+    areas: dict[str, Area]
+    body: RobotBody
+    initial_poses: tuple[Pose, ...]
+    sensing: Sensing
+    radio: Radio
+    seed: int
+    file: str = "<scenario>"
+
+    @property
+    def count(self) -> int:
+        return len(self.initial_poses)
+
+    @property
+    def active_range(self) -> float:
+        """R_a of thesis §4.2.1: min(communication, sensing) range."""
+        return min(self.radio.range, self.sensing.range)
+
+    def clearance(self, x: float, y: float) -> float:
+        """Distance from (x, y) to the nearest obstacle or arena wall."""
+        d = min(x, y, self.width - x, self.height - y)
+        for ob in self.obstacles:
+            d = min(d, ob.distance(x, y))
+        return d
+
+
+class ScenarioError(Exception):
+    def __init__(self, diagnostics: list[Diagnostic]):
+        self.diagnostics = diagnostics
+        super().__init__("\n".join(f"{d.span}: error[{d.code}]: {d.message}" for d in diagnostics))
+
+
+_TOP_KEYS = {"name", "seed", "arena", "obstacle", "areas", "robots", "sensing", "radio"}
+_SECTION_KEYS = {
+    "arena": {"width", "height", "grid"},
+    "obstacle": {"rect", "polygon"},
+    "area": {"rect", "polygon", "center", "radius"},
+    "robots": {"profile", "count", "placement", "positions", "region", "area", "spacing",
+               "radius", "max_speed", "max_turn_rate", "control_rate"},
+    "sensing": {"range", "position_noise", "heading_noise", "neighbor_noise"},
+    "radio": {"range", "loss", "bandwidth", "latency"},
+}
+
+
+class _Reader:
+    """Collects diagnostics; finds the line of a key for the span."""
+
+    def __init__(self, text: str, file: str):
+        self.lines = text.splitlines()
+        self.file = file
+        self.diags: list[Diagnostic] = []
+
+    def line_of(self, section: str | None, key: str | None, index: int = 0) -> int:
+        start = 0
+        if section is not None:
+            pat = re.compile(r"^\s*\[+\s*" + re.escape(section).replace(r"\.", r"\s*\.\s*") + r"\s*\]+")
+            hits = [i for i, ln in enumerate(self.lines) if pat.match(ln)]
+            if not hits:
+                return 1
+            start = hits[min(index, len(hits) - 1)]
+            if key is None:
+                return start + 1
+        if key is None:
+            return 1
+        kpat = re.compile(r"^\s*" + re.escape(key) + r"\s*=")
+        for i in range(start + (1 if section else 0), len(self.lines)):
+            ln = self.lines[i]
+            if section is not None and re.match(r"^\s*\[", ln):
+                break
+            if kpat.match(ln):
+                return i + 1
+        return start + 1
+
+    def error(self, code: str, message: str, section: str | None = None,
+              key: str | None = None, index: int = 0, line: int | None = None, col: int = 1):
+        ln = line if line is not None else self.line_of(section, key, index)
+        width = len(self.lines[ln - 1]) if 0 < ln <= len(self.lines) else 1
+        self.diags.append(Diagnostic(code, message, Span(self.file, ln, col, ln, max(col, width + 1))))
+
+
+def _is_num(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+
+def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None, list[Diagnostic]]:
+    r = _Reader(text, file)
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        m = re.search(r"\(at line (\d+), column (\d+)\)", str(e))
+        line, col = (int(m.group(1)), int(m.group(2))) if m else (1, 1)
+        msg = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(e))
+        msg = re.sub(r"\s*\(at end of document\)", " at the end of the file", msg)
+        r.error("E300", f"not a valid TOML file: {msg}", line=line, col=col)
+        return None, r.diags
+
+    for k in data:
+        if k not in _TOP_KEYS:
+            r.error("E301", f"unknown key `{k}` (expected one of {', '.join(sorted(_TOP_KEYS))})",
+                    key=k, section=k if isinstance(data[k], dict) else None)
+
+    def table(name: str, required: bool) -> dict:
+        t = data.get(name, {})
+        if not isinstance(t, dict):
+            r.error("E303", f"`{name}` must be a table `[{name}]`", key=name)
+            return {}
+        if required and name not in data:
+            r.error("E302", f"missing table `[{name}]`")
+        for k in t:
+            if k not in _SECTION_KEYS[name]:
+                r.error("E301", f"unknown key `{k}` in [{name}] (expected one of "
+                        f"{', '.join(sorted(_SECTION_KEYS[name]))})", name, k)
+        return t
+
+    def number(t: dict, section: str, key: str, default=None, *, positive=False,
+               lo=None, hi=None, integer=False, index: int = 0):
+        if key not in t:
+            if default is None:
+                r.error("E302", f"missing `{key}` in [{section}]", section, None, index)
+            return default
+        v = t[key]
+        if integer and (not isinstance(v, int) or isinstance(v, bool)):
+            r.error("E303", f"`{key}` in [{section}] must be an integer, not {v!r}", section, key, index)
+            return default
+        if not _is_num(v):
+            r.error("E303", f"`{key}` in [{section}] must be a number, not {v!r}", section, key, index)
+            return default
+        if positive and v <= 0:
+            r.error("E303", f"`{key}` in [{section}] must be positive, not {v!r}", section, key, index)
+            return default
+        if (lo is not None and v < lo) or (hi is not None and v > hi):
+            r.error("E303", f"`{key}` in [{section}] must be between {lo} and {hi}, not {v!r}",
+                    section, key, index)
+            return default
+        return float(v) if not integer else v
+
+    seed = data.get("seed", 0)
+    if not isinstance(seed, int) or isinstance(seed, bool):
+        r.error("E303", f"`seed` must be an integer, not {seed!r}", key="seed")
+        seed = 0
+    name = data.get("name", Path(file).stem)
+    if not isinstance(name, str):
+        r.error("E303", "`name` must be a string", key="name")
+        name = Path(file).stem
+
+    arena = table("arena", True)
+    width = number(arena, "arena", "width", 1.5, positive=True)
+    height = number(arena, "arena", "height", 1.5, positive=True)
+    grid = number(arena, "arena", "grid", 30, integer=True)
+    if not (2 <= grid <= 4096):
+        r.error("E303", f"`grid` in [arena] must be between 2 and 4096, not {grid}", "arena", "grid")
+        grid = 30
+
+    def shape(t: dict, section: str, index: int, allow_circle: bool):
+        """A Polygon, or (center, radius) for a circle; None after an error."""
+        kinds = [k for k in ("rect", "polygon", "center") if k in t]
+        if len(kinds) != 1:
+            what = "`rect`, `polygon` or `center` + `radius`" if allow_circle else "`rect` or `polygon`"
+            r.error("E304", f"[{section}] needs exactly one of {what}", section, None, index)
+            return None
+        kind = kinds[0]
+        v = t[kind]
+        if kind == "rect":
+            if not (isinstance(v, list) and len(v) == 4 and all(_is_num(c) for c in v)):
+                r.error("E304", f"`rect` must be [x0, y0, x1, y1], not {v!r}", section, kind, index)
+                return None
+            x0, y0, x1, y1 = map(float, v)
+            if x1 <= x0 or y1 <= y0:
+                r.error("E304", f"`rect` {v!r} is empty: it needs x0 < x1 and y0 < y1",
+                        section, kind, index)
+                return None
+            poly = Polygon.rect(x0, y0, x1, y1)
+        elif kind == "polygon":
+            if not (isinstance(v, list) and len(v) >= 3 and all(
+                    isinstance(p, list) and len(p) == 2 and all(_is_num(c) for c in p) for p in v)):
+                r.error("E304", "`polygon` must be a list of at least 3 [x, y] points",
+                        section, kind, index)
+                return None
+            vs = tuple((float(p[0]), float(p[1])) for p in v)
+            a = _signed_area(vs)
+            if abs(a) < 1e-12:
+                r.error("E304", "`polygon` has no area", section, kind, index)
+                return None
+            poly = Polygon(vs if a > 0 else tuple(reversed(vs)))
+        else:
+            if not allow_circle:
+                r.error("E304", "obstacles are `rect` or `polygon`", section, kind, index)
+                return None
+            if not (isinstance(v, list) and len(v) == 2 and all(_is_num(c) for c in v)):
+                r.error("E304", f"`center` must be [x, y], not {v!r}", section, kind, index)
+                return None
+            rad = number(t, section, "radius", None, positive=True, index=index)
+            if rad is None:
+                return None
+            return (float(v[0]), float(v[1])), rad
+        x0, y0, x1, y1 = poly.bounds()
+        if x0 < 0 or y0 < 0 or x1 > width or y1 > height:
+            r.error("E304", f"[{section}] lies outside the {width} m x {height} m arena",
+                    section, kind, index)
+        return poly
+
+    obstacles: list[Polygon] = []
+    obs_data = data.get("obstacle", [])
+    if not isinstance(obs_data, list) or not all(isinstance(o, dict) for o in obs_data):
+        r.error("E303", "obstacles are written as `[[obstacle]]` tables", key="obstacle")
+        obs_data = []
+    for i, o in enumerate(obs_data):
+        for k in o:
+            if k not in _SECTION_KEYS["obstacle"]:
+                r.error("E301", f"unknown key `{k}` in [[obstacle]]", "obstacle", k, i)
+        p = shape(o, "obstacle", i, allow_circle=False)
+        if p is not None:
+            obstacles.append(p)
+
+    areas: dict[str, Area] = {}
+    areas_data = data.get("areas", {})
+    if not isinstance(areas_data, dict):
+        r.error("E303", "areas are written as `[areas.NAME]` tables", key="areas")
+        areas_data = {}
+    for aname, a in areas_data.items():
+        sec = f"areas.{aname}"
+        if not re.fullmatch(r"[a-z][A-Za-z0-9_]*", aname):
+            r.error("E305", f"area name `{aname}` is not an RMR constant (lowercase letter first, "
+                    "then letters, digits, `_`)", sec)
+            continue
+        if not isinstance(a, dict):
+            r.error("E303", f"area `{aname}` must be a table", sec)
+            continue
+        for k in a:
+            if k not in _SECTION_KEYS["area"]:
+                r.error("E301", f"unknown key `{k}` in [{sec}]", sec, k)
+        s = shape(a, sec, 0, allow_circle=True)
+        if isinstance(s, Polygon):
+            areas[aname] = Area(aname, polygon=s)
+        elif s is not None:
+            areas[aname] = Area(aname, center=s[0], radius=s[1])
+
+    robots = table("robots", True)
+    profile = robots.get("profile", "pibot")
+    body = robot_body(profile) if isinstance(profile, str) else None
+    if body is None:
+        r.error("E307", f"unknown robot profile `{profile}`", "robots", "profile")
+        body = PIBOT
+    overrides = {}
+    for k in ("radius", "max_speed", "max_turn_rate", "control_rate"):
+        if k in robots:
+            v = number(robots, "robots", k, None, positive=True)
+            if v is not None:
+                overrides[k] = v
+    if overrides:
+        body = RobotBody(**{**{f: getattr(body, f) for f in body.__slots__}, **overrides})
+
+    sensing_t = table("sensing", False)
+    sensing = Sensing(
+        range=number(sensing_t, "sensing", "range", body.sensing_range, positive=True),
+        position_noise=number(sensing_t, "sensing", "position_noise", 0.0, lo=0.0, hi=1.0),
+        heading_noise=number(sensing_t, "sensing", "heading_noise", 0.0, lo=0.0, hi=math.pi),
+        neighbor_noise=number(sensing_t, "sensing", "neighbor_noise", 0.0, lo=0.0, hi=1.0))
+    radio_t = table("radio", False)
+    radio = Radio(
+        range=number(radio_t, "radio", "range", body.comm_range, positive=True),
+        loss=number(radio_t, "radio", "loss", 0.0, lo=0.0, hi=1.0),
+        bandwidth=number(radio_t, "radio", "bandwidth", 31250.0, positive=True),
+        latency=number(radio_t, "radio", "latency", 0.005, lo=0.0, hi=3600.0))
+
+    count = (None if "count" not in robots and "positions" in robots
+             else number(robots, "robots", "count", None, integer=True))
+    placement = robots.get("placement", "explicit" if "positions" in robots else "random")
+    if placement not in ("explicit", "grid", "random"):
+        r.error("E303", f"`placement` must be \"explicit\", \"grid\" or \"random\", not {placement!r}",
+                "robots", "placement")
+        placement = None
+    if count is not None and count < 1:
+        r.error("E303", f"`count` in [robots] must be at least 1, not {count}", "robots", "count")
+        count = None
+
+    if r.diags:
+        return None, r.diags
+
+    region: tuple[float, float, float, float] = (0.0, 0.0, width, height)
+    if "area" in robots:
+        an = robots["area"]
+        if an not in areas:
+            r.error("E305", f"[robots] area `{an}` is not defined (areas: "
+                    f"{', '.join(sorted(areas)) or 'none'})", "robots", "area")
+            return None, r.diags
+        region = areas[an].bounds()
+        region_test = areas[an].contains
+    elif "region" in robots:
+        v = robots["region"]
+        if not (isinstance(v, list) and len(v) == 4 and all(_is_num(c) for c in v)) or \
+                v[2] <= v[0] or v[3] <= v[1]:
+            r.error("E304", f"`region` must be [x0, y0, x1, y1] with x0 < x1, y0 < y1, not {v!r}",
+                    "robots", "region")
+            return None, r.diags
+        region = tuple(map(float, v))
+        region_test = None
+    else:
+        region_test = None
+
+    partial = Scenario(name, width, height, grid, tuple(obstacles), areas, body, (), sensing,
+                       radio, seed, file)
+    poses: list[Pose] = []
+    R = body.radius
+    if placement == "explicit":
+        ps = robots.get("positions")
+        if not isinstance(ps, list) or not all(
+                isinstance(p, list) and len(p) in (2, 3) and all(_is_num(c) for c in p) for p in ps):
+            r.error("E302" if ps is None else "E303",
+                    "explicit placement needs `positions = [[x, y, theta], ...]`", "robots",
+                    "positions" if ps is not None else None)
+            return None, r.diags
+        if count is not None and count != len(ps):
+            r.error("E306", f"`count` is {count} but {len(ps)} positions are given",
+                    "robots", "count")
+        poses = [Pose(float(p[0]), float(p[1]), float(p[2]) if len(p) == 3 else 0.0) for p in ps]
+        for i, p in enumerate(poses):
+            if partial.clearance(p.x, p.y) < R:
+                r.error("E306", f"robot {i} at ({p.x}, {p.y}) overlaps an obstacle or the arena "
+                        "wall", "robots", "positions")
+            for j in range(i):
+                if math.hypot(p.x - poses[j].x, p.y - poses[j].y) < 2 * R:
+                    r.error("E306", f"robots {j} and {i} overlap (closer than 2 x radius "
+                            f"= {2 * R} m)", "robots", "positions")
+    else:
+        if count is None:
+            return None, r.diags
+        rng = random.Random(seed)
+        if placement == "grid":
+            poses = _grid_placement(partial, count, region, region_test,
+                                    robots.get("spacing", 3 * R))
+            if poses is None:
+                r.error("E306", f"{count} robots do not fit on a grid in the placement region",
+                        "robots", "count")
+        else:
+            poses = _random_placement(partial, count, region, region_test, rng)
+            if poses is None:
+                r.error("E306", f"could not place {count} robots collision-free and connected "
+                        f"(active range {partial.active_range} m) in the placement region",
+                        "robots", "count")
+    if r.diags:
+        return None, r.diags
+    return Scenario(name, width, height, grid, tuple(obstacles), areas, body, tuple(poses),
+                    sensing, radio, seed, file), []
+
+
+def _grid_placement(sc: Scenario, count, region, region_test, spacing) -> list[Pose] | None:
+    if not _is_num(spacing) or spacing < 2 * sc.body.radius:
+        return None
+    x0, y0, x1, y1 = region
+    R = sc.body.radius
+    poses = []
+    y = y0 + R
+    while y <= y1 - R + 1e-9 and len(poses) < count:
+        x = x0 + R
+        while x <= x1 - R + 1e-9 and len(poses) < count:
+            if sc.clearance(x, y) >= R and (region_test is None or region_test(x, y)):
+                poses.append(Pose(round(x, 6), round(y, 6), 0.0))
+            x += spacing
+        y += spacing
+    return poses if len(poses) == count else None
+
+
+def _random_placement(sc: Scenario, count, region, region_test, rng: random.Random,
+                      attempts: int = 200) -> list[Pose] | None:
+    """Collision-free (pairwise >= 2R) and connected: each robot after the
+    first is placed within R_a of an earlier one, so the R_a-graph is
+    connected, which implies §4.2.1's "no isolated robot"."""
+    R = sc.body.radius
+    Ra = sc.active_range
+    x0, y0, x1, y1 = region
+    for _ in range(attempts):
+        poses: list[Pose] = []
+        ok = True
+        for k in range(count):
+            for _try in range(500):
+                if k == 0:
+                    x, y = rng.uniform(x0 + R, x1 - R), rng.uniform(y0 + R, y1 - R)
+                else:
+                    anchor = poses[rng.randrange(k)]
+                    d, a = rng.uniform(2 * R, Ra), rng.uniform(-math.pi, math.pi)
+                    x, y = anchor.x + d * math.cos(a), anchor.y + d * math.sin(a)
+                    if not (x0 + R <= x <= x1 - R and y0 + R <= y <= y1 - R):
+                        continue
+                if region_test is not None and not region_test(x, y):
+                    continue
+                if sc.clearance(x, y) < R:
+                    continue
+                if any(math.hypot(x - p.x, y - p.y) < 2 * R for p in poses):
+                    continue
+                poses.append(Pose(x, y, rng.uniform(-math.pi, math.pi)))
+                break
+            else:
+                ok = False
+                break
+        if ok:
+            return poses
+    return None
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise ScenarioError([Diagnostic("E300", f"cannot read scenario file: {e}",
+                                        Span(str(path), 1, 1, 1, 1))]) from None
+    sc, diags = parse_scenario(text, str(path))
+    if sc is None:
+        raise ScenarioError(diags)
+    return sc
+
+
+def shipped_scenario(name: str) -> Path:
+    """The path of a scenario shipped in `rmr.samples` (e.g. "testbed")."""
+    p = resources.files("rmr.samples") / f"{name}.toml"
+    return Path(str(p))
