@@ -179,6 +179,12 @@ CODES: dict[str, Code] = {c.code: c for c in [
         body, such as `!edge(A, B)` or the runtime's `neighbor(A, B)`, so
         that the compiler can ship those facts along the link.
         """),
+    _row("E055", "linear rule consumes another robot's fact", """
+        A `-o` rule consumes the temporary facts it matches, but only at its
+        home robot: a fact of another robot (reached through a link) is
+        shipped as a copy and cannot be consumed. Read it with `!p(...)`,
+        which matches without consuming, or move the rule to that robot.
+        """),
     _row("E054", "rule without a body fact", """
         A rule runs at the robot that owns the first fact of its body, so its
         body must match at least one fact; a body of guards alone belongs to

@@ -108,6 +108,7 @@ class _Checker:
         self.refs: list[Reference] = []
         self.var_nodes: dict[Span, dict[str, int]] = {}
         self.main: A.Program | None = None
+        self.remote_reads: list[tuple[A.BodyFact, A.BodyFact]] = []   # (fact, home fact)
 
     def error(self, code: str, message: str, span: Span, *notes: Note):
         self.diags.append(Diagnostic(code, message, span, tuple(notes)))
@@ -432,6 +433,10 @@ class _Checker:
             self.error("E054", "this rule's body has no fact, so no robot runs it", r.span)
         else:
             self._locality(r, facts)
+            home = _robot_key(facts[0].atom.owner)
+            if r.linear:
+                self.remote_reads.extend((b, facts[0]) for b in facts[1:] if not b.persistent
+                                         and _robot_key(b.atom.owner) != home)
         self._singletons(r)
 
     def _body_fact(self, b: A.BodyFact, scope):
@@ -660,7 +665,19 @@ class _Checker:
 
     # ---------------------------------------------------------- 5. warnings
 
+    def _remote_consumption(self):
+        for b, home in self.remote_reads:
+            pred = self.preds.get(b.atom.name)
+            if pred is None or pred.is_action or pred.persistent_at is not None:
+                continue        # persistent facts are never consumed
+            owner = _show_key(_robot_key(b.atom.owner) or "?_")
+            self.error("E055", f"this `-o` rule would consume `{b.atom.name}` of robot {owner}, "
+                       "which is not the rule's home robot; write `!" + b.atom.name + "(...)` to "
+                       "read it without consuming", b.atom.span,
+                       Note(home.atom.span, "the rule's home robot owns this fact"))
+
     def _warnings(self):
+        self._remote_consumption()
         derived: dict[str, Span] = {}
         stated: set[str] = set()
         read: set[str] = set()
