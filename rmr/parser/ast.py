@@ -218,6 +218,11 @@ class Program:
 
 # ---------------------------------------------------------------- walking
 
+def is_negative_literal(e) -> bool:
+    """`-3` and `-0.5` parse as negation of a literal; they are literals."""
+    return isinstance(e, UnOp) and e.op == "-" and isinstance(e.operand, (Int, Float))
+
+
 def expr_vars(expr: Expr):
     """Yield every Var in an expression, left to right."""
     if isinstance(expr, Var):

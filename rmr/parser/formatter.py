@@ -229,8 +229,12 @@ class _Formatter:
     def statement(self, stmt: A.Statement, inner: list[A.Comment]) -> str:
         if isinstance(stmt, A.Rule):
             line = self.printer.rule_line(stmt)
-            if not inner and len(line) <= WIDTH:
-                return line
+            # Comments between the last item and the `.` read as after the `.`.
+            last_end = stmt.head[-1].span.end
+            if all(c.span.start >= last_end for c in inner) and len(line) <= WIDTH:
+                first, overflow = self._trailing(inner)
+                return "\n".join([line + (" " + first if first else "")]
+                                  + self._groups(overflow))
             return self.broken_rule(stmt, inner)
         if inner:
             return self.text[stmt.span.start:stmt.span.end]

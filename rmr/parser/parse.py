@@ -8,6 +8,7 @@ statement there) and goes on, so one run reports every syntax error.
 
 from __future__ import annotations
 
+import bisect
 import functools
 from importlib import resources
 
@@ -101,7 +102,8 @@ def parse(text: str, file: str = "<input>") -> tuple[A.Program, list[Diagnostic]
     diags = list(lexed.diagnostics)
     builder = _Builder(file, diags)
     statements: list[A.Statement] = []
-    for tree in _statements(lexed.tokens, file, diags):
+    lexical = sorted(d.span.start for d in lexed.diagnostics)
+    for tree in _statements(lexed.tokens, file, diags, lexical):
         stmt = builder.statement(tree)
         if stmt is not None:
             statements.append(stmt)
@@ -111,8 +113,16 @@ def parse(text: str, file: str = "<input>") -> tuple[A.Program, list[Diagnostic]
 
 # ------------------------------------------------------------------ driver
 
-def _statements(tokens: list[Token], file: str, diags: list[Diagnostic]):
-    """Yield one parse tree per well-formed statement, reporting the rest."""
+def _statements(tokens: list[Token], file: str, diags: list[Diagnostic], lexical: list[int]):
+    """Yield one parse tree per well-formed statement, reporting the rest.
+    A syntax error in a statement that holds a lexical error is not
+    reported: the lexical error already explains it."""
+    def explained(start: int, i: int) -> bool:
+        lo = tokens[start].start_pos
+        hi = tokens[i].start_pos if i < len(tokens) else len(tokens) and tokens[-1].end_pos
+        k = bisect.bisect_left(lexical, lo)
+        return k < len(lexical) and lexical[k] <= hi
+
     parser = _lark()
     i, n = 0, len(tokens)
     while i < n:
@@ -135,7 +145,8 @@ def _statements(tokens: list[Token], file: str, diags: list[Diagnostic]):
                         yield tree
                     failed = None     # restart at tok, which starts a statement
                     break
-                diags.append(_syntax_error(tokens, start, i, choices, file))
+                if not explained(start, i):
+                    diags.append(_syntax_error(tokens, start, i, choices, file))
                 failed = True
                 break
             i += 1
@@ -149,8 +160,8 @@ def _statements(tokens: list[Token], file: str, diags: list[Diagnostic]):
             i += 1
             continue
         if tokens[i - 1].type != "DOT":
-            choices = _expected(ip)
-            diags.append(_syntax_error(tokens, start, n, choices, file))
+            if not explained(start, n):
+                diags.append(_syntax_error(tokens, start, n, _expected(ip), file))
             continue
         tree = _finish(ip)
         if tree is not None:
@@ -264,6 +275,9 @@ def _syntax_error(tokens, start, i, choices, file) -> Diagnostic:
         return Diagnostic("E047", f"`{prev.value}` starts with an uppercase letter, so it is a "
                           "variable; predicate and action names start with a lowercase letter",
                           _tok_span(prev, file))
+    if i == start:
+        return Diagnostic("E004", "expected a statement (a fact, a rule, `type`, `?goal`, "
+                          f"`assert` or `include`), found {found}", span)
     stack = _open_brackets(tokens, start, i)
     if stack:
         opener, what = stack[-1]
@@ -372,6 +386,9 @@ class _Builder:
             self.error("E008", "a statement without `-o` or `:-` must be a single fact",
                        self.span(t))
             return None
+        for item in body:
+            if isinstance(item, A.BodyFact):
+                self.check_pattern(item.atom)
         arrow_t, head_t = t.children[1], t.children[2]
         arrow = arrow_t.children[0]
         head = tuple(self.head_item(c) for c in head_t.children if isinstance(c, Tree))
@@ -381,18 +398,16 @@ class _Builder:
     def body_item(self, c):
         if isinstance(c, Tree) and c.data == "atom":
             atom = self.atom(c)
-            self.check_pattern(atom)
             return A.BodyFact(atom, False, atom.span)
         if isinstance(c, Tree) and c.data == "persistent_atom":
             atom = self.atom(c.children[1])
-            self.check_pattern(atom)
             return A.BodyFact(atom, True, self.span(c))
         e = self.expr(c)
         return A.Guard(e, e.span)
 
     def check_pattern(self, atom: A.Atom):
         for arg in atom.args:
-            if not isinstance(arg, A.TERMS):
+            if not isinstance(arg, A.TERMS) and not A.is_negative_literal(arg):
                 self.error("E009", f"argument of `{atom.name}` in a rule body must be a variable, "
                            "constant or literal; bind the value with a guard (`X = ...`)", arg.span)
 
@@ -419,6 +434,9 @@ class _Builder:
             cvars.append(A.Var(tok.value, self.span(tok)))
         body = tuple(self.body_item(k) for k in body_t.children if isinstance(k, Tree)
                      or k.type != "COMMA")
+        for item in body:
+            if isinstance(item, A.BodyFact):
+                self.check_pattern(item.atom)
         head = tuple(self.head_item(k) for k in head_t.children if isinstance(k, Tree))
         return A.Comprehension(tuple(cvars), body, head, self.span(c))
 

@@ -197,7 +197,7 @@ class _Checker:
     def _declarations(self):
         for i, m, d in self._all(A.TypeDecl):
             self.refs.append(Reference(d.name, d.name_span, "decl"))
-            bad = [p for p in d.params if p.type_name not in TYPES]
+            bad = [p for p in d.params if p.type_name not in TYPES and p.type_name[:1].islower()]
             for p in bad:
                 self.error("E030", f"unknown type `{p.type_name}`; the types are "
                            + ", ".join(f"`{t}`" for t in TYPES), p.span)
@@ -409,7 +409,7 @@ class _Checker:
             if k > 0 and isinstance(arg, A.Var):
                 self.error("E046", f"`{arg.name}` is a free variable in {what}: only the owner "
                            "(the first argument) may be a variable, meaning every robot", arg.span)
-            elif not isinstance(arg, A.TERMS) and not _is_negative_literal(arg):
+            elif not isinstance(arg, A.TERMS) and not A.is_negative_literal(arg):
                 self.error("E009", f"arguments of {what} must be constants or literals", arg.span)
             elif k == 0 and isinstance(arg, A.Var) and arg.anonymous:
                 self.error("E046", "the owner of a fact cannot be `_`; write a variable such as "
@@ -603,7 +603,7 @@ class _Checker:
         for v in _rule_vars(r):
             counts.setdefault(v.name, []).append(v)
         for name, uses in counts.items():
-            if len(uses) == 1 and not name.startswith("_"):
+            if len(uses) == 1 and name[:1].isupper():
                 self.diags.append(Diagnostic(
                     "W005", f"`{name}` occurs only once in this rule; write `_` or `_{name}` if it "
                     "may match anything", uses[0].span))
@@ -711,7 +711,8 @@ class _Checker:
         for name, pred in self.preds.items():
             if pred.is_action or pred.from_prelude:
                 continue
-            if name in derived and name not in read and _in(derived[name], main_file):
+            if (name in derived and name not in read and _in(derived[name], main_file)
+                    and name not in stdlib_actions()):
                 self.diags.append(Diagnostic("W001", f"`{name}` is derived but no rule, goal or "
                                              "assertion reads it", derived[name]))
             if (name in read and name not in derived and name not in stated
@@ -806,10 +807,6 @@ def _decl_note(pred: _Pred):
 
 def _span_of(x) -> Span:
     return x.span
-
-
-def _is_negative_literal(e) -> bool:
-    return isinstance(e, A.UnOp) and e.op == "-" and isinstance(e.operand, (A.Int, A.Float))
 
 
 def _robot_key(e) -> str | None:
