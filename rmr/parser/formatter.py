@@ -229,9 +229,9 @@ class _Formatter:
     def statement(self, stmt: A.Statement, inner: list[A.Comment]) -> str:
         if isinstance(stmt, A.Rule):
             line = self.printer.rule_line(stmt)
-            # Comments between the last item and the `.` read as after the `.`.
-            last_end = stmt.head[-1].span.end
-            if all(c.span.start >= last_end for c in inner) and len(line) <= WIDTH:
+            # Comments in or after the last item are written after the `.`.
+            last_start = stmt.head[-1].span.start
+            if all(c.span.start >= last_start for c in inner) and len(line) <= WIDTH:
                 first, overflow = self._trailing(inner)
                 return "\n".join([line + (" " + first if first else "")]
                                   + self._groups(overflow))
@@ -283,6 +283,8 @@ class _Formatter:
         after = [it for it in items if it.node.span.start > c.span.start]
         if not before:          # inside the rule's opening bracket
             after[0].trailing.append(c)
+        elif after and after[0].leading:    # keeps the order within the gap
+            after[0].leading.append(c)
         elif self._trails_code(c) or not after:
             before[-1].trailing.append(c)
         else:
