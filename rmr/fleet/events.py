@@ -3,9 +3,11 @@
 Virtual time is an integer number of milliseconds (the bytecode's unit), so
 that no float rounding can make two runs of the same seed diverge.
 
-Invariant: events leave the queue in (time, insertion order) order; two
-events at the same millisecond run in the order they were scheduled. That is
-the whole tie-breaking rule, and it is deterministic.
+Invariant: events leave the queue in (time, phase, insertion order) order;
+two events of the same phase at the same millisecond run in the order they
+were scheduled. Timers (phase 1) run after everything else of their
+millisecond, so a fact arriving exactly at a deadline still meets it
+(the thesis' t' - t <= d). That is the whole tie-breaking rule.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from typing import Any, Callable
 @dataclass(order=True, slots=True)
 class Event:
     time: int
+    phase: int
     seq: int
     action: Callable[..., None] = field(compare=False)
     args: tuple[Any, ...] = field(compare=False, default=())
@@ -35,10 +38,10 @@ class EventQueue:
         self.now = 0
 
     def schedule(self, at: int, action: Callable[..., None], *args: Any,
-                 keeps_alive: bool = True) -> Event:
+                 keeps_alive: bool = True, phase: int = 0) -> Event:
         if at < self.now:
             raise ValueError(f"event scheduled in the past ({at} < {self.now})")
-        event = Event(int(at), self._seq, action, args, keeps_alive=keeps_alive)
+        event = Event(int(at), phase, self._seq, action, args, keeps_alive=keeps_alive)
         self._seq += 1
         if keeps_alive:
             self._live += 1

@@ -1,0 +1,307 @@
+"""The logical fleet: N robots, each with its own VM, on one virtual clock.
+
+Per event (a robot starting, a fact message delivered, an action completed,
+an assertion deadline) the robot concerned runs its VM to quiescence, then
+the fleet takes its outputs: actions go to the simulated stdlib (`moveto`
+completes after the travel time and inserts what the action `ensures`;
+an action the host does not implement is recorded, completes at once with
+no effect, and is warned about once per action name), facts for other robots
+go to the reliable network.
+
+The run ends when no event is pending (no message in flight, no action
+running, no armed timer) or at `until`. Everything random comes from the
+seed: the network's `random.Random(seed)` and each robot's PRNG
+(`robot_seed(seed, index)`), so a run is reproducible bit for bit.
+"""
+
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass, field
+from typing import Callable
+
+from rmr.fleet.events import EventQueue
+from rmr.fleet.network import Network, NetworkConfig
+from rmr.fleet.world import DEFAULT_WORLD, World
+from rmr.vm.errors import VMFault
+from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET, VM, LoadedProgram
+from rmr.vm.values import robot_seed
+
+TIMER_PHASE = 1
+
+
+class FleetError(ValueError):
+    """The program cannot run on this fleet or world (code: E2xx)."""
+
+    def __init__(self, code: str, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+        self.message = message
+
+
+@dataclass(frozen=True)
+class FleetConfig:
+    robots: tuple[str, ...] = ("r1",)
+    seed: int = 0
+    until_ms: int | None = None
+    network: NetworkConfig = field(default_factory=NetworkConfig)
+    world: World = DEFAULT_WORLD
+    capacity: int = DEFAULT_CAPACITY
+    work_budget: int = DEFAULT_WORK_BUDGET
+
+
+@dataclass
+class RobotReport:
+    id: str
+    facts: list[str]
+    actions: list[dict]
+    firings: int
+    fault: VMFault | None = None
+
+
+@dataclass
+class RunResult:
+    seed: int
+    robots: list[RobotReport]
+    assertions: list[dict]
+    network: dict
+    time_ms: int
+    warnings: list[str]
+    events: int
+    faults: list[VMFault]
+
+    def robot(self, rid: str) -> RobotReport:
+        return next(r for r in self.robots if r.id == rid)
+
+    def as_json(self) -> dict:
+        return {
+            "seed": self.seed,
+            "time": self.time_ms / 1000,
+            "robots": [{"id": r.id, "facts": r.facts, "actions": r.actions,
+                        "firings": r.firings,
+                        **({"error": _fault_json(r.fault)} if r.fault else {})}
+                       for r in self.robots],
+            "assertions": self.assertions,
+            "network": self.network,
+            "warnings": self.warnings,
+        }
+
+
+def _fault_json(f: VMFault) -> dict:
+    w = f.where
+    return {"code": f.code, "message": f.message, "robot": f.robot, "t": f.time_ms / 1000,
+            "rule": w.name if w else None, "file": w.file if w else None,
+            "line": w.line if w else None}
+
+
+Trace = Callable[[dict], None]
+
+
+class Fleet:
+    def __init__(self, program: LoadedProgram, config: FleetConfig,
+                 trace: Trace | None = None) -> None:
+        self.program = program
+        self.config = config
+        self.trace = trace
+        self.queue = EventQueue()
+        self._check_program()
+        self.network = Network(self.queue, random.Random(config.seed), config.network,
+                               deliver=self._deliver,
+                               observe=self._observe_network if trace else None)
+        self.vms: dict[str, VM] = {}
+        for index, rid in enumerate(config.robots):
+            self.vms[rid] = VM(program, rid, robot_seed(config.seed, index),
+                               capacity=config.capacity, work_budget=config.work_budget,
+                               observe=self._vm_observer(rid) if trace else None)
+        self.actions: dict[str, list[dict]] = {rid: [] for rid in config.robots}
+        self.area: dict[str, str | None] = {rid: None for rid in config.robots}
+        self.warnings: list[str] = []
+        self._warned: set[str] = set()
+        self._timer_events: dict[str, object] = {}
+        self.faults: list[VMFault] = []
+        self.events = 0
+        self._location = program.pred_by_name.get("location")
+        self._moveto = program.pred_by_name.get("moveto")
+        self.hosted = {self._moveto: self._moveto_action} if self._moveto is not None else {}
+
+    def _check_program(self) -> None:
+        fleet = set(self.config.robots)
+        missing = [r for r in self.program.robots if r not in fleet]
+        if missing:
+            raise FleetError("E206", f"the program names robot(s) {', '.join(missing)} but the "
+                             f"fleet is {', '.join(self.config.robots)}; run with more robots "
+                             "or name them in a scenario file")
+        if len(fleet) != len(self.config.robots):
+            raise FleetError("E206", "a robot is named twice in the fleet")
+        world = self.config.world
+        unknown = [a for a in self.program.areas if not world.has_area(a)]
+        if unknown:
+            raise FleetError("E204", f"area(s) {', '.join(unknown)} are not in the world "
+                             f"{world.source} (it has {', '.join(sorted(world.areas))})")
+
+    # ---------------------------------------------------------------- the run
+
+    def run(self) -> RunResult:
+        for rid in self.config.robots:
+            self.queue.schedule(0, self._start, rid)
+        until = self.config.until_ms
+        while True:
+            t = self.queue.next_time()
+            if t is None or (until is not None and t > until):
+                break
+            self.queue.step()
+            self.events += 1
+        end = self.queue.now if until is None or self.queue.next_time() is None else until
+        return self._result(end)
+
+    def _activate(self, rid: str, what: Callable[[VM], None]) -> None:
+        """Let robot `rid` react to something, run it to quiescence, route its outputs."""
+        vm = self.vms[rid]
+        if vm.fault:
+            return
+        vm.now = self.queue.now
+        try:
+            what(vm)
+            vm.compute_predicate()
+        except VMFault as fault:
+            vm.fault = fault
+            fault.time_ms = self.queue.now
+            self.faults.append(fault)
+            self._emit({"event": "error", "robot": rid, "code": fault.code,
+                        "message": fault.message,
+                        "rule": fault.where.name if fault.where else None,
+                        "line": fault.where.line if fault.where else None})
+            old = self._timer_events.pop(rid, None)
+            if old is not None:
+                self.queue.cancel(old)
+            vm.take_outputs()
+            return
+        for out in vm.take_outputs():
+            if out.kind == "action":
+                self._start_action(rid, out.pred, out.args)
+            elif out.to == rid:
+                self.queue.after(0, self._local, rid, out.pred, out.args)
+            elif out.to in self.vms:
+                self.network.send(rid, out.to, (out.pred, out.args))
+            else:
+                self._warn_once(f"send:{out.to}", f"robot {rid} sent "
+                                f"{self.program.fact_text(out.pred, out.args)} to {out.to}, "
+                                "which is not in the fleet; it was dropped")
+        self._arm_timer(rid)
+
+    def _start(self, rid: str) -> None:
+        def start(vm: VM) -> None:
+            vm.start(self.queue.now)
+            if self.config.world.neighbors == "all":
+                neighbor = self.program.pred_by_name.get("neighbor")
+                if neighbor is not None:
+                    for other in self.config.robots:
+                        if other != rid:
+                            vm.insert_fact(neighbor, (rid, other))
+            if self._location is not None:
+                for pred, fact, _ in vm.store.items():
+                    if pred == self._location and fact[0] == rid:
+                        self.area[rid] = fact[1]
+                        break
+        self._activate(rid, start)
+
+    def _local(self, rid: str, pred: int, args: tuple) -> None:
+        self._receive(rid, pred, args)
+
+    def _deliver(self, src: str, dst: str, payload, seq: int) -> None:
+        pred, args = payload
+        self._receive(dst, pred, args)
+
+    def _receive(self, rid: str, pred: int, args: tuple) -> None:
+        if self.program.is_action[pred]:
+            self._start_action(rid, pred, args)
+            self._arm_timer(rid)
+        else:
+            self._activate(rid, lambda vm: vm.insert_fact(pred, args))
+
+    # ---------------------------------------------------------------- actions
+
+    def _start_action(self, rid: str, pred: int, args: tuple) -> None:
+        text = self.program.fact_text(pred, args)
+        self.actions[rid].append({"t": self.queue.now / 1000, "action": text})
+        host = self.hosted.get(pred)
+        if host is None:
+            name = self.program.names[pred]
+            self._warn_once(name, f"W200: action {name} is not implemented by the logical "
+                            "fleet; it is recorded and completes at once with no effect")
+            return
+        host(rid, pred, args)
+
+    def _moveto_action(self, rid: str, pred: int, args: tuple) -> None:
+        goal = args[1]
+        duration = self.config.world.travel_ms(self.area[rid], goal)
+        self.queue.after(duration, self._complete, rid, pred, args)
+
+    def _complete(self, rid: str, pred: int, args: tuple) -> None:
+        if pred == self._moveto:
+            self.area[rid] = args[1]
+        self._emit({"event": "action_done", "robot": rid,
+                    "action": self.program.fact_text(pred, args)})
+        self._activate(rid, lambda vm: vm.complete_action(pred, args))
+
+    # ---------------------------------------------------------------- timers
+
+    def _arm_timer(self, rid: str) -> None:
+        vm = self.vms[rid]
+        deadline = None if vm.fault else vm.next_deadline()
+        old = self._timer_events.get(rid)
+        if old is not None and not old.cancelled and deadline is not None and old.time == deadline:
+            return
+        if old is not None:
+            self.queue.cancel(old)
+            del self._timer_events[rid]
+        if deadline is not None:
+            at = max(deadline, self.queue.now)
+            self._timer_events[rid] = self.queue.schedule(at, self._timer, rid, phase=TIMER_PHASE)
+
+    def _timer(self, rid: str) -> None:
+        self._timer_events.pop(rid, None)
+        now = self.queue.now
+        self._activate(rid, lambda vm: vm.fire_timers(now))
+
+    # ---------------------------------------------------------------- reporting
+
+    def _warn_once(self, key: str, message: str) -> None:
+        if key not in self._warned:
+            self._warned.add(key)
+            self.warnings.append(message)
+
+    def _emit(self, record: dict) -> None:
+        if self.trace:
+            self.trace({"t": self.queue.now / 1000, **record})
+
+    def _vm_observer(self, rid: str):
+        def observe(kind: str, **fields) -> None:
+            self._emit({"event": kind, "robot": rid, **fields})
+        return observe
+
+    def _observe_network(self, kind: str, **fields) -> None:
+        record = {"event": kind, "robot": fields.pop("src"), "to": fields.pop("dst"), **fields}
+        payload = record.pop("payload", None)
+        if payload is not None:
+            record["fact"] = self.program.fact_text(*payload)
+        self._emit(record)
+
+    def _result(self, end_ms: int) -> RunResult:
+        robots = [RobotReport(rid, vm.facts(), self.actions[rid], vm.firings, vm.fault)
+                  for rid, vm in self.vms.items()]
+        assertions = []
+        for a in self.program.assertions:
+            met = sum(vm.assertion_counts[a.id].met for vm in self.vms.values())
+            violated = sum(vm.assertion_counts[a.id].violated for vm in self.vms.values())
+            pending = sum(vm.assertion_counts[a.id].armed for vm in self.vms.values())
+            assertions.append({"assertion": a.where.name, "line": a.where.line,
+                               "text": a.where.text, "met": met, "violated": violated,
+                               "pending": pending})
+        stats = self.network.stats.as_dict()
+        return RunResult(self.config.seed, robots, assertions, stats, end_ms,
+                         self.warnings, self.events, self.faults)
+
+
+def run_fleet(program: LoadedProgram, config: FleetConfig, trace: Trace | None = None) -> RunResult:
+    return Fleet(program, config, trace).run()
