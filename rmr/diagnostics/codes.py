@@ -219,6 +219,51 @@ CODES: dict[str, Code] = {c.code: c for c in [
         """),
     # ------------------------------------------------------------ bytecode, targets (E1xx, owner: rmr/codegen)
     # ------------------------------------------------------------ runtime, fleet (E2xx, owner: rmr/vm, rmr/fleet)
+    _row("E200", "arithmetic error at run time", """
+        An integer result left the 32-bit range, a float result left the
+        binary32 range, or a number was divided by zero while a rule was
+        matched or fired. The robot stops; the message names the rule.
+        Guard the operation, e.g. `N < 2147483647, M = N + 1`.
+        """),
+    _row("E201", "cannot load the program", """
+        The bytecode passed the verifier but uses something this VM or host
+        cannot run (for example a rule whose body matches no fact).
+        """),
+    _row("E202", "fact store full", """
+        Inserting a fact would exceed the robot's fact-store capacity (from
+        its robot profile, or `--capacity`). Usually a rule derives new facts
+        without end; the message names the rule that overflowed.
+        """),
+    _row("E203", "work budget exceeded", """
+        Reacting to one event took more matching and firing steps than the
+        per-event work budget (`--work-budget`). A program that never reaches
+        quiescence, such as `p(R) -o p(R).`, is stopped here instead of
+        hanging; the message names the rule.
+        """),
+    _row("E204", "area not in the world", """
+        The program names an area that the world file does not define. Add
+        it under `[areas]`, or run without a world file (then every area the
+        program names exists).
+        """),
+    _row("E205", "host retracted a persistent fact", """
+        Persistent facts are never removed; a host (sensor) may only
+        retract temporary facts.
+        """),
+    _row("E206", "robot not in the fleet", """
+        The program names a robot (such as `r5`) that the fleet does not
+        have. Run with more robots (`--robots N` names them r1..rN) or name
+        the fleet's robots in a scenario file.
+        """),
+    _row("E207", "invalid run configuration", """
+        A run option or a field of the scenario or world file is invalid:
+        for example `--loss 1` (a radio that loses everything delivers
+        nothing), a negative latency, or an unreadable world file.
+        """),
+    _row("W200", "action not implemented by the host", """
+        The logical fleet simulates the stdlib's actions (`moveto`). Any
+        other action, such as the thesis' `broadcast(A)`, is recorded in the
+        run's actions and completes at once with no effect.
+        """),
     # ------------------------------------------------------------ scenarios, simulation (E3xx, owner: rmr/sim)
     _row("E300", "unreadable scenario file", """
         A scenario file must be UTF-8 TOML. The message gives the line and
