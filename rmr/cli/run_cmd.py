@@ -1,0 +1,283 @@
+"""`rmr run`: run a program on a logical fleet and report what happened."""
+
+from __future__ import annotations
+
+import json
+import sys
+import tomllib
+from pathlib import Path
+
+import click
+
+from rmr.diagnostics import Diagnostic
+from rmr.diagnostics.render import Renderer
+from rmr.parser.ast import Span
+
+
+class RunError(Exception):
+    """A user-facing error with a registered code; exit status 1."""
+
+    def __init__(self, code: str, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+        self.message = message
+
+
+# ------------------------------------------------------------------ loading
+
+def load_program(path: str, renderer: Renderer):
+    """An .rmr (checked, lowered, encoded, then decoded and verified) or an
+    .rmrb (decoded and verified): the VM only ever sees verified bytecode."""
+    from rmr.codegen.decode import decode
+    from rmr.codegen.verify import BytecodeError
+    from rmr.vm.errors import LoadError
+    from rmr.vm.machine import LoadedProgram
+
+    if path.endswith(".rmrb"):
+        try:
+            data = Path(path).read_bytes()
+        except OSError as e:
+            raise RunError("E207", f"cannot read {path}: {e.strerror}") from None
+    else:
+        data = compile_source(path, renderer)
+    try:
+        program = decode(data)
+    except BytecodeError as e:
+        raise RunError(e.code, f"{path}: invalid bytecode: {e}") from None
+    try:
+        return LoadedProgram(program)
+    except LoadError as e:
+        raise RunError("E201", f"{path}: {e}") from None
+
+
+def compile_source(path: str, renderer: Renderer) -> bytes:
+    from rmr.codegen.encode import encode
+    from rmr.codegen.lower import lower
+    from rmr.typecheck import check_file
+
+    if not Path(path).is_file():
+        raise RunError("E207", f"no such program: {path}")
+    checked = check_file(path)
+    errors = [d for d in checked.diagnostics if d.is_error]
+    if errors:
+        for d in errors:
+            click.echo(renderer.render(d), err=True)
+        raise RunError("", f"{path}: {len(errors)} error{'s' if len(errors) != 1 else ''}; "
+                       "nothing was run")
+    return encode(lower(checked))
+
+
+# ------------------------------------------------------------------ scenarios
+
+SCENARIO_KEYS = {"program", "robots", "seed", "until", "world", "capacity", "work_budget",
+                 "network", "areas", "motion", "sensing"}
+
+
+def read_scenario(path: str) -> dict:
+    try:
+        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    except OSError as e:
+        raise RunError("E207", f"cannot read scenario {path}: {e.strerror}") from None
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise RunError("E207", f"{path}: not a valid TOML scenario: {e}") from None
+    unknown = sorted(set(data) - SCENARIO_KEYS)
+    if unknown:
+        raise RunError("E207", f"{path}: unknown scenario key(s): {', '.join(unknown)} "
+                       f"(known: {', '.join(sorted(SCENARIO_KEYS))})")
+    if "program" not in data:
+        raise RunError("E207", f"{path}: a scenario names its `program`")
+    base = Path(path).parent
+    data["program"] = str(base / data["program"])
+    if "world" in data:
+        data["world"] = str(base / data["world"])
+    return data
+
+
+def robot_names(robots) -> tuple[str, ...]:
+    if isinstance(robots, int) and not isinstance(robots, bool):
+        if robots < 1:
+            raise RunError("E207", "a fleet has at least one robot")
+        return tuple(f"r{i}" for i in range(1, robots + 1))
+    if isinstance(robots, list) and robots and all(isinstance(r, str) for r in robots):
+        return tuple(robots)
+    raise RunError("E207", "`robots` is a count or a list of robot names")
+
+
+def profile_capacity(name: str) -> int:
+    try:
+        from rmr.profiles import load_profile
+    except ImportError:
+        raise RunError("E207", "robot profiles are not available in this build") from None
+    try:
+        profile = load_profile(name)
+    except Exception as e:  # noqa: BLE001 - the profile loader's own error
+        raise RunError("E207", f"robot profile {name}: {e}") from None
+    for attr in ("fact_capacity", "facts"):
+        for holder in (profile, getattr(profile, "mcu", None)):
+            value = getattr(holder, attr, None) if holder is not None else None
+            if isinstance(value, int):
+                return value
+    raise RunError("E207", f"robot profile {name} states no fact-store capacity")
+
+
+# ------------------------------------------------------------------ reporting
+
+def fault_diagnostic(fault) -> Diagnostic | None:
+    w = fault.where
+    if w is None or not w.line:
+        return None
+    span = Span(w.file, w.line, w.col or 1, w.end_line or w.line, w.end_col or (w.col or 1) + 1)
+    return Diagnostic(fault.code, f"robot {fault.robot}, {w.name}, at t={fault.time_ms / 1000:g}s: "
+                      f"{fault.message}", span)
+
+
+def print_summary(result, program, until) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(highlight=False, soft_wrap=True)
+    robots = Table(title=f"fleet of {len(result.robots)} robot(s), seed {result.seed}, "
+                         f"virtual time {result.time_ms / 1000:g} s"
+                         + (" (stopped at --until)" if until is not None
+                            and result.time_ms >= until else ""))
+    robots.add_column("robot")
+    robots.add_column("actions")
+    robots.add_column("final facts")
+    robots.add_column("firings", justify="right")
+    for r in result.robots:
+        actions = "\n".join(f"{a['t']:g}s {a['action']}" for a in r.actions) or "-"
+        facts = "\n".join(r.facts) or "-"
+        if r.fault:
+            facts += f"\n[red]stopped: {r.fault.code} {r.fault.message}[/red]"
+        robots.add_row(r.id, actions, facts, str(r.firings))
+    console.print(robots)
+    if result.assertions:
+        table = Table(title="time assertions")
+        for col in ("assertion", "line", "met", "violated", "pending"):
+            table.add_column(col, justify="right" if col in ("line", "met", "violated", "pending")
+                             else "left")
+        for a in result.assertions:
+            table.add_row(a["text"] or a["assertion"], str(a["line"]), str(a["met"]),
+                          str(a["violated"]), str(a["pending"]))
+        console.print(table)
+    n = result.network
+    console.print(f"messages: {n['sent']} sent, {n['delivered']} delivered, "
+                  f"{n['lost']} datagrams lost, {n['retransmitted']} retransmitted, "
+                  f"{n['duplicated']} duplicated, {n['duplicates_dropped']} duplicates dropped")
+    for w in result.warnings:
+        console.print(f"[yellow]warning[/yellow]: {w}")
+
+
+# ------------------------------------------------------------------ the command
+
+@click.command()
+@click.argument("program", type=click.Path(dir_okay=False))
+@click.option("--robots", "-n", type=int, default=None, help="Fleet size; robots are r1..rN [3].")
+@click.option("--seed", "-s", type=int, default=None, help="Seed of every random choice [0].")
+@click.option("--until", type=float, default=None, help="Stop at this virtual time (seconds).")
+@click.option("--loss", type=float, default=None, help="Datagram loss probability, 0 <= P < 1.")
+@click.option("--latency", type=int, default=None, help="Mean radio latency in milliseconds [10].")
+@click.option("--duplication", type=float, default=None, help="Datagram duplication probability.")
+@click.option("--world", type=click.Path(dir_okay=False), default=None, help="World TOML file.")
+@click.option("--profile", default=None, help="Robot profile giving the fact-store capacity.")
+@click.option("--capacity", type=int, default=None, help="Fact-store capacity per robot.")
+@click.option("--work-budget", type=int, default=None, help="Matching/firing steps per event.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of tables.")
+@click.option("--trace", "trace_path", type=click.Path(dir_okay=False), default=None,
+              help="Write one JSON line per event to this file.")
+def run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
+        work_budget, as_json, trace_path):
+    """Run PROGRAM (.rmr, .rmrb, or a .toml scenario) on a logical fleet.
+
+    Exit status: 0 when every robot ran without a runtime error, 1 otherwise."""
+    renderer = Renderer(color=not as_json and sys.stderr.isatty())
+    try:
+        code = _run(program, robots, seed, until, loss, latency, duplication, world, profile,
+                    capacity, work_budget, as_json, trace_path, renderer)
+    except RunError as e:
+        if e.code:
+            click.echo(f"error[{e.code}]: {e.message}", err=True)
+        else:
+            click.echo(e.message, err=True)
+        sys.exit(1)
+    sys.exit(code)
+
+
+def _run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
+         work_budget, as_json, trace_path, renderer) -> int:
+    from rmr.fleet.fleet import Fleet, FleetConfig, FleetError
+    from rmr.fleet.network import NetworkConfig
+    from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world, world_from_dict
+    from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET
+
+    scenario = read_scenario(program) if program.endswith(".toml") else {"program": program}
+    net = dict(scenario.get("network") or {})
+    unknown = sorted(set(net) - {"latency_ms", "loss", "duplication", "rto_ms"})
+    if unknown:
+        raise RunError("E207", f"unknown [network] key(s): {', '.join(unknown)}")
+    if loss is not None:
+        net["loss"] = loss
+    if latency is not None:
+        net["latency_ms"] = latency
+    if duplication is not None:
+        net["duplication"] = duplication
+    try:
+        network = NetworkConfig(**net)
+    except (ValueError, TypeError) as e:
+        raise RunError("E207", f"network: {e}") from None
+    try:
+        world_path = world or scenario.get("world")
+        if world_path:
+            the_world = load_world(world_path)
+        elif any(k in scenario for k in ("areas", "motion", "sensing")):
+            the_world = world_from_dict({k: scenario[k] for k in ("areas", "motion", "sensing")
+                                         if k in scenario}, program)
+        else:
+            the_world = DEFAULT_WORLD
+    except WorldError as e:
+        raise RunError("E207", str(e)) from None
+    names = robot_names(robots if robots is not None else scenario.get("robots", 3))
+    the_seed = seed if seed is not None else scenario.get("seed", 0)
+    until_s = until if until is not None else scenario.get("until")
+    if until_s is not None and until_s < 0:
+        raise RunError("E207", "--until is a time in seconds, >= 0")
+    until_ms = None if until_s is None else round(until_s * 1000)
+    cap = capacity if capacity is not None else scenario.get("capacity")
+    if cap is None and profile:
+        cap = profile_capacity(profile)
+    budget = work_budget if work_budget is not None else scenario.get("work_budget")
+    if (cap is not None and cap < 1) or (budget is not None and budget < 1):
+        raise RunError("E207", "--capacity and --work-budget are positive")
+
+    loaded = load_program(scenario["program"], renderer)
+    config = FleetConfig(robots=names, seed=int(the_seed), until_ms=until_ms, network=network,
+                         world=the_world, capacity=cap or DEFAULT_CAPACITY,
+                         work_budget=budget or DEFAULT_WORK_BUDGET)
+    trace_file = None
+    try:
+        if trace_path:
+            try:
+                trace_file = open(trace_path, "w", encoding="utf-8")
+            except OSError as e:
+                raise RunError("E207", f"cannot write trace {trace_path}: {e.strerror}") from None
+        trace = (lambda rec: trace_file.write(json.dumps(rec, ensure_ascii=False) + "\n")) \
+            if trace_file else None
+        try:
+            result = Fleet(loaded, config, trace).run()
+        except FleetError as e:
+            raise RunError(e.code, e.message) from None
+    finally:
+        if trace_file:
+            trace_file.close()
+
+    if as_json:
+        click.echo(json.dumps(result.as_json(), ensure_ascii=False))
+    else:
+        print_summary(result, loaded, until_ms)
+    for fault in result.faults:
+        d = fault_diagnostic(fault)
+        if d is not None:
+            click.echo(renderer.render(d), err=True)
+        else:
+            click.echo(f"error[{fault.code}]: {fault}", err=True)
+    return 1 if result.faults else 0
