@@ -218,6 +218,83 @@ CODES: dict[str, Code] = {c.code: c for c in [
         The file contains no statements.
         """),
     # ------------------------------------------------------------ bytecode, targets (E1xx, owner: rmr/codegen)
+    _row("E100", "not an RMR bytecode file", """
+        The file does not start with the magic bytes `RMRB`. It is not a
+        compiled `.rmrb` program (compile one with `rmrc compile`).
+        """),
+    _row("E101", "unsupported bytecode version", """
+        The file was written for another version of the `.rmrb` format than
+        this toolchain reads. Recompile the program from its source.
+        """),
+    _row("E102", "malformed bytecode header", """
+        The fixed header is inconsistent: the file is shorter than its header
+        or than the size the header records (truncated), or a header field
+        has a value this format does not define.
+        """),
+    _row("E103", "bytecode checksum mismatch", """
+        The CRC32 in the header does not match the file's contents: the file
+        was damaged in transfer or storage. Recompile or copy it again.
+        """),
+    _row("E104", "invalid bytecode section layout", """
+        A section's offset, size or row count is misaligned, overlaps another
+        section or leaves the file, or a reserved field or flag bit is set.
+        The message names the section and the byte offset.
+        """),
+    _row("E105", "invalid reference in bytecode", """
+        A table row or instruction refers to a predicate, constant, string,
+        goal, register, code range or data array that does not exist, or of
+        the wrong kind. The message names the section and byte offset.
+        """),
+    _row("E106", "invalid type in bytecode", """
+        A type code is unknown, or a constant, register or argument has a
+        type that does not match the predicate it is used with.
+        """),
+    _row("E107", "invalid instruction", """
+        The code contains an unknown opcode, a non-zero unused operand, an
+        instruction out of place (e.g. a pattern outside a MATCH) or code
+        that ends in the middle of an instruction sequence.
+        """),
+    _row("E108", "invalid register or stack use", """
+        The code reads a register before binding it, binds one twice, or
+        leaves the evaluation stack with the wrong number or types of values
+        (the verifier checks the stack depth and types of all code).
+        """),
+    _row("E109", "invalid debug information", """
+        The optional debug sections (names, source spans) are inconsistent
+        with the program, e.g. one name per predicate is missing. Compile
+        with `--no-debug` to leave them out.
+        """),
+    _row("E110", "program does not fit the target's program memory", """
+        The compiled bytecode is larger than the memory the robot profile
+        gives to programs (its flash times the profile's program share).
+        Compile with `--no-debug`, simplify the program or pick a larger
+        target with `--target`.
+        """),
+    _row("E111", "VM data does not fit the target's RAM", """
+        The runtime's fixed data for this program (fact store, rule and
+        assertion state, registers and stack) needs more RAM than the robot
+        profile gives to the VM.
+        """),
+    _row("E112", "unknown or invalid robot profile", """
+        `--target` names a profile that is not in `robots/`, or the profile
+        file is not valid TOML with the required fields. The message lists
+        the known profiles.
+        """),
+    _row("E113", "program exceeds a bytecode limit", """
+        The program needs more than the format can express: more than 65534
+        predicates, constants, strings or goals, more than 255 registers in a
+        rule, more than 32 arguments, or an integer outside 32 bits.
+        """),
+    _row("E114", "rule cannot be localized", """
+        A body fact belongs to a robot the rule's home robot reaches only
+        through a third robot. The compiler ships facts along one link:
+        add a link fact (`!edge(A, C)`) between the home robot and that
+        robot, or split the rule in two.
+        """),
+    _row("E115", "cannot read or write file", """
+        The compiler could not open an input file or write the output file
+        (it does not exist, is a directory, or permission was denied).
+        """),
     # ------------------------------------------------------------ runtime, fleet (E2xx, owner: rmr/vm, rmr/fleet)
     _row("E200", "arithmetic error at run time", """
         An integer result left the 32-bit range, a float result left the
