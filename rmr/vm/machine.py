@@ -76,6 +76,7 @@ class LoadedProgram:
         self.types = [p.types for p in program.predicates]
         self.persistent = [p.persistent for p in program.predicates]
         self.is_action = [p.is_action for p in program.predicates]
+        self.generated = [p.generated for p in program.predicates]
         self.pred_by_name = {}
         for p in program.predicates:
             self.pred_by_name.setdefault(self.names[p.id], p.id)
@@ -492,10 +493,13 @@ class VM:
             return found
         return pred
 
-    def facts(self) -> list[str]:
-        """Every stored fact in RMR syntax, one entry per copy, predicates in id order."""
+    def facts(self, generated: bool = False) -> list[str]:
+        """Every stored fact in RMR syntax, one entry per copy, predicates in id
+        order; facts of predicates the compiler generated (relays) only on request."""
         out = []
         for pred, fact, n in self.store.items():
+            if self.program.generated[pred] and not generated:
+                continue
             text = ("!" if self.program.persistent[pred] else "") + self.program.fact_text(pred, fact)
             out.extend([text] * n)
         return out
