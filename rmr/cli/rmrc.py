@@ -8,6 +8,8 @@ from rmr import __version__
 from rmr.cli.base import LazyGroup, run_guarded
 
 COMMANDS = {
+    "compile": "rmr.cli.compile_cmd:compile_",
+    "disasm": "rmr.cli.compile_cmd:disasm",
     "check": "rmr.cli.check_cmd:check",
     "explain": "rmr.cli.check_cmd:explain",
     "fmt": "rmr.cli.fmt_cmd:fmt",
