@@ -9,10 +9,11 @@ statement there) and goes on, so one run reports every syntax error.
 from __future__ import annotations
 
 import bisect
+import contextvars
 import functools
 from importlib import resources
 
-from lark import Lark, Token, Tree
+from lark import Lark, Token, Transformer
 from lark.exceptions import UnexpectedInput
 
 from rmr.diagnostics import Diagnostic, Note
@@ -48,7 +49,7 @@ def grammar_text() -> str:
 
 @functools.lru_cache(maxsize=1)
 def _lark() -> Lark:
-    return Lark(grammar_text(), parser="lalr", lexer="basic", propagate_positions=True,
+    return Lark(grammar_text(), parser="lalr", lexer="basic", transformer=_Build(),
                 maybe_placeholders=False)
 
 
@@ -100,13 +101,15 @@ def parse_file(path: str, display: str | None = None) -> tuple[A.Program | None,
 def parse(text: str, file: str = "<input>") -> tuple[A.Program, list[Diagnostic]]:
     lexed = lex(text, file)
     diags = list(lexed.diagnostics)
-    builder = _Builder(file, diags)
     statements: list[A.Statement] = []
     lexical = sorted(d.span.start for d in lexed.diagnostics)
-    for tree in _statements(lexed.tokens, file, diags, lexical):
-        stmt = builder.statement(tree)
-        if stmt is not None:
-            statements.append(stmt)
+    token = _CTX.set(_Ctx(file, diags))
+    try:
+        for stmt in _statements(lexed.tokens, file, diags, lexical):
+            if stmt is not None:
+                statements.append(stmt)
+    finally:
+        _CTX.reset(token)
     statements = _attach_docs(statements, lexed.comments)
     return A.Program(file, tuple(statements), tuple(lexed.comments), text), diags
 
@@ -296,204 +299,256 @@ def _syntax_error(tokens, start, i, choices, file) -> Diagnostic:
     return Diagnostic("E004", f"expected {_expected_words(choices)}, found {found}", span)
 
 
-# ------------------------------------------------------------------ tree -> AST
+# ------------------------------------------------------------------ tokens -> AST
+#
+# The AST is built by callbacks run inside the LALR parser (no parse tree is
+# materialised). A node's span runs from its first child to its last.
 
-class _Builder:
-    def __init__(self, file: str, diags: list[Diagnostic]):
+_CTX: contextvars.ContextVar = contextvars.ContextVar("rmr_parse_ctx")
+
+
+class _Ctx:
+    __slots__ = ("file", "diags")
+
+    def __init__(self, file, diags):
         self.file = file
         self.diags = diags
 
-    def span(self, node) -> Span:
-        if isinstance(node, Token):
-            return _tok_span(node, self.file)
-        m = node.meta
-        return Span(self.file, m.line, m.column, m.end_line, m.end_column, m.start_pos, m.end_pos)
 
-    def error(self, code, message, span, notes=()):
-        self.diags.append(Diagnostic(code, message, span, tuple(notes)))
+class _Seq(tuple):
+    """A list-like intermediate (args, params, body...) that knows its span."""
+    span: Span
 
-    # -- statements
-    def statement(self, tree: Tree):
-        node = tree.children[0] if tree.data == "start" else tree
-        kind = node.data
-        return getattr(self, "stmt_" + kind)(node)
+    def __new__(cls, items, span):
+        obj = super().__new__(cls, items)
+        obj.span = span
+        return obj
 
-    def stmt_include_stmt(self, t):
-        s = t.children[1]
-        return A.Include(_unquote(s.value), self.span(t), self.span(s))
 
-    def stmt_type_decl(self, t):
-        kids = [k for k in t.children if not (isinstance(k, Token) and
-                                              k.type in ("TYPE", "LPAR", "RPAR", "DOT"))]
-        is_action = False
-        params: tuple[A.Param, ...] = ()
-        ensures: tuple[A.Atom, ...] = ()
-        name_tok = None
-        for k in kids:
-            if isinstance(k, Tree) and k.data == "action_kw":
-                is_action = True
-            elif isinstance(k, Token) and k.type == "NAME":
-                name_tok = k
-            elif isinstance(k, Tree) and k.data == "params":
-                params = tuple(self.param(p) for p in k.children if isinstance(p, Tree))
-            elif isinstance(k, Tree) and k.data == "ensures":
-                ensures = tuple(self.atom(a) for a in k.children if isinstance(a, Tree))
-        return A.TypeDecl(name_tok.value, params, is_action, ensures, self.span(t),
-                          self.span(name_tok))
+class _Params(_Seq):
+    pass
 
-    def param(self, p):
-        idents = [c.children[0] for c in p.children]
-        type_tok = idents[0]
+
+class _Ensures(_Seq):
+    pass
+
+
+class _Args(_Seq):
+    pass
+
+
+class _Body(_Seq):
+    pass
+
+
+class _Head(_Seq):
+    pass
+
+
+class _Vars(_Seq):
+    pass
+
+
+class _ActionKw:
+    __slots__ = ("span",)
+
+    def __init__(self, span):
+        self.span = span
+
+
+def _sp(x) -> Span:
+    if isinstance(x, Token):
+        return _tok_span(x, _CTX.get().file)
+    return x.span
+
+
+def _over(first, last) -> Span:
+    a, b = _sp(first), _sp(last)
+    return Span(a.file, a.line, a.col, b.end_line, b.end_col, a.start, b.end)
+
+
+def _error(code, message, span, notes=()):
+    _CTX.get().diags.append(Diagnostic(code, message, span, tuple(notes)))
+
+
+class _Build(Transformer):
+    """LALR callbacks: one method per grammar rule (see grammar.lark)."""
+
+    def start(self, c):
+        return c[0]
+
+    def include_stmt(self, c):
+        return A.Include(_unquote(c[1].value), _over(c[0], c[-1]), _sp(c[1]))
+
+    def type_decl(self, c):
+        is_action = any(isinstance(k, _ActionKw) for k in c)
+        name = next(k for k in c if isinstance(k, Token) and k.type == "NAME")
+        params = next((k for k in c if isinstance(k, _Params)), ())
+        ensures = next((k for k in c if isinstance(k, _Ensures)), ())
+        return A.TypeDecl(name.value, tuple(params), is_action, tuple(ensures),
+                          _over(c[0], c[-1]), _sp(name))
+
+    def action_kw(self, c):
+        return _ActionKw(_sp(c[0]))
+
+    def params(self, c):
+        items = [k for k in c if isinstance(k, A.Param)]
+        return _Params(items, _over(c[0], c[-1]))
+
+    def ident(self, c):
+        return c[0]
+
+    def param(self, c):
+        type_tok = c[0]
         var = None
         if type_tok.type == "VAR":
-            self.error("E047", f"`{type_tok.value}` is written like a variable; type names are "
-                       "lowercase (robot, int, float, bool, atom, area, string)", self.span(type_tok))
-        if len(idents) > 1:
-            vtok = idents[1]
+            _error("E047", f"`{type_tok.value}` is written like a variable; type names are "
+                   "lowercase (robot, int, float, bool, atom, area, string)", _sp(type_tok))
+        if len(c) > 1:
+            vtok = c[1]
             if vtok.type != "VAR":
-                self.error("E047", f"parameter name `{vtok.value}` must be a variable "
-                           f"(start it with an uppercase letter: `{vtok.value.capitalize()}`)",
-                           self.span(vtok))
+                _error("E047", f"parameter name `{vtok.value}` must be a variable "
+                       f"(start it with an uppercase letter: `{vtok.value.capitalize()}`)",
+                       _sp(vtok))
             var = vtok.value
-        return A.Param(type_tok.value, var, self.span(p))
+        return A.Param(type_tok.value, var, _over(c[0], c[-1]))
 
-    def stmt_goal_stmt(self, t):
-        atom = self.atom(t.children[1])
-        return A.Fact(atom, "goal", self.span(t))
+    def ensures(self, c):
+        return _Ensures([k for k in c if isinstance(k, A.Atom)], _over(c[0], c[-1]))
 
-    def stmt_assert_stmt(self, t):
-        args = [c for c in t.children if not isinstance(c, Token)
-                or c.type not in ("ASSERT", "LPAR", "RPAR", "COMMA", "DOT")]
-        start, finish, deadline, violation = (self.assert_arg(a) for a in args)
-        return A.Assertion(start, finish, deadline, violation, self.span(t))
+    def goal_stmt(self, c):
+        return A.Fact(c[1], "goal", _over(c[0], c[-1]))
 
-    def assert_arg(self, a):
-        if isinstance(a, Tree) and a.data == "atom":
-            return self.atom(a)
-        if isinstance(a, Tree) and a.data == "persistent_atom":
-            return A.PersistentAtom(self.atom(a.children[1]), self.span(a))
-        return self.expr(a)
+    def assert_stmt(self, c):
+        args = [k for k in c if not isinstance(k, Token)
+                or k.type not in ("ASSERT", "LPAR", "RPAR", "COMMA", "DOT")]
+        start, finish, deadline, violation = args
+        return A.Assertion(start, finish, deadline, violation, _over(c[0], c[-1]))
 
-    def stmt_clause(self, t):
-        body_t = t.children[0]
-        body = tuple(self.body_item(c) for c in body_t.children if isinstance(c, Tree)
-                     or c.type != "COMMA")
-        if len(t.children) == 2:            # body DOT: an initial fact
+    def clause(self, c):
+        body = c[0]
+        span = _over(c[0], c[-1])
+        if len(c) == 2:                        # body DOT: an initial fact
             if len(body) == 1 and isinstance(body[0], A.BodyFact):
                 item = body[0]
-                return A.Fact(item.atom, "persistent" if item.persistent else "temporary",
-                              self.span(t))
-            self.error("E008", "a statement without `-o` or `:-` must be a single fact",
-                       self.span(t))
+                return A.Fact(item.atom, "persistent" if item.persistent else "temporary", span)
+            _error("E008", "a statement without `-o` or `:-` must be a single fact", span)
             return None
         for item in body:
             if isinstance(item, A.BodyFact):
-                self.check_pattern(item.atom)
-        arrow_t, head_t = t.children[1], t.children[2]
-        arrow = arrow_t.children[0]
-        head = tuple(self.head_item(c) for c in head_t.children if isinstance(c, Tree))
-        return A.Rule(body, head, arrow.type == "LOLLI", self.span(t), self.span(arrow))
+                _check_pattern(item.atom)
+        arrow, head = c[1], c[2]
+        return A.Rule(tuple(body), tuple(head), arrow.type == "LOLLI", span, _sp(arrow))
 
-    # -- rule parts
-    def body_item(self, c):
-        if isinstance(c, Tree) and c.data == "atom":
-            atom = self.atom(c)
-            return A.BodyFact(atom, False, atom.span)
-        if isinstance(c, Tree) and c.data == "persistent_atom":
-            atom = self.atom(c.children[1])
-            return A.BodyFact(atom, True, self.span(c))
-        e = self.expr(c)
-        return A.Guard(e, e.span)
+    def arrow(self, c):
+        return c[0]
 
-    def check_pattern(self, atom: A.Atom):
-        for arg in atom.args:
-            if not isinstance(arg, A.TERMS) and not A.is_negative_literal(arg):
-                self.error("E009", f"argument of `{atom.name}` in a rule body must be a variable, "
-                           "constant or literal; bind the value with a guard (`X = ...`)", arg.span)
+    def body(self, c):
+        items = [_body_item(k) for k in c if not (isinstance(k, Token) and k.type == "COMMA")]
+        return _Body(items, _over(c[0], c[-1]))
 
-    def head_item(self, c):
-        if c.data == "atom":
-            atom = self.atom(c)
-            return A.HeadFact(atom, False, atom.span)
-        if c.data == "persistent_atom":
-            return A.HeadFact(self.atom(c.children[1]), True, self.span(c))
-        return self.comprehension(c)
+    def head(self, c):
+        items = [_head_item(k) for k in c if not (isinstance(k, Token) and k.type == "COMMA")]
+        return _Head(items, _over(c[0], c[-1]))
+
+    def persistent_atom(self, c):
+        return A.PersistentAtom(c[1], _over(c[0], c[-1]))
 
     def comprehension(self, c):
-        parts = [k for k in c.children if isinstance(k, Tree)]
-        vars_t, body_t, head_t = parts
-        cvars = []
-        for ident in vars_t.children:
-            if not isinstance(ident, Tree):
-                continue
-            tok = ident.children[0]
-            if tok.type != "VAR":
-                self.error("E047", f"`{tok.value}` is lowercase, so it is a constant; the list "
-                           "before the first `|` names the comprehension's variables",
-                           self.span(tok))
-            cvars.append(A.Var(tok.value, self.span(tok)))
-        body = tuple(self.body_item(k) for k in body_t.children if isinstance(k, Tree)
-                     or k.type != "COMMA")
+        cvars, body, head = c[1], c[3], c[5]
         for item in body:
             if isinstance(item, A.BodyFact):
-                self.check_pattern(item.atom)
-        head = tuple(self.head_item(k) for k in head_t.children if isinstance(k, Tree))
-        return A.Comprehension(tuple(cvars), body, head, self.span(c))
+                _check_pattern(item.atom)
+        return A.Comprehension(tuple(cvars), tuple(body), tuple(head), _over(c[0], c[-1]))
 
-    def atom(self, t) -> A.Atom:
-        name = t.children[0]
-        args: tuple = ()
-        for k in t.children[1:]:
-            if isinstance(k, Tree) and k.data == "args":
-                args = tuple(self.expr(e) for e in k.children
-                             if not (isinstance(e, Token) and e.type == "COMMA"))
-        return A.Atom(name.value, args, self.span(t), self.span(name))
+    def comp_vars(self, c):
+        out = []
+        for tok in c:
+            if tok.type == "COMMA":
+                continue
+            if tok.type != "VAR":
+                _error("E047", f"`{tok.value}` is lowercase, so it is a constant; the list "
+                       "before the first `|` names the comprehension's variables", _sp(tok))
+            out.append(A.Var(tok.value, _sp(tok)))
+        return _Vars(out, _over(c[0], c[-1]))
+
+    def atom(self, c):
+        name = c[0]
+        args = next((k for k in c if isinstance(k, _Args)), ())
+        return A.Atom(name.value, tuple(args), _over(c[0], c[-1]), _sp(name))
+
+    def args(self, c):
+        return _Args([k for k in c if not (isinstance(k, Token) and k.type == "COMMA")],
+                     _over(c[0], c[-1]))
 
     # -- expressions
-    def expr(self, t) -> A.Expr:
-        if isinstance(t, Token):
-            return self._leaf(t)
-        kind = t.data
-        if kind == "binop":
-            left, op, right = t.children
-            op_tok = op.children[0] if isinstance(op, Tree) else op
-            return A.BinOp(op_tok.value, self.expr(left), self.expr(right), self.span(t),
-                           self.span(op_tok))
-        if kind == "unop":
-            op, operand = t.children
-            return A.UnOp(op.value, self.expr(operand), self.span(t))
-        if kind in ("var", "const", "int_lit", "float_lit", "string_lit", "true_lit", "false_lit"):
-            return self._leaf(t.children[0])
-        if kind == "primary" or len(t.children) == 3:      # ( expr )
-            inner = [k for k in t.children if not isinstance(k, Token)
-                     or k.type not in ("LPAR", "RPAR")]
-            return self.expr(inner[0])
-        raise AssertionError(f"unexpected expression node {kind}")
+    def binop(self, c):
+        left, op, right = c
+        return A.BinOp(op.value, left, right, _over(left, right), _sp(op))
 
-    def _leaf(self, tok: Token) -> A.Expr:
-        span = self.span(tok)
-        ty = tok.type
-        if ty == "VAR":
-            return A.Var(tok.value, span)
-        if ty == "NAME":
-            return A.Const(tok.value, span)
-        if ty == "INT":
-            value = int(tok.value)
-            if value > INT_MAX + 1:   # INT_MAX + 1 is fine under unary minus; checked there
-                self.error("E010", f"integer {tok.value} does not fit in 32 bits", span)
-                value = 0
-            return A.Int(value, span)
-        if ty == "FLOAT":
-            value = float(tok.value)
-            if value > 3.4028234663852886e38:
-                self.error("E010", f"float {tok.value} is not finite in binary32", span)
-                value = 0.0
-            return A.Float(value, span)
-        if ty == "STRING":
-            return A.Str(_unquote(tok.value), span)
-        if ty in ("TRUE", "FALSE"):
-            return A.Bool(ty == "TRUE", span)
-        raise AssertionError(f"unexpected token {ty}")
+    def comp_op(self, c):
+        return c[0]
+
+    def unop(self, c):
+        op, operand = c
+        return A.UnOp(op.value, operand, _over(op, operand))
+
+    def primary(self, c):                      # ( expr )
+        return c[1]
+
+    def var(self, c):
+        return A.Var(c[0].value, _sp(c[0]))
+
+    def const(self, c):
+        return A.Const(c[0].value, _sp(c[0]))
+
+    def int_lit(self, c):
+        tok = c[0]
+        value = int(tok.value)
+        if value > INT_MAX + 1:   # INT_MAX + 1 is fine under unary minus; the checker checks
+            _error("E010", f"integer {tok.value} does not fit in 32 bits", _sp(tok))
+            value = 0
+        return A.Int(value, _sp(tok))
+
+    def float_lit(self, c):
+        tok = c[0]
+        value = float(tok.value)
+        if value > 3.4028234663852886e38:
+            _error("E010", f"float {tok.value} is not finite in binary32", _sp(tok))
+            value = 0.0
+        return A.Float(value, _sp(tok))
+
+    def string_lit(self, c):
+        return A.Str(_unquote(c[0].value), _sp(c[0]))
+
+    def true_lit(self, c):
+        return A.Bool(True, _sp(c[0]))
+
+    def false_lit(self, c):
+        return A.Bool(False, _sp(c[0]))
+
+
+def _body_item(k):
+    if isinstance(k, A.Atom):
+        return A.BodyFact(k, False, k.span)
+    if isinstance(k, A.PersistentAtom):
+        return A.BodyFact(k.atom, True, k.span)
+    return A.Guard(k, k.span)
+
+
+def _head_item(k):
+    if isinstance(k, A.Atom):
+        return A.HeadFact(k, False, k.span)
+    if isinstance(k, A.PersistentAtom):
+        return A.HeadFact(k.atom, True, k.span)
+    return k                                  # a Comprehension
+
+
+def _check_pattern(atom: A.Atom):
+    for arg in atom.args:
+        if not isinstance(arg, A.TERMS) and not A.is_negative_literal(arg):
+            _error("E009", f"argument of `{atom.name}` in a rule body must be a variable, "
+                   "constant or literal; bind the value with a guard (`X = ...`)", arg.span)
 
 
 def _unquote(s: str) -> str:
