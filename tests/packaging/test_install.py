@@ -1,0 +1,57 @@
+"""A plain `pip install .` carries everything the toolchain needs at run
+time: the grammar, the stdlib, the robot profiles and the samples."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).parents[2]
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    target = tmp_path_factory.mktemp("site")
+    r = subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+                        "--target", str(target), str(ROOT)], capture_output=True, text=True)
+    if r.returncode != 0:
+        pytest.fail(f"pip install . failed:\n{r.stdout}\n{r.stderr}")
+    return target
+
+
+def run_installed(target: Path, code: str, cwd: Path):
+    env = dict(os.environ, PYTHONPATH=str(target))
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=cwd, env=env)
+
+
+def test_installed_package_has_its_data(installed, tmp_path):
+    code = (
+        "import rmr, sys\n"
+        "from importlib import resources\n"
+        "assert not rmr.__file__.startswith(sys.argv[0] or '/nonexistent')\n"
+        "names = {p.name for p in resources.files('rmr.stdlib').iterdir()}\n"
+        "assert {'prelude.rmr', 'formation.rmr'} <= names, names\n"
+        "samples = {p.name for p in resources.files('rmr.samples').iterdir()}\n"
+        "assert 's_to_t_moveto.rmr' in samples, samples\n"
+        "print(rmr.__file__)\n")
+    r = run_installed(installed, code, tmp_path)
+    assert r.returncode == 0, r.stderr
+    assert r.stdout.strip().startswith(str(installed))
+
+
+def test_installed_rmrc_checks_a_sample(installed, tmp_path):
+    code = (
+        "import sys\n"
+        "from importlib import resources\n"
+        "path = str(resources.files('rmr.samples') / 's_to_t_moveto.rmr')\n"
+        "sys.argv = ['rmrc', 'check', path]\n"
+        "from rmr.cli.rmrc import main\n"
+        "main()\n")
+    r = run_installed(installed, code, tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "no problems" in r.stdout
