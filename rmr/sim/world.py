@@ -1,0 +1,349 @@
+"""The physical world: pymunk discs, differential drive, sensing, contacts.
+
+Robots are dynamic discs of the profile's radius; obstacles and the arena
+walls are static shapes. Every physics step (60 Hz) the world writes each
+robot's body velocity from its wheel command and reads poses back, both
+through `pymunk.batch` (one call for the whole fleet, not one per body).
+Contacts are counted from the space's arbiters: a contact is an arbiter's
+first step, classified robot-robot or robot-obstacle.
+
+Sensing (`sense()`) gives what a robot's own sensors give and nothing else:
+its pose with Gaussian localization noise (the thesis' ultrasonic beacons),
+the relative positions of neighbours within sensing range, and the nearest
+point of each obstacle or wall within range. Relative positions are in the
+robot's body frame: `fwd` along its heading, `left` to its left.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pymunk
+import pymunk.autogeometry
+import pymunk.batch as batch
+
+from rmr.sim.scenario import Scenario
+
+PHYSICS_RATE = 60.0
+_POSE = batch.BodyFields.POSITION | batch.BodyFields.ANGLE
+_VEL = batch.BodyFields.VELOCITY | batch.BodyFields.ANGULAR_VELOCITY
+_ARB = (batch.ArbiterFields.BODY_A_ID | batch.ArbiterFields.BODY_B_ID
+        | batch.ArbiterFields.IS_FIRST_CONTACT | batch.ArbiterFields.NORMAL)
+
+
+def wrap_angle(a):
+    return (a + np.pi) % (2 * np.pi) - np.pi
+
+
+def pairs_within(xy: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
+    """All ordered pairs (i, j), i != j, with |xy[i] - xy[j]| <= r, by a
+    uniform cell list (cells of side r): O(n + pairs). Each unordered pair
+    is found once (own cell with i < j, and 4 of the 8 neighbour cells)
+    and emitted both ways."""
+    n = len(xy)
+    if n < 2:
+        e = np.empty(0, dtype=np.intp)
+        return e, e
+    xs = np.ascontiguousarray(xy[:, 0])
+    ys = np.ascontiguousarray(xy[:, 1])
+    cx = np.floor((xs - xs.min()) / r).astype(np.intp)
+    cy = np.floor((ys - ys.min()) / r).astype(np.intp)
+    m = int(cy.max()) + 3                            # one empty ring of cells
+    key = (cx + 1) * m + (cy + 1)
+    ncells = (int(cx.max()) + 3) * m
+    order = np.argsort(key, kind="stable")
+    count = np.bincount(key, minlength=ncells)
+    first = np.cumsum(count) - count
+    I, J = [], []
+    r2 = r * r
+    for off in (0, m - 1, m, m + 1, 1):              # self, then E-S, E, E-N, N
+        probe = key + off
+        cnt = count[probe]
+        tot = int(cnt.sum())
+        if tot == 0:
+            continue
+        i = np.repeat(np.arange(n, dtype=np.intp), cnt)
+        j = order[np.repeat(first[probe] - (np.cumsum(cnt) - cnt), cnt) + np.arange(tot)]
+        dx = xs[j] - xs[i]
+        dy = ys[j] - ys[i]
+        keep = dx * dx + dy * dy <= r2
+        if off == 0:
+            keep &= i < j
+        I.append(i[keep])
+        J.append(j[keep])
+    i = np.concatenate(I)
+    j = np.concatenate(J)
+    return np.concatenate([i, j]), np.concatenate([j, i])
+
+
+@dataclass(slots=True)
+class SensorReadings:
+    """One sensing sweep of the whole fleet, stored flat; row i of `pose`
+    and the pairs whose `nb_robot == i` are robot i's own readings."""
+    time: float
+    pose: np.ndarray        # (n, 3): sensed x, y, theta
+    nb_robot: np.ndarray    # (P,) the sensing robot
+    nb_other: np.ndarray    # (P,) the neighbour it senses
+    nb_fwd: np.ndarray      # (P,) neighbour centre, body frame, m
+    nb_left: np.ndarray
+    ob_robot: np.ndarray    # (Q,) the sensing robot
+    ob_fwd: np.ndarray      # (Q,) nearest obstacle/wall point, body frame, m
+    ob_left: np.ndarray
+
+    def neighbours(self, i: int) -> list[tuple[int, float, float]]:
+        """Robot i's neighbours as (robot, fwd, left)."""
+        sel = self.nb_robot == i
+        return list(zip(self.nb_other[sel].tolist(), self.nb_fwd[sel].tolist(),
+                        self.nb_left[sel].tolist()))
+
+    def obstacles(self, i: int) -> list[tuple[float, float]]:
+        sel = self.ob_robot == i
+        return list(zip(self.ob_fwd[sel].tolist(), self.ob_left[sel].tolist()))
+
+    def neighbour_positions(self, i: int) -> list[tuple[int, float, float]]:
+        """Robot i's estimate of its neighbours' positions in the arena
+        frame: its own sensed pose composed with the relative readings."""
+        x, y, th = self.pose[i]
+        c, s = math.cos(th), math.sin(th)
+        return [(j, x + f * c - l * s, y + f * s + l * c) for j, f, l in self.neighbours(i)]
+
+
+class World:
+    """A scenario's arena and fleet in pymunk."""
+
+    def __init__(self, scenario: Scenario, poses=None, *, physics_rate: float = PHYSICS_RATE,
+                 seed: int | None = None):
+        self.scenario = scenario
+        body = scenario.body
+        self.radius = body.radius
+        self.max_speed = body.max_speed
+        self.max_turn_rate = body.max_turn_rate
+        # differential drive: wheel speeds v -+ w*L/2 within +-max_speed
+        self.wheelbase = 2 * body.max_speed / body.max_turn_rate
+        self.dt = 1.0 / physics_rate
+        self.time = 0.0
+        self.steps = 0
+        self.rng = np.random.default_rng(scenario.seed if seed is None else seed)
+        poses = scenario.initial_poses if poses is None else poses
+        self.n = len(poses)
+
+        space = pymunk.Space()
+        space.collision_slop = 0.0002
+        space.iterations = 6
+        if self.n > 200:
+            space.use_spatial_hash(4 * self.radius, 2 * self.n)
+        self.space = space
+        self._robot_bodies = []
+        mass = 1.0
+        moment = pymunk.moment_for_circle(mass, 0, self.radius)
+        for p in poses:
+            b = pymunk.Body(mass, moment)
+            b.position = (float(p.x), float(p.y))
+            b.angle = float(p.theta)
+            s = pymunk.Circle(b, self.radius)
+            s.friction = 0.0
+            s.elasticity = 0.0
+            space.add(b, s)
+            self._robot_bodies.append(b)
+        static = space.static_body
+        self._edges: list[tuple[tuple[float, float], tuple[float, float], int]] = []
+        w, h = scenario.width, scenario.height
+        t = 0.05
+        for a, b2 in (((-t, -t), (w + t, -t)), ((w + t, -t), (w + t, h + t)),
+                      ((w + t, h + t), (-t, h + t)), ((-t, h + t), (-t, -t))):
+            seg = pymunk.Segment(static, a, b2, t)
+            space.add(seg)
+        corners = [(0, 0), (w, 0), (w, h), (0, h)]
+        for k in range(4):
+            self._edges.append((corners[k], corners[(k + 1) % 4], -1 - k))
+        for oi, ob in enumerate(scenario.obstacles):
+            vs = list(ob.vertices)
+            parts = [vs] if _convex(vs) else [list(p) for p in
+                                               pymunk.autogeometry.convex_decomposition(vs + [vs[0]], 1e-4)]
+            for part in parts:
+                space.add(pymunk.Poly(static, part))
+            for k in range(len(vs)):
+                self._edges.append((vs[k], vs[(k + 1) % len(vs)], oi))
+        ea = np.array([e[0] for e in self._edges], dtype=float)
+        eb = np.array([e[1] for e in self._edges], dtype=float)
+        self._edge_a, self._edge_ab = ea, eb - ea
+        self._edge_owner = np.array([e[2] for e in self._edges])
+
+        # native iteration order of the batch API -> robot index
+        buf = batch.Buffer()
+        batch.get_space_bodies(space, batch.BodyFields.BODY_ID, buf)
+        ids = np.frombuffer(buf.int_buf(), dtype=np.uintp)
+        index_of = {b.id: i for i, b in enumerate(self._robot_bodies)}
+        native = np.array([index_of.get(int(x), -1) for x in ids], dtype=np.int64)
+        # records of the batch API also include the static body (kept at rest)
+        self._rows = np.nonzero(native >= 0)[0]
+        self._native = native[self._rows]
+        self._robot_ids = np.array(sorted(index_of), dtype=np.uintp)
+        self._robot_of_id = np.array([index_of[k] for k in sorted(index_of)], dtype=np.int64)
+        self._touch = None          # (a, b, nx, ny) of the last step's contacts
+        self._pose_buf = batch.Buffer()
+        self._arb_buf = batch.Buffer()
+        self._vel = np.zeros((len(native), 3))
+        self._vel_buf = batch.Buffer()
+        self._vel_buf.set_float_buf(self._vel)
+        self.pose = np.zeros((self.n, 3))
+        self.wheel = np.zeros((self.n, 2))      # commanded (v, w)
+        self.contacts_robot = 0
+        self.contacts_obstacle = 0
+        self._read_poses()
+
+    # ------------------------------------------------------------ motion
+
+    def command(self, v: np.ndarray, w: np.ndarray) -> None:
+        """Set each robot's forward speed v (m/s) and turn rate w (rad/s),
+        scaled down together so that no wheel exceeds max_speed."""
+        v = np.asarray(v, dtype=float)
+        w = np.asarray(w, dtype=float)
+        half = 0.5 * self.wheelbase
+        peak = np.maximum(np.abs(v - w * half), np.abs(v + w * half))
+        scale = np.where(peak > self.max_speed, self.max_speed / np.maximum(peak, 1e-12), 1.0)
+        self.wheel[:, 0] = v * scale
+        self.wheel[:, 1] = w * scale
+
+    def step(self) -> None:
+        """One physics step."""
+        th = self.pose[:, 2]
+        v = self.wheel[:, 0]
+        vx, vy = v * np.cos(th), v * np.sin(th)
+        if self._touch is not None:
+            vx, vy = self._unpenetrating(vx, vy)
+        rows, robots = self._rows, self._native
+        self._vel[rows, 0] = vx[robots]
+        self._vel[rows, 1] = vy[robots]
+        self._vel[rows, 2] = self.wheel[robots, 1]
+        batch.set_space_bodies(self.space, _VEL, self._vel_buf)
+        self.space.step(self.dt)
+        self.time += self.dt
+        self.steps += 1
+        self._read_poses()
+        self._count_contacts()
+
+    def _unpenetrating(self, vx, vy):
+        """Chipmunk moves bodies by the velocity set before the step, before
+        its solver runs; so a wheel command must not push into a contact
+        it is already in: drop the velocity component along the contact
+        normal (pointing from body a to body b)."""
+        a, b, nx, ny = self._touch
+        vx, vy = vx.copy(), vy.copy()
+        ra = a >= 0
+        d = np.maximum(0.0, vx[a[ra]] * nx[ra] + vy[a[ra]] * ny[ra])
+        np.subtract.at(vx, a[ra], d * nx[ra])
+        np.subtract.at(vy, a[ra], d * ny[ra])
+        rb = b >= 0
+        d = np.maximum(0.0, -(vx[b[rb]] * nx[rb] + vy[b[rb]] * ny[rb]))
+        np.add.at(vx, b[rb], d * nx[rb])
+        np.add.at(vy, b[rb], d * ny[rb])
+        return vx, vy
+
+    def _robot_index(self, ids):
+        k = np.searchsorted(self._robot_ids, ids)
+        k = np.minimum(k, len(self._robot_ids) - 1)
+        return np.where(self._robot_ids[k] == ids, self._robot_of_id[k], -1)
+
+    def _read_poses(self) -> None:
+        buf = self._pose_buf
+        buf.clear()
+        batch.get_space_bodies(self.space, _POSE, buf)
+        rec = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 3)[self._rows]
+        # record: [angle, x, y]
+        self.pose[self._native, 0] = rec[:, 1]
+        self.pose[self._native, 1] = rec[:, 2]
+        self.pose[self._native, 2] = rec[:, 0]
+
+    def _count_contacts(self) -> None:
+        buf = self._arb_buf
+        buf.clear()
+        batch.get_space_arbiters(self.space, _ARB, buf)
+        ints = np.frombuffer(buf.int_buf(), dtype=np.uintp).reshape(-1, 3)
+        if len(ints) == 0:
+            self._touch = None
+            return
+        normal = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 2)
+        a = self._robot_index(ints[:, 0])
+        b = self._robot_index(ints[:, 1])
+        self._touch = (a, b, normal[:, 0].copy(), normal[:, 1].copy())
+        first = ints[:, 2] == 1
+        if not first.any():
+            return
+        a_robot, b_robot = a[first] >= 0, b[first] >= 0
+        self.contacts_robot += int((a_robot & b_robot).sum())
+        self.contacts_obstacle += int((a_robot ^ b_robot).sum())
+
+    def true_poses(self) -> np.ndarray:
+        out = self.pose.copy()
+        out[:, 2] = wrap_angle(out[:, 2])
+        return out
+
+    # ------------------------------------------------------------ sensing
+
+    def sense(self) -> SensorReadings:
+        sc = self.scenario
+        noise = sc.sensing
+        n = self.n
+        pose = self.true_poses()
+        sensed = pose.copy()
+        if noise.position_noise > 0:
+            sensed[:, :2] += self.rng.normal(0.0, noise.position_noise, (n, 2))
+        if noise.heading_noise > 0:
+            sensed[:, 2] = wrap_angle(sensed[:, 2] + self.rng.normal(0.0, noise.heading_noise, n))
+        xy = pose[:, :2]
+        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        i, j = pairs_within(xy, noise.range)
+        d = xy[j] - xy[i]
+        fwd = d[:, 0] * c[i] + d[:, 1] * s[i]
+        left = -d[:, 0] * s[i] + d[:, 1] * c[i]
+        if noise.neighbor_noise > 0 and len(i):
+            fwd = fwd + self.rng.normal(0.0, noise.neighbor_noise, len(i))
+            left = left + self.rng.normal(0.0, noise.neighbor_noise, len(i))
+        oi, of, ol = self._sense_obstacles(xy, c, s, noise.range)
+        return SensorReadings(self.time, sensed, i, j, fwd, left, oi, of, ol)
+
+    def _sense_obstacles(self, xy, c, s, rng):
+        """Nearest point of each wall and obstacle within range."""
+        a, ab = self._edge_a, self._edge_ab
+        px = xy[:, 0:1] - a[None, :, 0]
+        py = xy[:, 1:2] - a[None, :, 1]
+        l2 = np.maximum((ab ** 2).sum(axis=1), 1e-18)
+        t = np.clip((px * ab[:, 0] + py * ab[:, 1]) / l2, 0.0, 1.0)
+        qx = a[None, :, 0] + t * ab[:, 0]          # nearest point of each edge
+        qy = a[None, :, 1] + t * ab[:, 1]
+        dx = qx - xy[:, 0:1]
+        dy = qy - xy[:, 1:2]
+        d2 = dx * dx + dy * dy
+        owners = np.unique(self._edge_owner)
+        R, F, L = [], [], []
+        for o in owners:
+            cols = np.nonzero(self._edge_owner == o)[0]
+            k = cols[np.argmin(d2[:, cols], axis=1)]
+            rows = np.arange(len(xy))
+            dd = d2[rows, k]
+            near = np.nonzero(dd <= rng * rng)[0]
+            if len(near) == 0:
+                continue
+            ex, ey = dx[near, k[near]], dy[near, k[near]]
+            R.append(near)
+            F.append(ex * c[near] + ey * s[near])
+            L.append(-ex * s[near] + ey * c[near])
+        if not R:
+            e = np.empty(0)
+            return e.astype(np.int64), e, e
+        return np.concatenate(R), np.concatenate(F), np.concatenate(L)
+
+
+def _convex(vs) -> bool:
+    sign = 0
+    for k in range(len(vs)):
+        (x0, y0), (x1, y1), (x2, y2) = vs[k], vs[(k + 1) % len(vs)], vs[(k + 2) % len(vs)]
+        cross = (x1 - x0) * (y2 - y1) - (y1 - y0) * (x2 - x1)
+        if abs(cross) > 1e-12:
+            if sign and (cross > 0) != (sign > 0):
+                return False
+            sign = 1 if cross > 0 else -1
+    return True
