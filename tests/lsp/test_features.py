@@ -1,0 +1,48 @@
+"""The feature functions without a client: positions, and the command."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+from lsprotocol import types as T
+
+from rmr.lsp import features as F
+from rmr.lsp.analysis import analyze
+from rmr.lsp.positions import LineIndex
+from rmr.parser.parse import parse
+from tests.lsp.conftest import ROOT
+
+
+def test_positions_count_utf16_units_and_spans_count_code_points():
+    text = "// 🤖é\n/* 🤖 */ p(R).\n"
+    idx = LineIndex(text)
+    program, _ = parse(text)
+    atom = program.statements[0].atom
+    assert atom.name_span.col == 9                      # code points, from 1
+    assert idx.range(atom.name_span) == T.Range(T.Position(1, 9), T.Position(1, 10))
+    off = text.index("p(R)")
+    assert idx.position(off) == T.Position(1, 9)
+    assert idx.offset(T.Position(1, 9)) == off
+    assert idx.offset(T.Position(0, 5)) == text.index("é")
+    assert idx.offset(T.Position(9, 0)) == len(text)        # clamped
+    assert idx.offset(T.Position(0, 99)) == text.index("\n")
+
+
+def test_features_work_without_a_file_and_on_empty_text():
+    an = analyze("", "untitled:1", "untitled:1")
+    assert F.document_symbols(an) == []
+    assert F.semantic_tokens(an).data == []
+    assert F.hover(an, T.Position(0, 0)) is None
+    assert F.definition(an, T.Position(3, 3)) == []
+    items = F.completion(an, T.Position(0, 0)).items
+    assert "type" in {i.label for i in items}
+
+
+def test_lsp_command_help_and_usage_errors():
+    r = subprocess.run([sys.executable, "-m", "rmr.cli.rmr", "lsp", "--help"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0 and "--tcp" in r.stdout
+    r = subprocess.run([sys.executable, "-m", "rmr.cli.rmr", "lsp", "--tcp", "notaport"],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
