@@ -99,7 +99,7 @@
 #define RMRB_OP_OR 0x2Du /* bool or */
 #define RMRB_OP_NOT 0x2Eu /* bool not */
 #define RMRB_OP_FACT 0x30u /* pop arity(B) values; insert the fact at this robot [B:pred] */
-#define RMRB_OP_SEND 0x31u /* pop arity(B) values; send the fact to its owner [B:pred] */
+#define RMRB_OP_SEND 0x31u /* pop arity(B) values; send the fact (or action) to the robot in argument 0 [B:pred] */
 #define RMRB_OP_ACTION 0x32u /* pop arity(B) values; hand the action to the host [B:pred] */
 #define RMRB_OP_COMP 0x38u /* begin a comprehension: its body (patterns, guards) follows */
 #define RMRB_OP_COMP_DO 0x39u /* end of the comprehension body; its head follows */

@@ -265,7 +265,7 @@ OPCODES: tuple[Opcode, ...] = (
     O(0x2D, "OR", "expr", "", "bb>b", "bool or"),
     O(0x2E, "NOT", "expr", "", "b>b", "bool not"),
     O(0x30, "FACT", "head", "B:pred", "*>", "pop arity(B) values; insert the fact at this robot"),
-    O(0x31, "SEND", "head", "B:pred", "*>", "pop arity(B) values; send the fact to its owner"),
+    O(0x31, "SEND", "head", "B:pred", "*>", "pop arity(B) values; send the fact (or action) to the robot in argument 0"),
     O(0x32, "ACTION", "head", "B:pred", "*>", "pop arity(B) values; hand the action to the host"),
     O(0x38, "COMP", "comp", "", "", "begin a comprehension: its body (patterns, guards) follows"),
     O(0x39, "COMP_DO", "comp", "", "", "end of the comprehension body; its head follows"),

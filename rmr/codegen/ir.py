@@ -30,7 +30,7 @@ Node-level semantics (what the VM may rely on once `verify` accepted it):
   matched facts.
 * The head is run once per firing, in order: an `Emit` runs its code, which
   pushes exactly `arity(pred)` values, then FACT inserts the fact locally,
-  SEND ships it to the robot in its first argument (another robot), ACTION
+  SEND ships it (fact or action) to the robot in its first argument, ACTION
   hands the action to the host. A `Comprehension` matches its body against
   the local store (registers it binds are fresh) and runs its head once per
   match.
@@ -50,7 +50,12 @@ Expression instructions (`Instr.op`) are the names of the rows of
 `format.OPCODES` whose group is "expr"; their one-line meaning is there.
 
 Changes after the first commit are additive only and listed here:
-(none yet)
+* SEND may carry an action as well as a fact: a head action owned by
+  another robot is sent to it, and the receiving VM hands it to its host
+  (FACT is always a fact, ACTION always a local action).
+* A guard runs where the source writes it, or later once its inputs are
+  bound, never earlier (so a run-time error such as division by zero
+  happens exactly when the source order says).
 """
 
 from __future__ import annotations

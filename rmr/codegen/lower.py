@@ -218,55 +218,55 @@ class _Scope:
     # bodies --------------------------------------------------------------
 
     def body(self, items, linear: bool, fact_of=None) -> list[ir.BodyItem]:
-        """Lower a body: facts in order, each guard as soon as what it reads
-        is bound (a guard may be written before the fact that binds it).
+        """Lower a body in source order. A guard runs where it is written, or
+        later, once what it reads is bound (it may be written before the fact
+        that binds it); never earlier, so a guard that could fail at run time
+        (division by zero) is evaluated exactly when the source says.
         `fact_of(item)` may replace a fact item by a prepared Match or drop it."""
         facts_bind = {v.name for b in items if isinstance(b, A.BodyFact)
                       for v in A.atom_vars(b.atom) if not v.anonymous}
-        pending: list[tuple[A.Guard, str | None, set[str]]] = []
+        plan: dict[int, tuple[str | None, set[str]]] = {}
+        targets: set[str] = set()
         for g in (b for b in items if isinstance(b, A.Guard)):
             e = g.expr
             target = None
             if isinstance(e, A.BinOp) and e.op == "=":
                 for side, other in ((e.left, e.right), (e.right, e.left)):
                     if isinstance(side, A.Var) and not side.anonymous and side.name not in facts_bind \
-                            and side.name not in self.regs:
+                            and side.name not in self.regs and side.name not in targets:
                         target, e = side.name, other
+                        targets.add(target)
                         break
-            needs = self.expr_vars(e)
-            pending.append((g, target, needs if target is None else needs))
+            plan[id(g)] = (target, self.expr_vars(e))
+        pending: list[A.Guard] = []
         out: list[ir.BodyItem] = []
-
-        def bound_names() -> set[str]:
-            return {n for n, r in self.regs.items() if r in self.bound}
 
         def flush():
             progress = True
             while progress:
                 progress = False
-                for entry in list(pending):
-                    g, target, needs = entry
-                    if needs <= bound_names():
-                        pending.remove(entry)
+                bound = {n for n, r in self.regs.items() if r in self.bound}
+                for g in list(pending):
+                    target, needs = plan[id(g)]
+                    if needs <= bound:
+                        pending.remove(g)
                         out.append(self.guard(g, target))
                         progress = True
+                        break
 
-        flush()
         for item in items:
-            if not isinstance(item, A.BodyFact):
-                continue
-            if fact_of is not None:
+            if isinstance(item, A.Guard):
+                pending.append(item)
+            elif fact_of is not None:
                 m = fact_of(item)
-                if m is None:
-                    continue
-                out.append(m)
+                if m is not None:
+                    out.append(m)
             else:
                 p = self.t.preds[self.t.pred_ids[item.atom.name]]
                 out.append(self.match(item.atom, linear and not item.persistent and not p.persistent))
             flush()
         if pending:
-            g = pending[0][0]
-            _error("E113", "this guard reads a variable no body fact binds", g.span)
+            _error("E113", "this guard reads a variable no body fact binds", pending[0].span)
         return out
 
     def guard(self, g: A.Guard, target: str | None) -> ir.Guard:

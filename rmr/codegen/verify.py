@@ -184,7 +184,7 @@ class CodeChecker:
                 stack: list[str] = []
                 index = self.expr(index, item.code, stack)
                 p = self.pred(index, item.pred)
-                if p.is_action != (item.kind == "ACTION"):
+                if item.kind != "SEND" and p.is_action != (item.kind == "ACTION"):
                     self.fail(index, "E107", f"{item.kind} of {'an action' if p.is_action else 'a fact'}")
                 if tuple(stack) != p.types:
                     self.fail(index, "E108", f"{item.kind} of predicate {item.pred} needs "
