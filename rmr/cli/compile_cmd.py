@@ -80,7 +80,7 @@ def compile_(source, output, target, no_debug, emit, quiet):
         sys.exit(1)
     if not quiet:
         p = result.program
-        click.echo(f"{out}: {len(result.bytecode)} bytes, {len(p.rules)} rule{"s" if len(p.rules) != 1 else ""} "
+        click.echo(f"{out}: {len(result.bytecode)} bytes, {len(p.rules)} rule{'s' if len(p.rules) != 1 else ''} "
                    f"({sum(r.generated for r in p.rules)} generated), {len(p.predicates)} predicates")
         click.echo(fit.report())
 
