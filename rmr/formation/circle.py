@@ -1,0 +1,188 @@
+"""Algorithms 5 and 6: move to the common circle, then spread uniformly.
+
+Both are robot controllers: given the robot's position and the positions of
+the robots it senses, `act` returns where to be after one Act phase of at
+most `step`. Angles are counter-clockwise from the x axis; clockwise is
+decreasing angle.
+
+Algorithm 5. R^CIR is the circumradius of the regular n-hat-gon with side
+one slot, so the circle holds m = floor(n-hat) robot positions, the vertices
+of a regular m-gon at angles 2 pi j / m (a fleet-wide convention). The
+target D_i is the position nearest to where the ray from O through p_i meets
+the circle. A robot moves straight to its target while the way is clear: no
+robot ahead within a disc's width (2R, plus 5 %) of the path, and no robot
+within one slot of the target. When the way is blocked the target becomes
+the next position clockwise, D_{i+1}, and the robot moves there if that way
+is clear; when no position is reachable in a straight line it takes a lane
+clear of the circle and follows it clockwise until one is (a detour the
+thesis leaves out; without it a robot boxed in beside the circle waits
+forever). A robot that reaches its target has settled and stays.
+Settled robots occupy distinct positions, and with n-hat >= n there are at
+least n of them. (Letting robots settle anywhere on the circle, as the
+thesis' figure suggests, fragments it: free arcs shorter than two slots are
+wasted, and the last robots find no room.)
+
+Algorithm 6. With n known, d = 2 R^CIR sin(pi / n). A robot whose clockwise
+successor r+ is farther than d moves clockwise along the circle toward the
+point at distance d behind r+; a robot that senses no successor moves
+clockwise (its gap is longer than the sensing range, hence than d). Robots
+only ever close the gap ahead of them down to d >= one slot and never pass,
+so the order on the circle and the separation are kept; excess gap is
+handed backward until it meets a short gap, and the gaps tend to 2 pi / n.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Sequence
+
+from rmr.formation.consensus import CommonCircle
+
+Position = tuple[float, float]
+CORRIDOR = 1.05          # path clearance, in robot diameters
+TAU = 2.0 * math.pi
+
+
+def segment_distance(q: Position, a: Position, b: Position) -> float:
+    abx, aby = b[0] - a[0], b[1] - a[1]
+    length2 = abx * abx + aby * aby
+    if length2 == 0.0:
+        return math.dist(q, a)
+    t = max(0.0, min(1.0, ((q[0] - a[0]) * abx + (q[1] - a[1]) * aby) / length2))
+    return math.dist(q, (a[0] + t * abx, a[1] + t * aby))
+
+
+def on_circle(circle: CommonCircle, angle: float) -> Position:
+    return (circle.centre[0] + circle.radius * math.cos(angle),
+            circle.centre[1] + circle.radius * math.sin(angle))
+
+
+def bearing(circle: CommonCircle, p: Position) -> float:
+    dx, dy = p[0] - circle.centre[0], p[1] - circle.centre[1]
+    return math.atan2(dy, dx) if (dx or dy) else 0.0
+
+
+def _motion_is_safe(start: Position, end: Position, sensed: Sequence[Position],
+                    robot_radius: float) -> bool:
+    return all(segment_distance(q, start, end) >= 2.0 * robot_radius for q in sensed)
+
+
+@dataclass
+class MoveToCircle:
+    """Algorithm 5 at one robot."""
+    circle: CommonCircle
+    robot_radius: float
+    target_angle: float | None = None
+    settled: bool = False
+    shifts: int = 0
+
+    @property
+    def positions(self) -> int:
+        """m, the robot positions on the circle."""
+        return max(1, math.floor(self.circle.n_estimate + 1e-9))
+
+    def act(self, me: Position, sensed: Sequence[Position], step: float) -> Position:
+        if self.settled:
+            return me
+        m = self.positions
+        if self.target_angle is None:
+            self.target_angle = TAU / m * round(bearing(self.circle, me) / (TAU / m))
+        target = on_circle(self.circle, self.target_angle)
+        if self._way_is_clear(me, target, sensed):
+            return self._advance(me, target, sensed, step)
+        for shift in range(1, m):
+            angle = self.target_angle - shift * TAU / m
+            target = on_circle(self.circle, angle)
+            if self._way_is_clear(me, target, sensed):
+                self.target_angle = angle
+                self.shifts += shift
+                return self._advance(me, target, sensed, step)
+        return self._back_off(me, sensed, step)
+
+    def _back_off(self, me: Position, sensed: Sequence[Position], step: float) -> Position:
+        """No position is reachable in a straight line: take the lane one slot
+        and a disc clear of the circle (outside if outside, inside if there is
+        room) and follow it clockwise; from the lane the ways in are steep and
+        pass no settled robot."""
+        ox, oy = self.circle.centre
+        dx, dy = me[0] - ox, me[1] - oy
+        r = math.hypot(dx, dy)
+        lane_gap = self.circle.slot + 2.0 * self.robot_radius * CORRIDOR
+        inner = self.circle.radius - lane_gap
+        if r >= self.circle.radius or inner < 2.0 * self.robot_radius:
+            lane = self.circle.radius + lane_gap
+        else:
+            lane = inner
+        if r == 0.0:
+            dx, dy, r = 1.0, 0.0, 1.0
+        if abs(r - lane) > 1e-9 * lane:
+            reach = min(step, abs(lane - r))
+            sign = 1.0 if lane > r else -1.0
+            end = (me[0] + sign * reach * dx / r, me[1] + sign * reach * dy / r)
+        else:
+            angle = math.atan2(dy, dx) - step / lane
+            end = (ox + lane * math.cos(angle), oy + lane * math.sin(angle))
+        return end if _motion_is_safe(me, end, sensed, self.robot_radius) else me
+
+    def _way_is_clear(self, me: Position, target: Position, sensed: Sequence[Position]) -> bool:
+        corridor = 2.0 * self.robot_radius * CORRIDOR
+        tx, ty = target[0] - me[0], target[1] - me[1]
+        for q in sensed:
+            if math.dist(q, target) < self.circle.slot * (1.0 - 1e-9):
+                return False
+            ahead = (q[0] - me[0]) * tx + (q[1] - me[1]) * ty > 0.0
+            if ahead and segment_distance(q, me, target) < corridor:
+                return False
+        return True
+
+    def _advance(self, me: Position, target: Position, sensed: Sequence[Position],
+                 step: float) -> Position:
+        remaining = math.dist(me, target)
+        if remaining <= step:
+            end, arrive = target, True
+        else:
+            f = step / remaining
+            end, arrive = (me[0] + f * (target[0] - me[0]), me[1] + f * (target[1] - me[1])), False
+        if not _motion_is_safe(me, end, sensed, self.robot_radius):
+            return me
+        self.settled = arrive
+        return end
+
+
+@dataclass
+class UniformTransformation:
+    """Algorithm 6 at one robot, on the circle, knowing n."""
+    circle: CommonCircle
+    robot_radius: float
+    n: int
+    tolerance: float = 1e-4
+
+    @property
+    def spacing(self) -> float:
+        """d, the chord between neighbours on the uniform circle."""
+        return 2.0 * self.circle.radius * math.sin(math.pi / self.n)
+
+    def successor_gap(self, me: Position, sensed: Sequence[Position]) -> float | None:
+        """Clockwise angle to the nearest sensed robot on the circle, if any."""
+        mine = bearing(self.circle, me)
+        on = self.circle.radius * 1e-6 + 1e-12
+        gaps = [(mine - bearing(self.circle, q)) % TAU for q in sensed
+                if abs(math.dist(q, self.circle.centre) - self.circle.radius) <= on]
+        gaps = [g for g in gaps if g > 0.0]
+        return min(gaps) if gaps else None
+
+    def act(self, me: Position, sensed: Sequence[Position], step: float) -> Position:
+        gap = self.successor_gap(me, sensed)
+        per_step = step / self.circle.radius
+        if gap is None:
+            turn = per_step
+        else:
+            chord = 2.0 * self.circle.radius * math.sin(gap / 2.0)
+            if chord <= self.spacing * (1.0 + self.tolerance):
+                return me
+            turn = min(gap - TAU / self.n, per_step)
+        end = on_circle(self.circle, bearing(self.circle, me) - turn)
+        if not all(math.dist(q, end) >= 2.0 * self.robot_radius for q in sensed):
+            return me
+        return end
