@@ -1,0 +1,70 @@
+"""The format table is the single source: header, docs and codecs agree with it."""
+
+from __future__ import annotations
+
+import shutil
+import subprocess
+
+import pytest
+
+from rmr.codegen import cheader, docgen
+from rmr.codegen import format as fmt
+from tests.codegen.support import ROOT, UPDATE
+
+
+def test_c_header_is_generated_from_the_table():
+    path = ROOT / "include" / "rmrb.h"
+    text = cheader.header()
+    if UPDATE:
+        path.write_text(text)
+    assert path.read_text() == text, "include/rmrb.h is stale: python -m rmr.codegen.cheader > include/rmrb.h"
+    for o in fmt.OPCODES:
+        assert f"#define RMRB_OP_{o.name} 0x{o.number:02X}u" in text
+    for s in fmt.SECTIONS:
+        assert f"#define RMRB_SECTION_{s.name} {s.id}u" in text
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+def test_c_header_compiles_and_matches_the_layout(tmp_path):
+    src = tmp_path / "check.c"
+    checks = [f"    if (sizeof(rmrb_{s.name.lower()}) != {s.row_size}) return 1;"
+              for s in fmt.SECTIONS if s.kind == "table"]
+    src.write_text('#include <stddef.h>\n#include "rmrb.h"\nint main(void) {\n'
+                   f"    if (sizeof(rmrb_header) != {fmt.HEADER_SIZE}) return 1;\n"
+                   "    if (offsetof(rmrb_header, crc32) != RMRB_CRC_OFFSET) return 1;\n"
+                   + "\n".join(checks) + "\n    return 0;\n}\n")
+    exe = tmp_path / "check"
+    subprocess.run(["gcc", "-std=c99", "-Wall", "-Werror", "-pedantic", f"-I{ROOT / 'include'}",
+                    str(src), "-o", str(exe)], check=True, capture_output=True)
+    assert subprocess.run([str(exe)]).returncode == 0
+
+
+@pytest.mark.parametrize("rel", docgen.DOCS)
+def test_docs_are_generated_from_the_table(rel):
+    path = ROOT / rel
+    text = path.read_text()
+    rendered = docgen.render(text)
+    if UPDATE:
+        path.write_text(rendered)
+    assert rendered == text, f"{rel} is stale: python -m rmr.codegen.docgen"
+
+
+def test_every_opcode_is_documented_once():
+    doc = (ROOT / "docs" / "bytecode.md").read_text()
+    for o in fmt.OPCODES:
+        assert doc.count(f"| `{o.name}` |") == 1
+
+
+def test_table_invariants():
+    numbers = [o.number for o in fmt.OPCODES]
+    assert len(numbers) == len(set(numbers)) and all(0 < n < 256 for n in numbers)
+    assert fmt.HEADER_SIZE % 4 == 0 and fmt.HEADER.size == 20
+    for s in fmt.SECTIONS:
+        assert s.kind != "table" or s.row_size % 4 == 0
+    assert fmt.MAX_STACK >= fmt.MAX_ARITY + 8
+
+
+def test_lowering_doc_shows_both_examples():
+    doc = (ROOT / "docs" / "lowering.md").read_text()
+    assert "SEND       ready" in doc
+    assert 'relay of rule 0 at B' in doc and "MATCH      free@rule0" in doc
