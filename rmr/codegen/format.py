@@ -37,6 +37,7 @@ MAX_COMP_DEPTH = 8               # nesting of comprehensions
 
 TYPE_CODES = {name: i for i, name in enumerate(TYPES)}
 
+_STRUCTS: dict[tuple, struct.Struct] = {}
 _CTYPE = {"u8": ("B", "uint8_t", 1), "u16": ("H", "uint16_t", 2), "u32": ("I", "uint32_t", 4)}
 
 
@@ -63,7 +64,10 @@ class Section:
 
     @property
     def struct(self) -> struct.Struct:
-        return struct.Struct("<" + "".join(_CTYPE[f.ctype][0] for f in self.fields))
+        s = _STRUCTS.get(self.fields)
+        if s is None:
+            s = _STRUCTS[self.fields] = struct.Struct("<" + "".join(_CTYPE[f.ctype][0] for f in self.fields))
+        return s
 
     @property
     def row_size(self) -> int:

@@ -308,6 +308,7 @@ class _Lowering:
         self.t = _Tables(checked)
         self.files: list[str] = []
         self.file_ids: dict[str, int] = {}
+        self.shown: dict[str, str] = {}
         self.texts = {m.path: m.program.text for m in checked.modules}
         self.texts.update({m.program.file: m.program.text for m in checked.modules})
         self.goals: list[ir.Goal] = []
@@ -318,7 +319,9 @@ class _Lowering:
     # debug helpers -------------------------------------------------------
 
     def file_id(self, path: str) -> int:
-        shown = _shown_path(path)
+        shown = self.shown.get(path)
+        if shown is None:
+            shown = self.shown[path] = _shown_path(path)
         if shown not in self.file_ids:
             self.file_ids[shown] = len(self.files)
             self.files.append(shown)
