@@ -32,7 +32,7 @@ def compiled_ok(text: str, debug: bool = True):
 
 
 def corpus() -> list[Path]:
-    """Every sample and every feature-folder program that compiles."""
+    """Every sample and every program under tests/ that compiles (feature folders)."""
     paths = sorted((ROOT / "samples").glob("*.rmr"))
-    paths += sorted(p for p in (ROOT / "tests" / "programs").rglob("*.rmr") if not p.name.startswith("_"))
+    paths += sorted(p for p in (ROOT / "tests").rglob("*.rmr") if not p.name.startswith("_"))
     return [p for p in paths if compile_rel(p).ok]

@@ -19,7 +19,12 @@ PROGRAMS = corpus()
 
 def golden_path(path):
     r = path.resolve().relative_to(ROOT)
-    parts = r.parts[2:] if r.parts[:2] == ("tests", "programs") else r.parts
+    if r.parts[:2] == ("tests", "programs"):
+        parts = r.parts[2:]
+    elif r.parts[0] == "tests":
+        parts = r.parts[1:]
+    else:
+        parts = r.parts
     return GOLDEN.joinpath(*parts).with_suffix(".disasm")
 
 
