@@ -33,13 +33,18 @@ class Analysis:
     index: LineIndex
     program: A.Program
     checked: CheckedProgram | None   # None only if the checker failed (a bug, logged)
-    tokens: list[Token]
     diagnostics: list[Diagnostic]    # of this file only
     _indexes: dict[str, LineIndex] = field(default_factory=dict, repr=False)
+    _tokens: list[Token] | None = field(default=None, repr=False)
     _token_starts: list[int] = field(default_factory=list, repr=False)
 
-    def __post_init__(self):
-        self._token_starts = [t.start_pos for t in self.tokens]
+    @property
+    def tokens(self) -> list[Token]:
+        """The significant tokens, lexed on first use (diagnostics need none)."""
+        if self._tokens is None:
+            self._tokens = lex(self.text, self.path).tokens
+            self._token_starts = [t.start_pos for t in self._tokens]
+        return self._tokens
 
     # -- files of the program
     def is_here(self, file: str) -> bool:
@@ -68,28 +73,31 @@ class Analysis:
     # -- tokens
     def token_at(self, offset: int) -> Token | None:
         """The token under the cursor; a cursor right after a word is on it."""
+        tokens = self.tokens
         i = bisect.bisect_right(self._token_starts, offset) - 1
-        near = [self.tokens[j] for j in (i, i - 1) if 0 <= j < len(self.tokens)
-                and self.tokens[j].start_pos <= offset <= self.tokens[j].end_pos]
+        near = [tokens[j] for j in (i, i - 1) if 0 <= j < len(tokens)
+                and tokens[j].start_pos <= offset <= tokens[j].end_pos]
         for t in near:
             if t.type in ("NAME", "VAR"):
                 return t
         return near[0] if near else None
 
     def token_index(self, tok: Token) -> int:
+        self.tokens         # lexes if needed
         return bisect.bisect_left(self._token_starts, tok.start_pos)
 
     def statement_tokens(self, offset: int) -> tuple[int, int]:
         """Token index range [lo, hi) of the statement around `offset`: from
         after the previous `.` to its own `.` (included), complete or not."""
+        tokens = self.tokens
         i = bisect.bisect_left(self._token_starts, offset)
         lo = i
-        while lo > 0 and self.tokens[lo - 1].type != "DOT":
+        while lo > 0 and tokens[lo - 1].type != "DOT":
             lo -= 1
         hi = i
-        while hi < len(self.tokens) and self.tokens[hi].type != "DOT":
+        while hi < len(tokens) and tokens[hi].type != "DOT":
             hi += 1
-        return lo, min(hi + 1, len(self.tokens))
+        return lo, min(hi + 1, len(tokens))
 
     def statement_at(self, offset: int) -> A.Statement | None:
         for s in self.program.statements:
@@ -111,5 +119,4 @@ def analyze(text: str, path: str, uri: str, read_file: ReadFile | None = None) -
     if program is None:
         program, _ = parse(text, path)
     own = [d for d in diags if d.span.file == path]
-    tokens = lex(text, path).tokens
-    return Analysis(uri, path, text, LineIndex(text), program, checked, tokens, own)
+    return Analysis(uri, path, text, LineIndex(text), program, checked, own)

@@ -456,8 +456,7 @@ LEGEND = T.SemanticTokensLegend(token_types=TOKEN_TYPES, token_modifiers=TOKEN_M
 
 def semantic_tokens(an: Analysis) -> T.SemanticTokens:
     """Classified tokens (comments included), in document order, LSP-encoded."""
-    from rmr.parser.parse import lex
-    comments = lex(an.text, an.path).comments
+    comments = an.program.comments
     preds = an.checked.predicates if an.checked else {}
     spans: list[tuple[int, int, str, int]] = []      # start, end, type, modifiers
     in_type = after_ensures = False
@@ -532,7 +531,6 @@ def semantic_tokens(an: Analysis) -> T.SemanticTokens:
 # ------------------------------------------------------------------ folding, formatting
 
 def folding_ranges(an: Analysis) -> list[T.FoldingRange]:
-    from rmr.parser.parse import lex
     out = []
     for s in an.program.statements:
         if s.span.end_line > s.span.line:
@@ -547,7 +545,7 @@ def folding_ranges(an: Analysis) -> list[T.FoldingRange]:
                                       kind=T.FoldingRangeKind.Comment))
         run.clear()
 
-    for c in lex(an.text, an.path).comments:
+    for c in an.program.comments:
         if c.text.startswith("/*") and c.span.end_line > c.span.line:
             flush()
             out.append(T.FoldingRange(start_line=c.span.line - 1, end_line=c.span.end_line - 1,

@@ -5,6 +5,7 @@ LSP counts lines from 0 and columns in UTF-16 code units. Lines end at `\\n`
 from __future__ import annotations
 
 import bisect
+import re
 
 from lsprotocol import types as T
 
@@ -18,10 +19,7 @@ def _utf16_len(s: str) -> int:
 class LineIndex:
     def __init__(self, text: str):
         self.text = text
-        self.starts = [0]
-        for i, ch in enumerate(text):
-            if ch == "\n":
-                self.starts.append(i + 1)
+        self.starts = [0] + [m.end() for m in re.finditer("\n", text)]
 
     def line_text(self, line0: int) -> str:
         if line0 >= len(self.starts):
