@@ -12,17 +12,27 @@ What this module adds, and why (docs/simulation.md has the argument):
   point: R + margin). Two discs only get closer when one moves towards the
   other, and each robot refuses exactly that, so with a margin above the
   distance two robots cover in one control period no two robots touch.
-  The thesis' sector alone cannot promise this: a neighbour beside the
-  robot, outside a narrow sector, can still be grazed.
-* Detour choice with a right-hand rule (liveness). After stopping, the
-  robot turns to the free heading closest to its goal direction, trying
-  right (clockwise) before left at each angle; "free" means the strip of
-  length `depth` along that heading is empty. Two robots meeting head-on
-  both turn right and pass like traffic, instead of mirroring each other.
-* Commitment: a chosen detour heading is kept for `commit` metres so the
-  robot does not swing straight back into the neighbour it just avoided.
-* Randomised back-off: when no heading is free the robot waits a random
-  0.1-0.6 s before choosing again, which breaks symmetric standoffs.
+  Reversing (back-off) is guarded the same way by the strip behind.
+* Turning to the freest direction (the "turn" of stop-and-turn). For
+  candidate headings around the goal direction the robot measures the free
+  distance along each (how far its body could sweep before touching a
+  sensed neighbour or obstacle, up to `lookahead`) and steers to the one
+  that makes most progress towards the goal: cos(offset) x free distance,
+  less a small cost per radian of turning. Headings within 90° of the goal
+  only, until the robot has had to back off `waits_before_yield` times in
+  a row (then it may yield, turning away from its goal).
+* Right-hand rule: right (clockwise) deviations get a small bonus, so two
+  robots meeting head-on both pass on the right instead of mirroring each
+  other; in crowds it makes them circulate one way.
+* Hysteresis: the heading being followed is kept unless another one is
+  better by `hysteresis` metres of progress, so robots do not dither.
+* Back-off: when no heading makes progress the robot waits a random
+  0.1-0.6 s, reversing slowly while the strip behind it is free; this
+  breaks symmetric standoffs and thins the front of a jam.
+
+The thesis' sector is kept as the stop trigger: an object inside it and in
+the robot's path (free distance along the current heading below the
+sector depth) stops the robot, which then turns to the chosen heading.
 
 Only the robot's own sensed pose, its goal, and its neighbours' and
 obstacles' relative positions (body frame) enter a robot's decision; the
@@ -38,32 +48,38 @@ import numpy as np
 
 from rmr.sim.world import SensorReadings, wrap_angle
 
-GO, DETOUR, WAIT = 0, 1, 2
+DRIVE, WAIT = 0, 1
 
 
 @dataclass(frozen=True, slots=True)
 class FieldOfView:
     angle: float = math.radians(100)   # full opening angle, rad
-    depth: float = 0.12                # m, from the robot's edge to the other's edge
+    depth: float = 0.06                # m, from the robot's edge to the other's edge
 
 
 @dataclass(frozen=True, slots=True)
 class AvoidanceParams:
     fov: FieldOfView = FieldOfView()
-    margin: float = 0.02          # m, added to the body guard (> 2 v_max / control rate)
-    commit: float = 0.10          # m driven along a chosen detour heading
+    margin: float = 0.015         # m, added to the body guard (> 2 v_max / control rate)
+    obstacle_margin: float = 0.004  # m, the same for obstacles (> v_max / control rate):
+                                    # obstacles do not move, and planned paths keep only R
+    lookahead: float = 0.25       # m, free distance that counts as fully free
+    slow_distance: float = 0.10   # m: below this much free distance ahead, slow down
+    turn_cost: float = 0.02       # m of progress one radian of turning is worth
+    right_bonus: float = 0.01     # m of progress a right-hand deviation is worth
+    hysteresis: float = 0.02      # m of progress needed to switch headings
     turn_gain: float = 4.0        # rad/s per rad of heading error
     drive_cone: float = 0.5       # rad: turn in place above this heading error
     step_deg: float = 15.0        # spacing of candidate headings
-    backoff: tuple[float, float] = (0.1, 0.6)
     max_detour: float = math.radians(90)   # detours turn at most this far from the goal ...
     waits_before_yield: int = 3            # ... until this many back-offs in a row
+    backoff: tuple[float, float] = (0.1, 0.6)   # s, random wait when no heading is free
+    backoff_speed: float = 0.3    # of max_speed, reversing while waiting (0: stand)
+    min_progress: float = 0.01    # m: a heading making less counts as blocked
 
 
-def _candidate_offsets(step_deg: float) -> np.ndarray:
-    """0, -s, +s, -2s, +2s, ... (clockwise first: the right-hand rule)."""
-    out = [0.0]
-    k = 1
+def _offsets(step_deg: float) -> np.ndarray:
+    out, k = [0.0], 1
     while k * step_deg < 180.0:
         out += [-k * step_deg, k * step_deg]
         k += 1
@@ -81,36 +97,45 @@ class Avoidance:
         self.wmax = max_turn_rate
         self.p = params
         self.mode = np.zeros(n, dtype=np.int8)
-        self.detour_heading = np.zeros(n)
-        self.detour_left = np.zeros(n)
+        self.heading = np.full(n, np.nan)       # arena-frame heading being followed
         self.wait_until = np.zeros(n)
-        self.waits = np.zeros(n, dtype=np.int64)     # consecutive choices with no free heading
-        self.offsets = _candidate_offsets(params.step_deg)
+        self.waits = np.zeros(n, dtype=np.int64)  # back-offs in a row
+        self.offsets = _offsets(params.step_deg)
         self.rng = np.random.default_rng(seed)
-        self.stops = 0                  # times the FOV or the guard stopped a robot
+        self.stops = 0                            # sector or guard stops
 
     # ------------------------------------------------------------ geometry
 
-    def _strip_blocked(self, rows, heading_rel, nb_rows, nb_fwd, nb_left, ob_rows, ob_fwd,
-                       ob_left, length_nb, length_ob):
-        """blocked[k] for each (robot rows[k], relative heading heading_rel[k]):
-        does the strip swept along that heading hold a neighbour or obstacle?
-        nb_rows/ob_rows index into rows (not robot ids)."""
-        R, m = self.R, self.p.margin
-        blocked = np.zeros(len(rows), dtype=bool)
-        for src, fwd, left, width, length in (
-                (nb_rows, nb_fwd, nb_left, 2 * R + m, length_nb),
-                (ob_rows, ob_fwd, ob_left, R + m, length_ob)):
-            if len(src) == 0:
+    def free_distance(self, r: SensorReadings, rows: np.ndarray, rel: np.ndarray,
+                      cap: float) -> np.ndarray:
+        """free[a, k]: how far robot rows[a] could move along body-frame
+        heading rel[a, k] before its body (inflated by the margin) touches a
+        sensed neighbour or obstacle point; at most `cap`."""
+        R, m, mo = self.R, self.p.margin, self.p.obstacle_margin
+        A, K = rel.shape
+        free = np.full(A * K, cap)
+        pos = np.full(self.n, -1, dtype=np.int64)
+        pos[rows] = np.arange(A)
+        for who, fwd, left, width in ((r.nb_robot, r.nb_fwd, r.nb_left, 2 * R + m),
+                                      (r.ob_robot, r.ob_fwd, r.ob_left, R + mo)):
+            if len(who) == 0:
                 continue
-            c, s = np.cos(heading_rel[src]), np.sin(heading_rel[src])
-            f = fwd * c + left * s
-            lat = -fwd * s + left * c
-            hit = (f > 0) & (f < length) & (np.abs(lat) < width)
-            blocked |= np.bincount(src[hit], minlength=len(rows)).astype(bool)
-        return blocked
+            a = pos[who]
+            near = (a >= 0) & (fwd * fwd + left * left < (cap + width) ** 2)
+            if not near.any():
+                continue
+            a, f0, l0 = a[near], fwd[near], left[near]
+            phi = rel[a]                                   # (P, K)
+            c, s = np.cos(phi), np.sin(phi)
+            f = f0[:, None] * c + l0[:, None] * s
+            lat = -f0[:, None] * s + l0[:, None] * c
+            hit = (f > 0) & (np.abs(lat) < width)
+            dist = np.maximum(0.0, f - np.sqrt(np.maximum(0.0, width * width - lat * lat)))
+            idx = (a[:, None] * K + np.arange(K)[None, :])[hit]
+            np.minimum.at(free, idx, dist[hit])
+        return free.reshape(A, K)
 
-    def _in_sector(self, r: SensorReadings) -> np.ndarray:
+    def in_sector(self, r: SensorReadings) -> np.ndarray:
         """Thesis §3.4.5: another robot or obstacle inside the field of view."""
         R, fov = self.R, self.p.fov
         half = fov.angle / 2
@@ -128,14 +153,11 @@ class Avoidance:
             seen[r.ob_robot[hit]] = True
         return seen
 
-    def _guard(self, r: SensorReadings) -> np.ndarray:
-        """Forward motion would sweep into a neighbour or obstacle."""
-        R, m = self.R, self.p.margin
-        rows = np.arange(self.n)
-        zero = np.zeros(self.n)
-        return self._strip_blocked(rows, zero, r.nb_robot, r.nb_fwd, r.nb_left,
-                                   r.ob_robot, r.ob_fwd, r.ob_left,
-                                   2 * R + m, R + m)
+    def guard(self, r: SensorReadings, rows: np.ndarray, backwards: bool = False) -> np.ndarray:
+        """Moving (forwards, or backwards) would sweep into something: the
+        free distance along that direction is below the margin."""
+        rel = np.full((len(rows), 1), np.pi if backwards else 0.0)
+        return self.free_distance(r, rows, rel, 1.0)[:, 0] < self.p.obstacle_margin
 
     # ------------------------------------------------------------ control
 
@@ -146,89 +168,71 @@ class Avoidance:
         n, p = self.n, self.p
         x, y, th = r.pose[:, 0], r.pose[:, 1], r.pose[:, 2]
         goal_heading = np.arctan2(goal[:, 1] - y, goal[:, 0] - x)
-        sector = self._in_sector(r)
-        guard = self._guard(r)
+        v = np.zeros(n)
+        w = np.zeros(n)
+        self.mode[~active] = DRIVE
+        self.heading[~active] = np.nan
+        self.waits[~active] = 0
+        waiting = active & (self.mode == WAIT)
+        done_waiting = waiting & (r.time >= self.wait_until)
+        self.mode[done_waiting] = DRIVE
+        rows = np.nonzero(active & (self.mode == DRIVE))[0]
 
-        mode = self.mode
-        mode[~active] = GO
-        going = active & (mode == GO)
-        detouring = active & (mode == DETOUR)
-        waiting = active & (mode == WAIT)
-        # a detour heading stays valid while its strip is free
-        detour_rel = wrap_angle(self.detour_heading - th)
-        if detouring.any():
-            rows = np.nonzero(detouring)[0]
-            # hysteresis: a detour is chosen with a strip `depth` long, and
-            # kept until the short guard strip along it is blocked
-            blocked = self._subset_strips(r, rows, detour_rel[rows][:, None], short=True)[:, 0]
-            expired = self.detour_left[rows] <= 0
-            mode[rows[expired & ~blocked]] = GO
-            redo = rows[blocked]
-        else:
-            redo = np.empty(0, dtype=np.int64)
-        choose = np.concatenate([
-            np.nonzero(going & (sector | guard))[0], redo,
-            np.nonzero(waiting & (r.time >= self.wait_until))[0]])
-        if len(choose):
-            self.stops += int((going & (sector | guard)).sum())
-            self._choose(r, choose, goal_heading[choose], th[choose])
+        if len(rows):
+            goal_rel = wrap_angle(goal_heading[rows] - th[rows])
+            rel = goal_rel[:, None] + self.offsets[None, :]
+            # the heading being followed is one more candidate
+            keep = np.where(np.isnan(self.heading[rows]), goal_heading[rows], self.heading[rows])
+            rel = np.concatenate([rel, wrap_angle(keep - th[rows])[:, None], np.zeros((len(rows), 1))], axis=1)
+            free = self.free_distance(r, rows, rel, p.lookahead)
+            off = np.concatenate([np.broadcast_to(self.offsets, (len(rows), len(self.offsets))),
+                                  wrap_angle(keep - goal_heading[rows])[:, None],
+                                  (-goal_rel)[:, None]], axis=1)
+            score = (np.cos(off) * free - p.turn_cost * np.abs(wrap_angle(rel))
+                     + p.right_bonus * (off < -1e-9))
+            yielding = self.waits[rows] >= p.waits_before_yield
+            score[(np.abs(off) > p.max_detour + 1e-9) & ~yielding[:, None]] = -np.inf
+            kbest = np.argmax(score, axis=1)
+            best = score[np.arange(len(rows)), kbest]
+            kept = score[:, -2]
+            switch = best > kept + p.hysteresis
+            chosen_rel = np.where(switch, rel[np.arange(len(rows)), kbest], rel[:, -2])
+            progress = np.where(switch, best, kept)
+            ahead = free[:, -1]                        # along the current heading
 
-        heading = np.where(mode == DETOUR, self.detour_heading, goal_heading)
-        err = wrap_angle(heading - th)
-        w = np.clip(p.turn_gain * err, -self.wmax, self.wmax)
-        v = self.vmax * np.clip(np.cos(err), 0.0, 1.0) ** 2
-        v[np.abs(err) > p.drive_cone] = 0.0
+            heading = wrap_angle(th[rows] + chosen_rel)
+            self.heading[rows] = heading
+            err = chosen_rel
+            wr = np.clip(p.turn_gain * err, -self.wmax, self.wmax)
+            vr = self.vmax * np.clip(np.cos(err), 0.0, 1.0) ** 2
+            vr[np.abs(err) > p.drive_cone] = 0.0
+            vr = np.minimum(vr, self.vmax * np.clip(ahead / p.slow_distance, 0.0, 1.0))
+            # stop if dangerous (thesis): something in the sector and in the path
+            danger = self.in_sector(r)[rows] & (ahead < p.fov.depth)
+            vr[danger] = 0.0
+            vr[ahead < p.obstacle_margin] = 0.0       # the body guard (margins are in free)
+            self.stops += int(danger.sum())
+            # stuck: nothing makes progress, or aligned with the chosen heading
+            # and still unable to move
+            stuck = (progress <= p.min_progress) | ((vr <= 0) & (np.abs(err) <= p.drive_cone))
+            vr[stuck] = 0.0
+            wr[stuck] = 0.0
+            self.waits[rows[~stuck & (vr > 0)]] = 0
+            s_rows = rows[stuck]
+            if len(s_rows):
+                self.mode[s_rows] = WAIT
+                self.waits[s_rows] += 1
+                self.heading[s_rows] = np.nan
+                lo, hi = p.backoff
+                self.wait_until[s_rows] = r.time + self.rng.uniform(lo, hi, len(s_rows))
+            v[rows] = vr
+            w[rows] = wr
+
+        if p.backoff_speed > 0:
+            back = np.nonzero(active & (self.mode == WAIT))[0]
+            if len(back):
+                clear = ~self.guard(r, back, backwards=True)
+                v[back[clear]] = -p.backoff_speed * self.vmax
         if speed_cap is not None:
             v = np.minimum(v, speed_cap)
-        # stop at once when dangerous: a fresh choice turns first, moves after
-        v[np.isin(np.arange(n), choose) & (np.abs(err) > 0.05)] = 0.0
-        stand = ~active | (mode == WAIT)
-        v[stand] = 0.0
-        w[stand] = 0.0
-        v[guard] = 0.0
-        self.detour_left[mode == DETOUR] -= v[mode == DETOUR] * dt
         return v, w
-
-    def _subset_strips(self, r: SensorReadings, rows: np.ndarray, rel: np.ndarray,
-                       short: bool = False) -> np.ndarray:
-        """blocked[a, k]: strip of length depth along relative heading rel[a, k]
-        of robot rows[a] is occupied."""
-        R = self.R
-        K = rel.shape[1]
-        pos = np.full(self.n, -1, dtype=np.int64)
-        pos[rows] = np.arange(len(rows))
-        nsel = pos[r.nb_robot] >= 0 if len(r.nb_robot) else np.zeros(0, dtype=bool)
-        osel = pos[r.ob_robot] >= 0 if len(r.ob_robot) else np.zeros(0, dtype=bool)
-        nb_a = pos[r.nb_robot[nsel]]
-        ob_a = pos[r.ob_robot[osel]]
-        flat_rows = np.repeat(np.arange(len(rows)), K)
-        # expand each reading over the K candidates of its robot
-        nb_src = (nb_a[:, None] * K + np.arange(K)[None, :]).ravel()
-        ob_src = (ob_a[:, None] * K + np.arange(K)[None, :]).ravel()
-        blocked = self._strip_blocked(
-            flat_rows, rel.ravel(),
-            nb_src, np.repeat(r.nb_fwd[nsel], K), np.repeat(r.nb_left[nsel], K),
-            ob_src, np.repeat(r.ob_fwd[osel], K), np.repeat(r.ob_left[osel], K),
-            *((2 * R + self.p.margin, R + self.p.margin) if short
-              else (2 * R + self.p.fov.depth, R + self.p.fov.depth)))
-        return blocked.reshape(len(rows), K)
-
-    def _choose(self, r, rows, goal_heading, th):
-        cand = wrap_angle(goal_heading[:, None] + self.offsets[None, :])     # arena frame
-        blocked = self._subset_strips(r, rows, wrap_angle(cand - th[:, None]))
-        # headings away from the goal only after repeated waits (yielding)
-        away = np.abs(self.offsets) > self.p.max_detour
-        blocked[:, away] |= (self.waits[rows] < self.p.waits_before_yield)[:, None]
-        free = ~blocked
-        has = free.any(axis=1)
-        first = np.argmax(free, axis=1)
-        ok = rows[has]
-        self.mode[ok] = DETOUR
-        self.detour_heading[ok] = cand[has, first[has]]
-        self.detour_left[ok] = self.p.commit
-        self.waits[ok] = 0
-        stuck = rows[~has]
-        self.waits[stuck] += 1
-        self.mode[stuck] = WAIT
-        lo, hi = self.p.backoff
-        self.wait_until[stuck] = r.time + self.rng.uniform(lo, hi, len(stuck))
