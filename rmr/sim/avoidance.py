@@ -216,20 +216,28 @@ class Avoidance:
             # and still unable to move
             stuck = (progress <= p.min_progress) | ((vr <= 0) & (np.abs(err) <= p.drive_cone))
             vr[stuck] = 0.0
-            wr[stuck] = 0.0
             self.waits[rows[~stuck & (vr > 0)]] = 0
             s_rows = rows[stuck]
             if len(s_rows):
+                # while it waits, the robot turns towards its freest direction
+                # (right first), ready to continue that way
+                k = len(self.offsets)
+                escape = free[stuck, :k] - p.turn_cost * np.abs(wrap_angle(rel[stuck, :k])) \
+                    + p.right_bonus * (self.offsets < 0)
+                kesc = np.argmax(escape, axis=1)
+                self.heading[s_rows] = wrap_angle(th[s_rows] + rel[stuck, kesc])
                 self.mode[s_rows] = WAIT
                 self.waits[s_rows] += 1
-                self.heading[s_rows] = np.nan
                 lo, hi = p.backoff
                 self.wait_until[s_rows] = r.time + self.rng.uniform(lo, hi, len(s_rows))
             v[rows] = vr
             w[rows] = wr
 
+        back = np.nonzero(active & (self.mode == WAIT))[0]
+        if len(back):
+            err = wrap_angle(self.heading[back] - th[back])
+            w[back] = np.clip(p.turn_gain * err, -self.wmax, self.wmax)
         if p.backoff_speed > 0:
-            back = np.nonzero(active & (self.mode == WAIT))[0]
             if len(back):
                 clear = ~self.guard(r, back, backwards=True)
                 v[back[clear]] = -p.backoff_speed * self.vmax

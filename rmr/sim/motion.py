@@ -34,6 +34,7 @@ class Navigator:
         self.replan_dist = replan_dist
         self.plans: list[PathPlan | None] = [None] * n
         self.next_wp = np.zeros(n, dtype=np.int64)
+        self.n_wp = np.zeros(n, dtype=np.int64)
         self.target = np.zeros((n, 2))         # the waypoint steered to
         self.from_pt = np.zeros((n, 2))        # start of the current path segment
         self.final = np.zeros((n, 2))
@@ -53,6 +54,7 @@ class Navigator:
             self.events.append((self.world.time, i, "unreachable"))
             return plan
         self.next_wp[i] = 1 if len(plan.waypoints) > 1 else 0
+        self.n_wp[i] = len(plan.waypoints)
         self.from_pt[i] = plan.waypoints[0]
         self.target[i] = plan.waypoints[self.next_wp[i]]
         self.final[i] = plan.waypoints[-1]
@@ -86,8 +88,7 @@ class Navigator:
         act = self.active
         # waypoint reached -> next one (few robots per tick: plain Python)
         d = np.hypot(*(self.target - pos).T)
-        last = np.array([p is not None and self.next_wp[k] >= len(p.waypoints) - 1
-                         for k, p in enumerate(self.plans)]) if act.any() else np.zeros(self.world.n, bool)
+        last = self.next_wp >= self.n_wp - 1
         for i in np.nonzero(act & ~last & (d < self.waypoint_tol))[0]:
             wps = self.plans[i].waypoints
             self.from_pt[i] = self.target[i]

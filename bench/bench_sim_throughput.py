@@ -1,0 +1,117 @@
+"""Simulation throughput benchmark (issue 6).
+
+For 10, 100, 1,000 and 10,000 PiBots (arena grown to keep one robot per
+0.25 m^2) this measures, in the same run:
+
+  physics   pymunk only: wheel commands held, 60 Hz steps (the baseline)
+  +sensing  physics and every robot's sensing sweep at its control rate
+  full      physics, sensing and every robot's controller: path following
+            with field-of-view avoidance, each robot driving to random
+            goals one after another (a `moveto` loop)
+
+Reported: robot-steps per second (robots x physics steps / wall second) and
+the real-time factor (simulated seconds / wall second). The robots' RMR VMs
+are not in this loop yet (rmr/vm is being written); the controllers are the
+native `moveto` implementation a VM would call.
+
+    .venv/bin/python bench/bench_sim_throughput.py [--seconds 2] [--sizes 10,100,1000,10000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from rmr.sim.motion import Navigator, Simulation  # noqa: E402
+from rmr.sim.scenario import PIBOT, Pose, parse_scenario  # noqa: E402
+from rmr.sim.world import World  # noqa: E402
+
+AREA_PER_ROBOT = 0.25
+
+
+def fleet(n: int, seed: int = 1):
+    side = math.sqrt(n * AREA_PER_ROBOT)
+    sc, diags = parse_scenario(f"seed = {seed}\n[arena]\nwidth = {side}\nheight = {side}\n"
+                               "[robots]\npositions = [[0.5, 0.5]]\n")
+    assert not diags
+    g = math.ceil(math.sqrt(n))
+    sp = side / g
+    rng = np.random.default_rng(seed)
+    poses = tuple(Pose((k % g + 0.5) * sp + rng.uniform(-0.05, 0.05),
+                       (k // g + 0.5) * sp + rng.uniform(-0.05, 0.05),
+                       rng.uniform(-math.pi, math.pi)) for k in range(n))
+    return dataclasses.replace(sc, initial_poses=poses), rng
+
+
+def measure(n: int, seconds: float):
+    steps = max(1, round(seconds * 60))
+    out = {}
+    sc, rng = fleet(n)
+    # physics only
+    w = World(sc)
+    w.command(np.full(n, 0.1), rng.uniform(-1, 1, n))
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        w.step()
+    out["physics"] = time.perf_counter() - t0
+    # physics + sensing at the control rate
+    w = World(sc)
+    w.command(np.full(n, 0.1), rng.uniform(-1, 1, n))
+    every = round(60 / sc.body.control_rate)
+    t0 = time.perf_counter()
+    for k in range(steps):
+        if k % every == 0:
+            w.sense()
+        w.step()
+    out["+sensing"] = time.perf_counter() - t0
+    # full: sensing + controllers, robots driving to random goals
+    w = World(sc)
+    nav = Navigator(w, None)
+    side = sc.width
+
+    def new_goal(i):
+        nav.goto(i, tuple(np.clip(w.pose[i, :2] + rng.uniform(-1.0, 1.0, 2), 0.2, side - 0.2)))
+
+    for i in range(n):
+        new_goal(i)
+    sim = Simulation(w, nav)
+    seen = 0
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.step()
+        for _, i, what in nav.events[seen:]:
+            new_goal(i)
+        seen = len(nav.events)
+    out["full"] = time.perf_counter() - t0
+    out["contacts"] = w.contacts_robot
+    out["arrivals"] = sum(1 for e in nav.events if e[2] == "arrived")
+    return steps / 60, out
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per measurement")
+    ap.add_argument("--sizes", default="10,100,1000,10000")
+    args = ap.parse_args(argv)
+    print(f"PiBot: radius {PIBOT.radius} m, control rate {PIBOT.control_rate:.0f} Hz, physics 60 Hz; "
+          f"{AREA_PER_ROBOT} m^2 per robot\n")
+    print(f"{'robots':>7} {'part':>9} {'robot-steps/s':>14} {'x real time':>12}")
+    for n in [int(s) for s in args.sizes.split(",")]:
+        sim_s, out = measure(n, args.seconds if n <= 1000 else max(1.0, args.seconds / 2))
+        for part in ("physics", "+sensing", "full"):
+            wall = out[part]
+            print(f"{n:>7} {part:>9} {n * sim_s * 60 / wall:>14,.0f} {sim_s / wall:>12.2f}")
+        print(f"{'':>7} {'':>9} (full run: {out['arrivals']} arrivals, "
+              f"{out['contacts']} robot-robot contacts)", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,119 @@
+import math
+
+import numpy as np
+from hypothesis import given, settings, strategies as st
+
+from rmr.sim.avoidance import Avoidance, AvoidanceParams
+from rmr.sim.motion import Navigator, Simulation
+from rmr.sim.planning import scenario_grid
+from rmr.sim.scenario import parse_scenario
+from rmr.sim.world import SensorReadings, World
+
+
+def scenario(positions, extra=""):
+    sc, diags = parse_scenario("[arena]\nwidth = 1.5\nheight = 1.5\n[robots]\npositions = "
+                               + repr([list(p) for p in positions]) + "\n" + extra)
+    assert not diags
+    return sc
+
+
+def drive(sc, goals, seconds=30.0):
+    world = World(sc)
+    nav = Navigator(world, scenario_grid(sc))
+    for i, g in enumerate(goals):
+        nav.goto(i, g)
+    sim = Simulation(world, nav)
+    sim.run(seconds, stop_when=lambda s: not s.navigator.active.any())
+    return world, nav
+
+
+def test_head_on_swap_passes_on_the_right_without_contact():
+    sc = scenario([(0.3, 0.75, 0.0), (1.2, 0.75, math.pi)])
+    world = World(sc)
+    nav = Navigator(world, scenario_grid(sc))
+    nav.goto(0, (1.2, 0.75))
+    nav.goto(1, (0.3, 0.75))
+    sim = Simulation(world, nav)
+    ys = []
+    while nav.active.any() and world.time < 30:
+        sim.step()
+        ys.append(world.pose[:, 1].copy())
+    ys = np.array(ys)
+    assert np.isfinite(nav.arrived_at).all()
+    assert world.contacts_robot == 0 and world.contacts_obstacle == 0
+    # robot 0 drives +x, so its right is -y; robot 1 drives -x, its right is +y
+    assert ys[:, 0].min() < 0.75 - 0.03 and ys[:, 1].max() > 0.75 + 0.03
+
+
+def test_robot_parked_on_the_path_is_driven_around():
+    sc = scenario([(0.2, 0.75, 0.0), (0.75, 0.75, 0.0)])
+    world = World(sc)
+    nav = Navigator(world, scenario_grid(sc))
+    nav.goto(0, (1.3, 0.75))                       # robot 1 stays where it is
+    Simulation(world, nav).run(30, stop_when=lambda s: not s.navigator.active[0])
+    assert np.isfinite(nav.arrived_at[0]) and world.contacts_robot == 0
+
+
+def readings(pose, nb, ob=()):
+    nb = np.array(nb, dtype=float).reshape(-1, 4)
+    ob = np.array(ob, dtype=float).reshape(-1, 3)
+    return SensorReadings(0.0, np.array(pose, dtype=float), nb[:, 0].astype(int), nb[:, 1].astype(int),
+                          nb[:, 2], nb[:, 3], ob[:, 0].astype(int), ob[:, 1], ob[:, 2])
+
+
+def test_stop_if_dangerous_then_turn():
+    a = Avoidance(1, 0.07, 0.2, 3.0)
+    # a neighbour straight ahead, 2 cm edge to edge, goal beyond it
+    r = readings([[0.5, 0.5, 0.0]], [[0, 1, 0.16, 0.0]])
+    v, w = a.control(r, np.array([[1.2, 0.5]]), np.array([True]))
+    assert v[0] <= 0 and w[0] != 0                # stop at once, turn away
+    assert w[0] < 0                               # to the right first
+    free = readings([[0.5, 0.5, 0.0]], np.empty((0, 4)))
+    v, w = Avoidance(1, 0.07, 0.2, 3.0).control(free, np.array([[1.2, 0.5]]), np.array([True]))
+    assert v[0] > 0.15 and abs(w[0]) < 1e-9
+
+
+def test_guard_never_moves_into_a_close_neighbour():
+    a = Avoidance(1, 0.07, 0.2, 3.0, AvoidanceParams())
+    for bearing in np.linspace(-math.pi / 2 + 0.01, math.pi / 2 - 0.01, 25):
+        d = 0.145                                  # 5 mm gap
+        r = readings([[0.5, 0.5, 0.0]], [[0, 1, d * math.cos(bearing), d * math.sin(bearing)]])
+        v, _ = a.control(r, np.array([[0.5 + math.cos(bearing), 0.5 + math.sin(bearing)]]),
+                         np.array([True]))
+        # moving forward for one control period must not close the gap to contact
+        f, l = d * math.cos(bearing), d * math.sin(bearing)
+        step = max(v[0], 0.0) / 60
+        assert math.hypot(f - step, l) > 0.14
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(2, 8))
+def test_a_robots_decision_reads_only_its_own_readings(seed, n):
+    rng = np.random.default_rng(seed)
+    pose = np.column_stack([rng.uniform(0.2, 1.3, (n, 2)), rng.uniform(-3, 3, n)])
+    pairs = [(i, j) for i in range(n) for j in range(n) if i != j and rng.random() < 0.6]
+    nb = [[i, j, rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3)] for i, j in pairs]
+    goal = rng.uniform(0.2, 1.3, (n, 2))
+    full = Avoidance(n, 0.07, 0.2, 3.0, seed=1).control(readings(pose, nb), goal, np.ones(n, bool))
+    for i in range(n):
+        own = [row for row in nb if row[0] == i]
+        others = [[row[0], row[1], rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3)]
+                  for row in nb if row[0] != i]
+        alone = Avoidance(n, 0.07, 0.2, 3.0, seed=1).control(readings(pose, own + others), goal,
+                                                            np.ones(n, bool))
+        assert alone[0][i] == full[0][i] and alone[1][i] == full[1][i]
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.integers(0, 10_000))
+def test_random_small_scenes_have_no_robot_contacts(seed):
+    rng = np.random.default_rng(seed)
+    sc, _ = parse_scenario(f"seed = {seed}\n[arena]\nwidth = 1.5\nheight = 1.5\n"
+                           "[robots]\ncount = 6\n")
+    goals = []
+    while len(goals) < 6:
+        g = tuple(rng.uniform(0.15, 1.35, 2))
+        if all(math.dist(g, h) > 0.2 for h in goals):
+            goals.append(g)
+    world, nav = drive(sc, goals, seconds=15.0)
+    assert world.contacts_robot == 0
