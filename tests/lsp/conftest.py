@@ -24,6 +24,17 @@ async def client(lsp_client: LanguageClient):
     await lsp_client.shutdown_session()
 
 
+@pytest_lsp.fixture(config=ClientServerConfig(
+    server_command=[*SERVER[:-1], "400"], server_env=None))
+async def slow_client(lsp_client: LanguageClient):
+    """A server that waits 400 ms after an edit before re-checking."""
+    params = T.InitializeParams(capabilities=client_capabilities("visual-studio-code"),
+                                root_uri=FIXTURES.as_uri())
+    await lsp_client.initialize_session(params)
+    yield
+    await lsp_client.shutdown_session()
+
+
 class Doc:
     """An open document on the client side, kept in step with the server."""
 

@@ -46,3 +46,43 @@ def test_lsp_command_help_and_usage_errors():
     r = subprocess.run([sys.executable, "-m", "rmr.cli.rmr", "lsp", "--tcp", "notaport"],
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2 and "Traceback" not in r.stderr
+
+
+def test_lsp_over_tcp():
+    import json
+    import socket
+    import time
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    server = subprocess.Popen([sys.executable, "-m", "rmr.cli.rmr", "lsp", "--tcp", str(port)],
+                              cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        for _ in range(100):
+            try:
+                conn = socket.create_connection(("127.0.0.1", port), timeout=10)
+                break
+            except OSError:
+                time.sleep(0.1)
+        else:
+            raise AssertionError("the server did not listen")
+        with conn:
+            body = json.dumps({"jsonrpc": "2.0", "id": 1, "method": "initialize",
+                               "params": {"processId": None, "rootUri": None, "capabilities": {}}})
+            conn.sendall(f"Content-Length: {len(body)}\r\n\r\n{body}".encode())
+            data = b""
+            while b"\r\n\r\n" not in data:
+                data += conn.recv(65536)
+            head, _, rest = data.partition(b"\r\n\r\n")
+            headers = dict(line.split(b": ", 1) for line in head.split(b"\r\n"))
+            length = int(headers[b"Content-Length"])
+            while len(rest) < length:
+                rest += conn.recv(65536)
+            reply = json.loads(rest[:length])
+        caps = reply["result"]["capabilities"]
+        assert caps["hoverProvider"] and caps["renameProvider"] and caps["completionProvider"]
+        assert caps["semanticTokensProvider"]["legend"]["tokenTypes"] == F.TOKEN_TYPES
+        assert reply["result"]["serverInfo"]["name"] == "rmr-lsp"
+    finally:
+        server.kill()
+        server.wait()

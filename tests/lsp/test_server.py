@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import asyncio
 import pytest
 from lsprotocol import types as T
 from pytest_lsp import LanguageClient
@@ -85,16 +86,20 @@ async def test_edit_sequence_through_invalid_states(client: LanguageClient):
     assert "E004" not in codes(diags)
 
 
-async def test_changes_are_debounced(client: LanguageClient):
-    doc = await open_text(client, "burst.rmr", "p(r1).\n")
-    before = len([m for m in client.log_messages])
+async def test_changes_are_debounced(slow_client: LanguageClient):
+    client = slow_client
+    doc = Doc(client, FIXTURES / "burst.rmr", "p(r1).\n")
+    await doc.open()
     waiter = client.wait_for_notification(T.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
-    for ch in "q(r1).":
+    for ch in "q(r1":
         doc.edit(len(doc.text), len(doc.text), ch)
-    params = await waiter
+    params = await asyncio.wait_for(waiter, 20)
     # One burst of edits, one publication, for the final version.
     assert params.version == doc.version
-    assert before == len(client.log_messages)
+    assert [d.code for d in params.diagnostics] == ["E004"]
+    again = client.wait_for_notification(T.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
+    with pytest.raises(asyncio.TimeoutError):
+        await asyncio.wait_for(again, 1.0)
 
 
 # ------------------------------------------------------------------ hover
