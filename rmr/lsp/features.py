@@ -293,6 +293,8 @@ def _expected(tokens: list[Token]) -> set[str] | None:
 
 def completion(an: Analysis, pos: T.Position) -> T.CompletionList:
     offset = an.index.offset(pos)
+    if _in_comment_or_string(an, offset):
+        return T.CompletionList(is_incomplete=False, items=[])
     line_start = an.index.starts[min(pos.line, len(an.index.starts) - 1)]
     m = re.search(r"[A-Za-z0-9_]*\Z", an.text[line_start:offset])
     word_start = offset - (len(m.group()) if m else 0)
@@ -345,6 +347,15 @@ def completion(an: Analysis, pos: T.Position) -> T.CompletionList:
         if tok in expected:
             add(word, T.CompletionItemKind.Keyword, "keyword", sort="4")
     return T.CompletionList(is_incomplete=False, items=_filter(items, prefix))
+
+
+def _in_comment_or_string(an: Analysis, offset: int) -> bool:
+    if any(c.span.start < offset <= c.span.end and not (
+            c.text.startswith("/*") and c.text.endswith("*/") and offset == c.span.end)
+            for c in an.program.comments):
+        return True
+    tok = an.token_at(offset)
+    return tok is not None and tok.type == "STRING" and tok.start_pos < offset < tok.end_pos
 
 
 def _stdlib_actions(an: Analysis, add) -> None:

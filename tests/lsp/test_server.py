@@ -247,7 +247,9 @@ async def test_completion_of_keywords_stdlib_and_no_actions_in_bodies(client: La
     assert {"type", "include", "assert"} <= set(items)
     assert {"location", "neighbor", "position"} <= set(items)
     assert "moveto" not in items, "an action is not a fact of a body"
-    doc.edit(0, 0, "type action go(r")
+    doc.edit(0, 0, "// loc")
+    assert await completion_labels(client, doc, doc.pos("loc", 3)) == {}, "nothing inside a comment"
+    doc.edit(0, len(doc.text), "type action go(r")
     items = await completion_labels(client, doc, doc.pos("(r", 2))
     assert "robot" in items and items["robot"].kind == T.CompletionItemKind.TypeParameter
     doc.edit(0, len(doc.text), "p(R) -o form")
