@@ -114,8 +114,9 @@ def confidence_multiplier(alpha: float) -> float:
 def bitmaps_required(alpha: float, beta: float) -> int:
     """Theorem 4.3.1: the smallest k with Pr[|n-hat - n| <= beta n] >= 1 - alpha."""
     c = confidence_multiplier(alpha)
-    need = max((-SIGMA_INFINITY * c / math.log2(1.0 - beta)) ** 2,
-               (SIGMA_INFINITY * c / math.log2(1.0 + beta)) ** 2)
+    need = (SIGMA_INFINITY * c / math.log2(1.0 + beta)) ** 2
+    if beta < 1.0:
+        need = max(need, (-SIGMA_INFINITY * c / math.log2(1.0 - beta)) ** 2)
     return math.ceil(need)
 
 

@@ -101,29 +101,39 @@ class MoveToCircle:
         return self._back_off(me, sensed, step)
 
     def _back_off(self, me: Position, sensed: Sequence[Position], step: float) -> Position:
-        """No position is reachable in a straight line: take the lane one slot
+        """No position is reachable in a straight line: get at least one slot
         and a disc clear of the circle (outside if outside, inside if there is
-        room) and follow it clockwise; from the lane the ways in are steep and
-        pass no settled robot."""
+        room) and circle clockwise there; from that lane the ways in are steep
+        and pass no settled robot. When the preferred move is unsafe the robot
+        circles clockwise where it is, or retreats further, so that two robots
+        heading for the same lane do not hold each other up."""
         ox, oy = self.circle.centre
         dx, dy = me[0] - ox, me[1] - oy
         r = math.hypot(dx, dy)
         lane_gap = self.circle.slot + 2.0 * self.robot_radius * CORRIDOR
+        outer = self.circle.radius + lane_gap
         inner = self.circle.radius - lane_gap
-        if r >= self.circle.radius or inner < 2.0 * self.robot_radius:
-            lane = self.circle.radius + lane_gap
-        else:
-            lane = inner
         if r == 0.0:
             dx, dy, r = 1.0, 0.0, 1.0
-        if abs(r - lane) > 1e-9 * lane:
-            reach = min(step, abs(lane - r))
-            sign = 1.0 if lane > r else -1.0
-            end = (me[0] + sign * reach * dx / r, me[1] + sign * reach * dy / r)
+        if r >= self.circle.radius or inner < self.circle.slot:
+            goal = None if r >= outer else outer
         else:
-            angle = math.atan2(dy, dx) - step / lane
-            end = (ox + lane * math.cos(angle), oy + lane * math.sin(angle))
-        return end if _motion_is_safe(me, end, sensed, self.robot_radius) else me
+            goal = None if self.circle.slot <= r <= inner else min(max(r, self.circle.slot), inner)
+        angle = math.atan2(dy, dx) - step / r
+        orbit = (ox + r * math.cos(angle), oy + r * math.sin(angle))
+        away = 1.0 if r >= self.circle.radius else -1.0
+        reach = min(step, r) if away < 0 else step
+        retreat = (me[0] + away * reach * dx / r, me[1] + away * reach * dy / r)
+        if goal is not None and abs(goal - r) > 1e-12:
+            reach = min(step, abs(goal - r))
+            sign = 1.0 if goal > r else -1.0
+            choices = [(me[0] + sign * reach * dx / r, me[1] + sign * reach * dy / r), orbit]
+        else:
+            choices = [orbit, retreat]
+        for end in choices:
+            if _motion_is_safe(me, end, sensed, self.robot_radius):
+                return end
+        return me
 
     def _way_is_clear(self, me: Position, target: Position, sensed: Sequence[Position]) -> bool:
         corridor = 2.0 * self.robot_radius * CORRIDOR

@@ -1,0 +1,90 @@
+"""Algorithms 5 and 6 as controllers, driven by hand."""
+
+import math
+import random
+
+import pytest
+
+from rmr.formation.circle import TAU, MoveToCircle, UniformTransformation, bearing, on_circle
+from rmr.formation.consensus import CommonCircle
+
+R = 0.07
+
+
+def circle_for(n_hat, slot=2.4 * R):
+    return CommonCircle((0.0, 0.0), (slot / 2) / math.sin(math.pi / n_hat), n_hat, n_hat, 1e9, slot)
+
+
+def test_a_lone_robot_moves_along_its_ray_to_the_nearest_position():
+    c = circle_for(12)
+    mover = MoveToCircle(c, R)
+    p = (0.05, 0.01)
+    path = [p]
+    while not mover.settled:
+        p = mover.act(p, [], 0.01)
+        path.append(p)
+    assert math.dist(p, c.centre) == pytest.approx(c.radius)
+    assert bearing(c, p) == pytest.approx(TAU / 12 * round(bearing(c, (0.05, 0.01)) / (TAU / 12)))
+    assert all(math.dist(a, b) <= 0.01 + 1e-12 for a, b in zip(path, path[1:]))
+
+
+def test_an_occupied_position_sends_the_robot_clockwise():
+    c = circle_for(12)
+    occupant = on_circle(c, 0.0)
+    mover = MoveToCircle(c, R)
+    p = (c.radius * 0.1, 0.0)
+    while not mover.settled:
+        p = mover.act(p, [occupant], 0.01)
+    assert bearing(c, p) == pytest.approx(-TAU / 12)
+    assert mover.shifts == 1
+
+
+def test_a_boxed_in_robot_takes_the_lane_and_finds_the_free_position():
+    c = circle_for(8)
+    free = 3
+    settled = [on_circle(c, TAU / 8 * j) for j in range(8) if j != free]
+    start = on_circle(c, TAU / 8 * 5.5)
+    grow = (c.radius + 2.2 * R) / c.radius                    # just outside, behind two robots
+    start = (start[0] * grow, start[1] * grow)
+    mover = MoveToCircle(c, R)
+    p = start
+    for _ in range(5000):
+        p = mover.act(p, settled, 0.01)
+        assert min(math.dist(p, q) for q in settled) >= 2 * R - 1e-12
+        if mover.settled:
+            break
+    assert mover.settled
+    assert math.dist(p, on_circle(c, TAU / 8 * free)) < 1e-9
+
+
+def spread(n, gaps_seed, circle):
+    rng = random.Random(gaps_seed)
+    m = math.floor(circle.n_estimate)
+    slots = sorted(rng.sample(range(m), n))
+    return [on_circle(circle, -TAU / m * j) for j in slots]
+
+
+@pytest.mark.parametrize("n, seed", [(6, 0), (9, 1), (20, 2), (40, 3)])
+def test_uniform_transformation_evens_the_gaps_and_keeps_order(n, seed):
+    c = circle_for(n * 1.4)
+    robots = spread(n, seed, c)
+    order = sorted(range(n), key=lambda i: bearing(c, robots[i]))
+    rule = [UniformTransformation(c, R, n) for _ in range(n)]
+    rng = random.Random(seed)
+    for _ in range(100_000):
+        moved = False
+        for i in rng.sample(range(n), n):
+            sensed = [q for j, q in enumerate(robots) if j != i and math.dist(q, robots[i]) <= 1.0]
+            new = rule[i].act(robots[i], sensed, 0.01)
+            moved |= new != robots[i]
+            robots[i] = new
+            assert min(math.dist(new, q) for j, q in enumerate(robots) if j != i) >= 2.4 * R - 1e-9
+        if not moved:
+            break
+    assert not moved
+    angles = sorted(bearing(c, p) for p in robots)
+    gaps = [(b - a) for a, b in zip(angles, angles[1:] + [angles[0] + TAU])]
+    assert max(abs(g / (TAU / n) - 1) for g in gaps) < 0.01
+    cyclic = sorted(range(n), key=lambda i: bearing(c, robots[i]))
+    k = cyclic.index(order[0])
+    assert cyclic[k:] + cyclic[:k] == order
