@@ -62,3 +62,13 @@ def test_corpus_covers_samples_and_features():
     names = {str(p.relative_to(ROOT)) for p in PROGRAMS}
     assert "samples/comprehension.rmr" in names and "samples/relay.rmr" in names
     assert any(n.startswith("tests/programs/") for n in names)
+
+
+def test_every_opcode_appears_in_some_golden_file():
+    """The feature programs exercise the whole instruction set. MOD_F is the
+    exception: the format has it, but the language's `%` is int-only (the
+    IR round-trip test covers it)."""
+    from rmr.codegen import format as fmt
+    text = "".join(p.read_text() for p in GOLDEN.rglob("*.disasm"))
+    words = set(text.split())
+    assert {o.name for o in fmt.OPCODES} - words == {"MOD_F"}

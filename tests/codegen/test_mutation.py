@@ -15,6 +15,7 @@ from rmr.codegen.decode import decode
 from rmr.codegen.disasm import disassemble_bytes
 from rmr.codegen.encode import encode
 from rmr.codegen.verify import BytecodeError, verify
+from tests.codegen.irgen import ir_programs
 from tests.codegen.support import ROOT, compile_rel
 
 SAMPLES = sorted((ROOT / "samples").glob("*.rmr"))
@@ -28,8 +29,8 @@ def fix_crc(data: bytearray) -> bytearray:
 
 
 @st.composite
-def mutants(draw):
-    data = bytearray(draw(st.sampled_from(CORPUS)))
+def mutants(draw, base=None):
+    data = bytearray(draw(base if base is not None else st.sampled_from(CORPUS)))
     kind = draw(st.sampled_from(("flip", "truncate", "swap", "huge", "word", "extend")))
     if kind == "flip":
         for _ in range(draw(st.integers(1, 4))):
@@ -75,10 +76,22 @@ def test_mutants_are_refused_or_valid(data):
     check_mutant(data)
 
 
+@given(mutants(ir_programs().map(encode)))
+def test_mutants_of_generated_ir_are_refused_or_valid(data):
+    check_mutant(data)
+
+
 @pytest.mark.fuzz
 @settings(max_examples=20000)
 @given(mutants())
 def test_mutants_long(data):
+    check_mutant(data)
+
+
+@pytest.mark.fuzz
+@settings(max_examples=5000)
+@given(mutants(ir_programs().map(encode)))
+def test_mutants_of_generated_ir_long(data):
     check_mutant(data)
 
 

@@ -10,6 +10,7 @@ from rmr.codegen.decode import decode
 from rmr.codegen.disasm import disassemble
 from rmr.codegen.encode import encode
 from rmr.codegen.verify import verify, verify_program
+from tests.codegen.irgen import ir_programs
 from tests.codegen.programs import programs
 from tests.codegen.support import compiled_ok
 
@@ -31,3 +32,19 @@ def test_generated_programs_round_trip(text):
 @given(programs())
 def test_generated_programs_round_trip_long(text):
     test_generated_programs_round_trip.hypothesis.inner_test(text)
+
+
+@given(ir_programs())
+def test_ir_round_trips_through_bytes(program):
+    data = encode(program)
+    assert verify(data) is None
+    assert decode(data) == program
+    assert encode(decode(data)) == data
+    assert disassemble(decode(data))
+
+
+@pytest.mark.fuzz
+@settings(max_examples=5000)
+@given(ir_programs())
+def test_ir_round_trips_long(program):
+    test_ir_round_trips_through_bytes.hypothesis.inner_test(program)
