@@ -161,6 +161,26 @@ class Avoidance:
 
     # ------------------------------------------------------------ control
 
+    def _choose(self, r, rows, goal_rel, keep_rel, keep_off):
+        """Best heading (body frame) and its progress score for robots rows,
+        among the candidates around the goal and the heading being kept."""
+        p = self.p
+        A = len(rows)
+        rel = np.concatenate([goal_rel[:, None] + self.offsets[None, :], keep_rel[:, None]], axis=1)
+        rel = wrap_angle(rel)
+        off = np.concatenate([np.broadcast_to(self.offsets, (A, len(self.offsets))),
+                              keep_off[:, None]], axis=1)
+        free = self.free_distance(r, rows, rel, p.lookahead)
+        score = np.cos(off) * free - p.turn_cost * np.abs(rel) + p.right_bonus * (off < -1e-9)
+        yielding = self.waits[rows] >= p.waits_before_yield
+        score[(np.abs(off) > p.max_detour + 1e-9) & ~yielding[:, None]] = -np.inf
+        kbest = np.argmax(score, axis=1)
+        best = score[np.arange(A), kbest]
+        kept = score[:, -1]
+        switch = best > kept + p.hysteresis
+        return (np.where(switch, rel[np.arange(A), kbest], rel[:, -1]),
+                np.where(switch, best, kept))
+
     def control(self, r: SensorReadings, goal: np.ndarray, active: np.ndarray,
                 speed_cap: np.ndarray | None = None, dt: float = 1 / 60):
         """Wheel command (v, w) for every robot steering to goal[i] (arena
@@ -180,25 +200,20 @@ class Avoidance:
 
         if len(rows):
             goal_rel = wrap_angle(goal_heading[rows] - th[rows])
-            rel = goal_rel[:, None] + self.offsets[None, :]
-            # the heading being followed is one more candidate
             keep = np.where(np.isnan(self.heading[rows]), goal_heading[rows], self.heading[rows])
-            rel = np.concatenate([rel, wrap_angle(keep - th[rows])[:, None], np.zeros((len(rows), 1))], axis=1)
-            free = self.free_distance(r, rows, rel, p.lookahead)
-            off = np.concatenate([np.broadcast_to(self.offsets, (len(rows), len(self.offsets))),
-                                  wrap_angle(keep - goal_heading[rows])[:, None],
-                                  (-goal_rel)[:, None]], axis=1)
-            score = (np.cos(off) * free - p.turn_cost * np.abs(wrap_angle(rel))
-                     + p.right_bonus * (off < -1e-9))
-            yielding = self.waits[rows] >= p.waits_before_yield
-            score[(np.abs(off) > p.max_detour + 1e-9) & ~yielding[:, None]] = -np.inf
-            kbest = np.argmax(score, axis=1)
-            best = score[np.arange(len(rows)), kbest]
-            kept = score[:, -2]
-            switch = best > kept + p.hysteresis
-            chosen_rel = np.where(switch, rel[np.arange(len(rows)), kbest], rel[:, -2])
-            progress = np.where(switch, best, kept)
-            ahead = free[:, -1]                        # along the current heading
+            keep_rel = wrap_angle(keep - th[rows])
+            # first the straight way: goal heading and current heading only
+            quick = self.free_distance(r, rows, np.column_stack([goal_rel, np.zeros(len(rows))]),
+                                       p.lookahead)
+            chosen_rel = goal_rel.copy()
+            progress = quick[:, 0] - p.turn_cost * np.abs(goal_rel)
+            ahead = quick[:, 1]
+            # the rest choose among all candidate headings
+            hard = np.nonzero(quick[:, 0] < p.lookahead)[0]
+            if len(hard):
+                chosen_rel[hard], progress[hard] = self._choose(
+                    r, rows[hard], goal_rel[hard], keep_rel[hard],
+                    wrap_angle(keep[hard] - goal_heading[rows[hard]]))
 
             heading = wrap_angle(th[rows] + chosen_rel)
             self.heading[rows] = heading
@@ -221,11 +236,11 @@ class Avoidance:
             if len(s_rows):
                 # while it waits, the robot turns towards its freest direction
                 # (right first), ready to continue that way
-                k = len(self.offsets)
-                escape = free[stuck, :k] - p.turn_cost * np.abs(wrap_angle(rel[stuck, :k])) \
-                    + p.right_bonus * (self.offsets < 0)
+                rel = wrap_angle(goal_rel[stuck][:, None] + self.offsets[None, :])
+                free = self.free_distance(r, s_rows, rel, p.lookahead)
+                escape = free - p.turn_cost * np.abs(rel) + p.right_bonus * (self.offsets < 0)
                 kesc = np.argmax(escape, axis=1)
-                self.heading[s_rows] = wrap_angle(th[s_rows] + rel[stuck, kesc])
+                self.heading[s_rows] = wrap_angle(th[s_rows] + rel[np.arange(len(s_rows)), kesc])
                 self.mode[s_rows] = WAIT
                 self.waits[s_rows] += 1
                 lo, hi = p.backoff

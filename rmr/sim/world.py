@@ -133,7 +133,7 @@ class World:
         space.collision_slop = 0.0002
         space.iterations = 6
         if self.n > 200:
-            space.use_spatial_hash(4 * self.radius, 2 * self.n)
+            space.use_spatial_hash(7 * self.radius, 2 * self.n)   # measured best near 0.5 m
         self.space = space
         self._robot_bodies = []
         mass = 1.0
@@ -148,28 +148,22 @@ class World:
             space.add(b, s)
             self._robot_bodies.append(b)
         static = space.static_body
-        self._edges: list[tuple[tuple[float, float], tuple[float, float], int]] = []
         w, h = scenario.width, scenario.height
-        t = 0.05
+        t = 0.05                                 # walls: segments whose inner face is the arena edge
         for a, b2 in (((-t, -t), (w + t, -t)), ((w + t, -t), (w + t, h + t)),
                       ((w + t, h + t), (-t, h + t)), ((-t, h + t), (-t, -t))):
-            seg = pymunk.Segment(static, a, b2, t)
-            space.add(seg)
-        corners = [(0, 0), (w, 0), (w, h), (0, h)]
-        for k in range(4):
-            self._edges.append((corners[k], corners[(k + 1) % 4], -1 - k))
-        for oi, ob in enumerate(scenario.obstacles):
+            space.add(pymunk.Segment(static, a, b2, t))
+        for ob in scenario.obstacles:
             vs = list(ob.vertices)
             parts = [vs] if _convex(vs) else [list(p) for p in
                                                pymunk.autogeometry.convex_decomposition(vs + [vs[0]], 1e-4)]
             for part in parts:
                 space.add(pymunk.Poly(static, part))
-            for k in range(len(vs)):
-                self._edges.append((vs[k], vs[(k + 1) % len(vs)], oi))
-        ea = np.array([e[0] for e in self._edges], dtype=float)
-        eb = np.array([e[1] for e in self._edges], dtype=float)
-        self._edge_a, self._edge_ab = ea, eb - ea
-        self._edge_owner = np.array([e[2] for e in self._edges])
+        self._obstacle_edges = []      # (bbox lo, bbox hi, edge starts, edge vectors)
+        for ob in scenario.obstacles:
+            vs = np.array(ob.vertices, dtype=float)
+            self._obstacle_edges.append((vs.min(axis=0), vs.max(axis=0), vs,
+                                         np.roll(vs, -1, axis=0) - vs))
 
         # native iteration order of the batch API -> robot index
         buf = batch.Buffer()
@@ -306,34 +300,42 @@ class World:
         return SensorReadings(self.time, sensed, i, j, fwd, left, oi, of, ol)
 
     def _sense_obstacles(self, xy, c, s, rng):
-        """Nearest point of each wall and obstacle within range."""
-        a, ab = self._edge_a, self._edge_ab
-        px = xy[:, 0:1] - a[None, :, 0]
-        py = xy[:, 1:2] - a[None, :, 1]
-        l2 = np.maximum((ab ** 2).sum(axis=1), 1e-18)
-        t = np.clip((px * ab[:, 0] + py * ab[:, 1]) / l2, 0.0, 1.0)
-        qx = a[None, :, 0] + t * ab[:, 0]          # nearest point of each edge
-        qy = a[None, :, 1] + t * ab[:, 1]
-        dx = qx - xy[:, 0:1]
-        dy = qy - xy[:, 1:2]
-        d2 = dx * dx + dy * dy
-        owners = np.unique(self._edge_owner)
+        """Nearest point of each wall and each obstacle within range."""
+        w, h = self.scenario.width, self.scenario.height
         R, F, L = [], [], []
-        for o in owners:
-            cols = np.nonzero(self._edge_owner == o)[0]
-            k = cols[np.argmin(d2[:, cols], axis=1)]
-            rows = np.arange(len(xy))
-            dd = d2[rows, k]
-            near = np.nonzero(dd <= rng * rng)[0]
-            if len(near) == 0:
+
+        def emit(rows, dx, dy):
+            R.append(rows)
+            F.append(dx * c[rows] + dy * s[rows])
+            L.append(-dx * s[rows] + dy * c[rows])
+
+        x, y = xy[:, 0], xy[:, 1]
+        for near, dx, dy in ((x <= rng, -x, 0.0), (w - x <= rng, w - x, 0.0),
+                             (y <= rng, 0.0, -y), (h - y <= rng, 0.0, h - y)):
+            rows = np.nonzero(near)[0]
+            if len(rows):
+                emit(rows, dx[rows] if np.ndim(dx) else np.zeros(len(rows)),
+                     dy[rows] if np.ndim(dy) else np.zeros(len(rows)))
+        for lo, hi, a, ab in self._obstacle_edges:
+            rows = np.nonzero((x >= lo[0] - rng) & (x <= hi[0] + rng)
+                              & (y >= lo[1] - rng) & (y <= hi[1] + rng))[0]
+            if len(rows) == 0:
                 continue
-            ex, ey = dx[near, k[near]], dy[near, k[near]]
-            R.append(near)
-            F.append(ex * c[near] + ey * s[near])
-            L.append(-ex * s[near] + ey * c[near])
+            px = x[rows, None] - a[None, :, 0]
+            py = y[rows, None] - a[None, :, 1]
+            l2 = np.maximum((ab ** 2).sum(axis=1), 1e-18)
+            t = np.clip((px * ab[:, 0] + py * ab[:, 1]) / l2, 0.0, 1.0)
+            dx = a[None, :, 0] + t * ab[:, 0] - x[rows, None]
+            dy = a[None, :, 1] + t * ab[:, 1] - y[rows, None]
+            d2 = dx * dx + dy * dy
+            k = np.argmin(d2, axis=1)
+            m = np.arange(len(rows))
+            keep = d2[m, k] <= rng * rng
+            if keep.any():
+                emit(rows[keep], dx[m, k][keep], dy[m, k][keep])
         if not R:
             e = np.empty(0)
-            return e.astype(np.int64), e, e
+            return e.astype(np.intp), e, e
         return np.concatenate(R), np.concatenate(F), np.concatenate(L)
 
 

@@ -95,3 +95,12 @@ def test_pairs_within_matches_brute_force(seed, n, r):
     d = np.linalg.norm(xy[:, None] - xy[None], axis=2)
     bi, bj = np.nonzero((d <= r) & ~np.eye(n, dtype=bool))
     assert sorted(zip(i.tolist(), j.tolist())) == sorted(zip(bi.tolist(), bj.tolist()))
+
+
+def test_obstacle_sensing_gives_the_nearest_point_of_each_obstacle():
+    extra = "[[obstacle]]\nrect = [0.8, 0.6, 1.0, 0.9]\n[[obstacle]]\npolygon = [[0.2, 1.2], [0.4, 1.2], [0.3, 1.4]]\n"
+    sc = scenario([(0.6, 0.75, 0.0), (0.3, 1.0, math.pi / 2)], extra)
+    r = World(sc).sense()
+    assert (pytest.approx(0.2), pytest.approx(0.0, abs=1e-9)) in r.obstacles(0)
+    assert (pytest.approx(0.2), pytest.approx(0.0, abs=1e-9)) in r.obstacles(1)
+    assert all(math.hypot(f, l) <= sc.sensing.range + 1e-9 for f, l in r.obstacles(0))
