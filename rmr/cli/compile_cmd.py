@@ -36,7 +36,7 @@ def _write(path: str, data: bytes) -> bool:
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
               help="Output file (default: SOURCE with the suffix .rmrb).")
 @click.option("--target", "target", default="pibot", show_default=True,
-              help="Robot profile from robots/ the program must fit.")
+              help="Robot profile the program must fit: a name from robots/ or a .toml path.")
 @click.option("--no-debug", is_flag=True, help="Leave out names and source spans.")
 @click.option("--emit", type=click.Choice(["bytecode", "ir"]), default="bytecode", show_default=True,
               help="`ir`: print the node IR (as the disassembler shows it) instead of writing a file.")

@@ -388,13 +388,13 @@ def decode(data: bytes) -> ir.Program:
         assertions.append(ir.Assertion(i, reg_types, start_m, finish_m, dms,
                                        dreg if aflags & fmt.ASSERT_DEADLINE_REG else None, violation))
 
-    debug = _debug(r, len(preds), len(rules), len(assertions), len(goals), len(facts), rules, assertions) \
+    debug = _debug(r, len(preds), len(goals), len(facts), rules, assertions) \
         if flags & fmt.FLAG_DEBUG else None
     return ir.Program(preds, tuple(rules), constants, strings, tuple(actions), goals,
                       tuple(assertions), facts, debug)
 
 
-def _debug(r: _Reader, npreds, nrules, nasserts, ngoals, nfacts, rules, assertions) -> ir.Debug:
+def _debug(r: _Reader, npreds, ngoals, nfacts, rules, assertions) -> ir.Debug:
     strings = tuple(r.text("DEBUG_DATA", off, length, "DEBUG_STRINGS", at)
                     for at, (off, length) in r.rows("DEBUG_STRINGS"))
 

@@ -27,7 +27,7 @@ for programs the format cannot express.
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 from rmr.codegen import format as fmt
 from rmr.codegen import ir
@@ -296,12 +296,6 @@ def _const_of(code: tuple[ir.Instr, ...]) -> int | None:
 
 # ---------------------------------------------------------------- the lowering
 
-@dataclass
-class _Lowered:
-    rules: list[ir.Rule] = field(default_factory=list)
-    rule_debug: list[ir.RuleDebug] = field(default_factory=list)
-
-
 class _Lowering:
     def __init__(self, checked: CheckedProgram):
         self.c = checked
@@ -427,13 +421,14 @@ class _Lowering:
         dbg = ir.RuleDebug(f"rule {si}", self.src(r.span), self.text(r.span), tuple(scope.reg_names))
         self.user_rules.append((rule, dbg))
 
-    def _link_in_group(self, home_key, rk, group):
+    def _link_in_group(self, home_key, group):
+        """Facts of a remote robot's group that name the home robot (links it owns)."""
         return [b for b in group if any(_key(a) == home_key for a in b.atom.args[1:])]
 
     def relay(self, si, r: A.Rule, home_key: str, rk: str, group, facts, var_types):
         """Generate the relay rule at remote robot `rk`; returns (ship pred, shipped var names)."""
         home_atom = facts[0].atom
-        own_link = self._link_in_group(home_key, rk, group)
+        own_link = self._link_in_group(home_key, group)
         home_links = [b for b in facts if _key(b.atom.args[0]) == home_key
                       and any(_key(a) == rk for a in b.atom.args[1:])]
         if not own_link and not home_links:

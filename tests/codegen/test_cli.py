@@ -96,3 +96,19 @@ def test_disasm_refuses_bad_files_cleanly(tmp_path):
 
 def test_usage_error_exits_2():
     assert rmrc("compile").returncode == 2
+
+
+def test_same_bytes_whatever_the_hash_seed(tmp_path):
+    """Determinism across processes: no set or hash order leaks into the bytes."""
+    import os
+    outputs = []
+    for seed in ("1", "2"):
+        env = dict(os.environ, PYTHONHASHSEED=seed)
+        out = tmp_path / f"{seed}.rmrb"
+        for sample in ("relay.rmr", "comprehension.rmr", "time_assertion.rmr"):
+            r = subprocess.run(RMRC + ["compile", "-q", str(ROOT / "samples" / sample), "-o", str(out)],
+                               capture_output=True, text=True, cwd=ROOT, env=env)
+            assert r.returncode == 0, r.stderr
+            outputs.append((sample, out.read_bytes()))
+    half = len(outputs) // 2
+    assert outputs[:half] == outputs[half:]
