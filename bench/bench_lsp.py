@@ -97,6 +97,20 @@ async def measure(text: str, edits: int, debounce_ms: int) -> dict[str, list[flo
     return times
 
 
+def analysis_cpu(text: str, repeat: int = 3) -> float:
+    """CPU seconds, best of `repeat`, of what the server does per change:
+    parse + check + diagnostics to LSP (insensitive to other load on the machine)."""
+    from rmr.lsp.analysis import analyze
+    from rmr.lsp.features import diagnostics
+    path = str(Path(tempfile.gettempdir()) / "bench.rmr")
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.process_time()
+        diagnostics(analyze(text, path, Path(path).as_uri()))
+        best = min(best, time.process_time() - t0)
+    return best
+
+
 def row(name: str, xs: list[float]) -> str:
     xs = sorted(xs)
     p90 = xs[min(len(xs) - 1, int(0.9 * len(xs)))]
@@ -111,6 +125,8 @@ def main():
     args = ap.parse_args()
     for n in args.lines:
         text = generate(n)
+        print(f"\n{text.count(chr(10))} lines: analysis per change, in process: "
+              f"{1e3 * analysis_cpu(text):.0f} ms CPU")
         for debounce in args.debounce_ms:
             times = asyncio.run(measure(text, args.edits, debounce))
             print(f"\n{text.count(chr(10))} lines, debounce {debounce} ms, {args.edits} edits")

@@ -6,8 +6,10 @@ refused rename raises `FeatureError` with the reason."""
 from __future__ import annotations
 
 import functools
+import os
 import re
 from dataclasses import dataclass
+from pathlib import Path
 
 from lark import Lark, Token
 from lark.exceptions import UnexpectedInput
@@ -15,11 +17,12 @@ from lsprotocol import types as T
 
 from rmr.diagnostics import Diagnostic
 from rmr.parser import ast as A
-from rmr.parser.formatter import FormatError, _Printer, format_source
+from rmr.parser.formatter import FormatError, Printer, format_source
 from rmr.parser.parse import grammar_text
 from rmr.lsp.analysis import Analysis
-from rmr.lsp.positions import utf16_len
+from rmr.lsp.positions import LineIndex, utf16_len
 from rmr.typecheck import TYPES, PredicateInfo
+from rmr.typecheck.checker import stdlib_actions
 
 SOURCE = "rmr"
 KEYWORDS = ("include", "type", "action", "ensures", "assert", "true", "false", "and", "or", "not")
@@ -110,7 +113,6 @@ def _kinds(an: Analysis, info: PredicateInfo) -> list[str]:
 
 
 def _where(an: Analysis, span: A.Span) -> str:
-    import os
     name = os.path.basename(span.file)
     return f"{name}:{span.line}"
 
@@ -133,7 +135,7 @@ def hover(an: Analysis, pos: T.Position) -> T.Hover | None:
             first = f" (first at `{_where(an, info.first_use)}`)" if info.first_use else ""
             lines.append(f"signature inferred from use{first}")
         if info.ensures:
-            p = _Printer("")
+            p = Printer("")
             lines.append("ensures " + ", ".join(f"`{p.atom(e)}`" for e in info.ensures))
         if info.doc:
             lines.append(info.doc)
@@ -360,7 +362,6 @@ def _in_comment_or_string(an: Analysis, offset: int) -> bool:
 
 def _stdlib_actions(an: Analysis, add) -> None:
     """Actions of stdlib modules that are not included: completing one adds its include."""
-    from rmr.typecheck.checker import stdlib_actions
     included = {m.path.rsplit("/", 1)[-1] for m in an.modules()}
     at = T.Range(T.Position(0, 0), T.Position(0, 0))
     for name, module in sorted(stdlib_actions().items()):
@@ -387,7 +388,7 @@ def _short(text: str, width: int = 60) -> str:
 
 
 def document_symbols(an: Analysis) -> list[T.DocumentSymbol]:
-    p = _Printer(an.text)
+    p = Printer(an.text)
     out = []
     for s in an.program.statements:
         rng = an.index.range(s.span)
@@ -444,8 +445,6 @@ def workspace_symbols(analyses: list[Analysis], query: str,
                     loc = _location(an, info.first_use)
                     if loc:
                         add(info.name, T.SymbolKind.Struct, loc.uri, loc.range, "inferred")
-    from pathlib import Path
-    from rmr.lsp.positions import LineIndex
     for prog in extra_programs:
         idx = LineIndex(prog.text)
         for s in prog.statements:

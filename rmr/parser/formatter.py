@@ -4,7 +4,7 @@ formatting request).
 Only a program without syntax errors is formatted; its AST decides the
 layout, its comments are put back around it:
 
-- one statement per line, at column 1; between statements, comments and
+- `\n` line ends; one statement per line, at column 1; between statements, comments and
   blank lines are kept as they were (a run of blank lines becomes one);
 - single spaces after commas and around operators and arrows, none inside
   brackets or between a name and `(`; literals keep their source spelling;
@@ -55,6 +55,7 @@ class FormatError(Exception):
 
 def format_source(text: str, file: str = "<input>") -> str:
     """The canonical layout of `text`. Raises FormatError on syntax errors."""
+    text = text.replace("\r\n", "\n")          # the layout has `\n` line ends
     program, diags = parse(text, file)
     if diags:
         raise FormatError(diags)
@@ -71,7 +72,7 @@ def _prec(e: A.Expr) -> int:
     return ATOM_PREC
 
 
-class _Printer:
+class Printer:
     """Prints AST nodes in the canonical spacing; literals as spelled in `text`."""
 
     def __init__(self, text: str):
@@ -174,7 +175,7 @@ class _Formatter:
     def __init__(self, program: A.Program, text: str):
         self.program = program
         self.text = text
-        self.printer = _Printer(text)
+        self.printer = Printer(text)
         self.comments = list(program.comments)
         tokens = lex(text, program.file).tokens
         self.token_ends = [t.end_pos for t in tokens]

@@ -101,6 +101,11 @@ def test_line_comment_after_statement_does_not_become_a_doc():
     assert format_source(out) == out
 
 
+def test_crlf_line_ends_become_lf():
+    src = "// a\r\np(r1).  // b\r\n\r\nq(R) -o\r\n r(R).\r\n"
+    assert format_source(src) == "// a\np(r1). // b\n\nq(R) -o r(R).\n"
+
+
 def test_syntax_errors_refuse_formatting():
     with pytest.raises(FormatError) as e:
         format_source("p(R) -o .\nq(R\n")
