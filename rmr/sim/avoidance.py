@@ -72,7 +72,8 @@ class AvoidanceParams:
     drive_cone: float = 0.5       # rad: turn in place above this heading error
     step_deg: float = 15.0        # spacing of candidate headings
     max_detour: float = math.radians(90)   # detours turn at most this far from the goal ...
-    waits_before_yield: int = 3            # ... until this many back-offs in a row
+    waits_before_yield: int = 3            # ... until this many back-offs in a row:
+    yield_time: float = 1.0                # then it gives way (heads for free space) this long
     backoff: tuple[float, float] = (0.1, 0.6)   # s, random wait when no heading is free
     backoff_speed: float = 0.3    # of max_speed, reversing while waiting (0: stand)
     min_progress: float = 0.01    # m: a heading making less counts as blocked
@@ -90,8 +91,13 @@ class Avoidance:
     """Per-robot avoidance state for a fleet of n robots, and the control law."""
 
     def __init__(self, n: int, radius: float, max_speed: float, max_turn_rate: float,
-                 params: AvoidanceParams = AvoidanceParams(), seed: int = 0):
+                 params: AvoidanceParams = AvoidanceParams(), seed: int = 0,
+                 control_rate: float = 60.0):
         self.n = n
+        # the safety argument needs margins above what one control period moves
+        step = max_speed / control_rate
+        self.margin = max(params.margin, 2.5 * step)
+        self.obstacle_margin = max(params.obstacle_margin, 1.25 * step)
         self.R = radius
         self.vmax = max_speed
         self.wmax = max_turn_rate
@@ -100,6 +106,7 @@ class Avoidance:
         self.heading = np.full(n, np.nan)       # arena-frame heading being followed
         self.wait_until = np.zeros(n)
         self.waits = np.zeros(n, dtype=np.int64)  # back-offs in a row
+        self.yield_until = np.zeros(n)            # giving way: heading for free space
         self.offsets = _offsets(params.step_deg)
         self.rng = np.random.default_rng(seed)
         self.stops = 0                            # sector or guard stops
@@ -111,7 +118,7 @@ class Avoidance:
         """free[a, k]: how far robot rows[a] could move along body-frame
         heading rel[a, k] before its body (inflated by the margin) touches a
         sensed neighbour or obstacle point; at most `cap`."""
-        R, m, mo = self.R, self.p.margin, self.p.obstacle_margin
+        R, m, mo = self.R, self.margin, self.obstacle_margin
         A, K = rel.shape
         free = np.full(A * K, cap)
         pos = np.full(self.n, -1, dtype=np.int64)
@@ -157,7 +164,7 @@ class Avoidance:
         """Moving (forwards, or backwards) would sweep into something: the
         free distance along that direction is below the margin."""
         rel = np.full((len(rows), 1), np.pi if backwards else 0.0)
-        return self.free_distance(r, rows, rel, 1.0)[:, 0] < self.p.obstacle_margin
+        return self.free_distance(r, rows, rel, 1.0)[:, 0] < self.obstacle_margin
 
     # ------------------------------------------------------------ control
 
@@ -171,9 +178,11 @@ class Avoidance:
         off = np.concatenate([np.broadcast_to(self.offsets, (A, len(self.offsets))),
                               keep_off[:, None]], axis=1)
         free = self.free_distance(r, rows, rel, p.lookahead)
-        score = np.cos(off) * free - p.turn_cost * np.abs(rel) + p.right_bonus * (off < -1e-9)
-        yielding = self.waits[rows] >= p.waits_before_yield
-        score[(np.abs(off) > p.max_detour + 1e-9) & ~yielding[:, None]] = -np.inf
+        yielding = (r.time < self.yield_until[rows])[:, None]
+        # a yielding robot heads for free space, whatever its goal
+        gain = np.where(yielding, 1.0, np.cos(off))
+        score = gain * free - p.turn_cost * np.abs(rel) + p.right_bonus * (off < -1e-9)
+        score[(np.abs(off) > p.max_detour + 1e-9) & ~yielding] = -np.inf
         kbest = np.argmax(score, axis=1)
         best = score[np.arange(A), kbest]
         kept = score[:, -1]
@@ -209,7 +218,7 @@ class Avoidance:
             progress = quick[:, 0] - p.turn_cost * np.abs(goal_rel)
             ahead = quick[:, 1]
             # the rest choose among all candidate headings
-            hard = np.nonzero(quick[:, 0] < p.lookahead)[0]
+            hard = np.nonzero((quick[:, 0] < p.lookahead) | (r.time < self.yield_until[rows]))[0]
             if len(hard):
                 chosen_rel[hard], progress[hard] = self._choose(
                     r, rows[hard], goal_rel[hard], keep_rel[hard],
@@ -225,7 +234,7 @@ class Avoidance:
             # stop if dangerous (thesis): something in the sector and in the path
             danger = self.in_sector(r)[rows] & (ahead < p.fov.depth)
             vr[danger] = 0.0
-            vr[ahead < p.obstacle_margin] = 0.0       # the body guard (margins are in free)
+            vr[ahead < self.obstacle_margin] = 0.0    # the body guard (margins are in free)
             self.stops += int(danger.sum())
             # stuck: nothing makes progress, or aligned with the chosen heading
             # and still unable to move
@@ -245,6 +254,10 @@ class Avoidance:
                 self.waits[s_rows] += 1
                 lo, hi = p.backoff
                 self.wait_until[s_rows] = r.time + self.rng.uniform(lo, hi, len(s_rows))
+                give_way = s_rows[self.waits[s_rows] >= p.waits_before_yield]
+                self.yield_until[give_way] = self.wait_until[give_way] + p.yield_time
+                self.waits[give_way] = 0
+
             v[rows] = vr
             w[rows] = wr
 

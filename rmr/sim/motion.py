@@ -28,7 +28,7 @@ class Navigator:
         self.grid = grid
         n = world.n
         self.avoidance = Avoidance(n, world.radius, world.max_speed, world.max_turn_rate,
-                                   params, seed)
+                                   params, seed, world.scenario.body.control_rate)
         self.arrive_tol = arrive_tol
         self.waypoint_tol = waypoint_tol
         self.replan_dist = replan_dist

@@ -123,50 +123,45 @@ class RobotBody:
     """What the simulation needs of a robot profile."""
     profile: str
     radius: float            # m, the smallest circle wrapping the robot
-    max_speed: float         # m/s
-    max_turn_rate: float     # rad/s
+    max_speed: float         # m/s, of each wheel
+    max_turn_rate: float     # rad/s, turning in place at full wheel speed
     control_rate: float      # Hz, how often the controller (the VM) runs
     sensing_range: float     # m
     comm_range: float        # m
+    bandwidth: float = 31250.0   # bytes/s
 
 
-# The thesis' PiBot (§3.5.2): 7 cm radius, 1/60 s control period. Speeds and
-# ranges are not in the thesis; these are assumptions stated in docs/simulation.md.
-PIBOT = RobotBody("pibot", radius=0.07, max_speed=0.2, max_turn_rate=3.0,
-                  control_rate=60.0, sensing_range=0.5, comm_range=1.0)
+# Wheelbase as a share of the radius, for profiles that do not give a turn
+# rate: a differential drive turns in place at 2 v_max / wheelbase.
+WHEELBASE_PER_RADIUS = 1.4
+SENSING_RANGE = 0.5          # m, assumed: no profile states one
+
+
+def _body(profile: str, radius: float, max_speed: float, control_rate: float,
+          comm_range: float, bandwidth: float) -> RobotBody:
+    return RobotBody(profile, radius, max_speed,
+                     2 * max_speed / (WHEELBASE_PER_RADIUS * radius), control_rate,
+                     SENSING_RANGE, comm_range, bandwidth)
+
+
+# The thesis' PiBot (§3.5.2): 7 cm radius, 1/60 s control period; the rest as
+# robots/pibot.toml assumes it. Used when rmr.profiles cannot be imported.
+PIBOT = _body("pibot", 0.07, 0.30, 60.0, 10.0, 250000 / 8)
 
 
 def robot_body(profile: str) -> RobotBody | None:
-    """The body of a named profile: from `rmr.profiles` when it knows it,
-    else the thesis' PiBot figures for "pibot"; None when unknown."""
+    """The body of a named robot profile (robots/*.toml via rmr.profiles);
+    None when there is no such profile."""
     try:
-        from rmr import profiles  # written by the back end; optional here
+        from rmr import profiles
     except ImportError:
-        profiles = None
-    if profiles is not None:
-        try:
-            p = profiles.load(profile)
-        except Exception:
-            p = None
-        if p is not None:
-            def get(*names, default):
-                for n in names:
-                    v = getattr(p, n, None)
-                    if isinstance(v, (int, float)):
-                        return float(v)
-                return default
-            base = PIBOT
-            return RobotBody(
-                profile,
-                radius=get("radius", "body_radius", default=base.radius),
-                max_speed=get("max_speed", "speed", default=base.max_speed),
-                max_turn_rate=get("max_turn_rate", "max_angular_speed", default=base.max_turn_rate),
-                control_rate=get("control_rate", "control_hz", default=base.control_rate),
-                sensing_range=get("sensing_range", default=base.sensing_range),
-                comm_range=get("comm_range", "radio_range", default=base.comm_range))
-    if profile == "pibot":
-        return PIBOT
-    return None
+        return PIBOT if profile == "pibot" else None
+    try:
+        p = profiles.load(profile)
+    except Exception:
+        return None
+    return _body(p.name, p.radius_m, p.max_speed_m_s, p.control_rate_hz, p.radio_range_m,
+                 p.radio_bandwidth_bit_s / 8)
 
 
 # ---------------------------------------------------------------- scenario
@@ -462,7 +457,7 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
     radio = Radio(
         range=number(radio_t, "radio", "range", body.comm_range, positive=True),
         loss=number(radio_t, "radio", "loss", 0.0, lo=0.0, hi=1.0),
-        bandwidth=number(radio_t, "radio", "bandwidth", 31250.0, positive=True),
+        bandwidth=number(radio_t, "radio", "bandwidth", body.bandwidth, positive=True),
         latency=number(radio_t, "radio", "latency", 0.005, lo=0.0, hi=3600.0))
 
     count = (None if "count" not in robots and "positions" in robots
