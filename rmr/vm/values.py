@@ -113,8 +113,11 @@ def format_float(x: float) -> str:
         return f"{int(x)}.0"
     for digits in range(1, 10):
         text = f"{x:.{digits}g}"
-        if f32(float(text)) == x:
-            break
+        try:
+            if _F32.unpack(_F32.pack(float(text)))[0] == x:
+                break
+        except OverflowError:
+            continue
     if "e" not in text and "." not in text:
         text += ".0"
     return text
