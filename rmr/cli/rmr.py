@@ -10,6 +10,7 @@ from rmr.cli.base import LazyGroup, run_guarded
 COMMANDS: dict[str, str] = {
     "lsp": "rmr.cli.lsp_cmd:lsp",
     "run": "rmr.cli.run_cmd:run",
+    "experiment": "rmr.cli.experiment_cmd:experiment",
 }
 
 

@@ -12,12 +12,15 @@ target D_i is the position nearest to where the ray from O through p_i meets
 the circle. A robot moves straight to its target while the way is clear: no
 robot ahead within a disc's width (2R, plus 5 %) of the path, and no robot
 within one slot of the target. When the way is blocked the target becomes
-the next position clockwise, D_{i+1}, and the robot moves there if that way
-is clear; when no position is reachable in a straight line it takes a lane
-clear of the circle and follows it clockwise until one is (a detour the
-thesis leaves out; without it a robot boxed in beside the circle waits
-forever). A robot that reaches its target has settled and stays.
-Settled robots occupy distinct positions, and with n-hat >= n there are at
+the next position clockwise whose way is clear, D_{i+1} ("the next position
+that is clockwise available"), once. If that way is blocked too, or none is
+clear, the robot takes a lane one slot and a disc clear of the circle
+(outside if outside, inside if there is room), follows it clockwise and
+turns in radially along the first position ray whose way is clear; blocked
+again, it returns to the lane. The lane is a detour the thesis leaves out:
+without it a robot boxed in beside the circle waits forever, and re-aiming
+at every block makes robots dither between oblique ways in. A robot that
+reaches its target has settled and stays. Settled robots occupy distinct positions, and with n-hat >= n there are at
 least n of them. (Letting robots settle anywhere on the circle, as the
 thesis' figure suggests, fragments it: free arcs shorter than two slots are
 wasted, and the last robots find no room.)
@@ -76,6 +79,8 @@ class MoveToCircle:
     target_angle: float | None = None
     settled: bool = False
     shifts: int = 0
+    in_lane: bool = False
+    lane_used: bool = False
 
     @property
     def positions(self) -> int:
@@ -88,46 +93,59 @@ class MoveToCircle:
         m = self.positions
         if self.target_angle is None:
             self.target_angle = TAU / m * round(bearing(self.circle, me) / (TAU / m))
-        target = on_circle(self.circle, self.target_angle)
-        if self._way_is_clear(me, target, sensed):
-            return self._advance(me, target, sensed, step)
-        for shift in range(1, m):
-            angle = self.target_angle - shift * TAU / m
-            target = on_circle(self.circle, angle)
+        if not self.in_lane:
+            target = on_circle(self.circle, self.target_angle)
             if self._way_is_clear(me, target, sensed):
-                self.target_angle = angle
-                self.shifts += shift
                 return self._advance(me, target, sensed, step)
-        return self._back_off(me, sensed, step)
+            if not self.lane_used:
+                for shift in range(1, m):
+                    angle = self.target_angle - shift * TAU / m
+                    target = on_circle(self.circle, angle)
+                    if self._way_is_clear(me, target, sensed):
+                        self.target_angle = angle
+                        self.shifts += shift
+                        self.lane_used = True      # one clockwise shift; next block: the lane
+                        return self._advance(me, target, sensed, step)
+            self.in_lane = self.lane_used = True
+        return self._follow_lane(me, sensed, step)
 
-    def _back_off(self, me: Position, sensed: Sequence[Position], step: float) -> Position:
-        """No position is reachable in a straight line: get at least one slot
-        and a disc clear of the circle (outside if outside, inside if there is
-        room) and circle clockwise there; from that lane the ways in are steep
-        and pass no settled robot. When the preferred move is unsafe the robot
-        circles clockwise where it is, or retreats further, so that two robots
-        heading for the same lane do not hold each other up."""
+    def _follow_lane(self, me: Position, sensed: Sequence[Position], step: float) -> Position:
+        """No position is reachable in a straight line: keep one slot and a
+        disc clear of the circle (outside if outside, inside if there is
+        room), circle clockwise there, and turn in along the first ray of a
+        position whose way is clear. From the lane the ways in are radial and
+        pass no settled robot. When the preferred move is unsafe the robot
+        circles where it is, or retreats further, so that two robots heading
+        for the same lane do not hold each other up."""
+        m = self.positions
         ox, oy = self.circle.centre
         dx, dy = me[0] - ox, me[1] - oy
         r = math.hypot(dx, dy)
-        lane_gap = self.circle.slot + 2.0 * self.robot_radius * CORRIDOR
-        outer = self.circle.radius + lane_gap
-        inner = self.circle.radius - lane_gap
         if r == 0.0:
             dx, dy, r = 1.0, 0.0, 1.0
-        if r >= self.circle.radius or inner < self.circle.slot:
-            goal = None if r >= outer else outer
-        else:
-            goal = None if self.circle.slot <= r <= inner else min(max(r, self.circle.slot), inner)
-        angle = math.atan2(dy, dx) - step / r
-        orbit = (ox + r * math.cos(angle), oy + r * math.sin(angle))
-        away = 1.0 if r >= self.circle.radius else -1.0
-        reach = min(step, r) if away < 0 else step
+        lane_gap = self.circle.slot + 2.0 * self.robot_radius * CORRIDOR
+        inner = self.circle.radius - lane_gap
+        outside = r >= self.circle.radius or inner < self.circle.slot
+        lane = self.circle.radius + lane_gap if outside else inner
+        here = math.atan2(dy, dx)
+        ray = TAU / m * round(here / (TAU / m))
+        if abs(here - ray) < 1e-9:
+            target = on_circle(self.circle, ray)
+            if self._way_is_clear(me, target, sensed):
+                self.in_lane = False
+                self.shifts += 1
+                self.target_angle = ray
+                return self._advance(me, target, sensed, step)
+        previous_ray = TAU / m * math.floor((here - 1e-9) / (TAU / m))
+        turn = min(step / r, here - previous_ray)
+        orbit = (ox + r * math.cos(here - turn), oy + r * math.sin(here - turn))
+        away = 1.0 if outside else -1.0
+        reach = step if outside else min(step, max(0.0, r - self.circle.slot))
         retreat = (me[0] + away * reach * dx / r, me[1] + away * reach * dy / r)
-        if goal is not None and abs(goal - r) > 1e-12:
-            reach = min(step, abs(goal - r))
-            sign = 1.0 if goal > r else -1.0
-            choices = [(me[0] + sign * reach * dx / r, me[1] + sign * reach * dy / r), orbit]
+        if abs(lane - r) > 1e-9 * lane:
+            reach = min(step, abs(lane - r))
+            sign = 1.0 if lane > r else -1.0
+            choices = [(me[0] + sign * reach * dx / r, me[1] + sign * reach * dy / r), orbit, retreat]
         else:
             choices = [orbit, retreat]
         for end in choices:

@@ -124,6 +124,8 @@ class HullKnowledge:
         return HullKnowledge(((robot, x, y),))
 
     def join(self, other: "HullKnowledge") -> "HullKnowledge":
+        if other.vertices == self.vertices or set(other.vertices) <= set(self.vertices):
+            return self
         return HullKnowledge(graham_scan(self.vertices + other.vertices))
 
     def entries(self) -> int:

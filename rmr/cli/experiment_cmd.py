@@ -1,0 +1,32 @@
+"""`rmr experiment NAME`: the chapter-4 experiments (rmr/formation/experiments.py)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+@click.command("experiment")
+@click.argument("name", type=click.Choice(["fig4.4", "formation", "fm", "all"]))
+@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
+              default=Path("out/experiments"), show_default=True,
+              help="Directory for the CSV files and PNG plots.")
+@click.option("--quick", is_flag=True, help="Smaller sizes and fewer seeds.")
+@click.option("--workers", type=int, default=2, show_default=True,
+              help="Worker processes for the sweep.")
+def experiment(name: str, out: Path, quick: bool, workers: int):
+    """Run an experiment of thesis chapter 4 and write NAME.csv and NAME.png.
+
+    fig4.4: hull messages, Gabriel (DT) vs unit-disk (UDG) network, hull
+    merging (CV) vs all-robots relay (AR). formation: the uniform circle
+    pipeline over seeds and sizes. fm: Flajolet-Martin accuracy against
+    Theorem 4.3.1."""
+    from rmr.formation.experiments import EXPERIMENTS, MissingPlotting, run_experiment
+    names = EXPERIMENTS if name == "all" else (name,)
+    for each in names:
+        try:
+            figure = run_experiment(each, out, quick=quick, workers=workers)
+        except MissingPlotting as e:
+            raise click.ClickException(str(e)) from None
+        click.echo(f"{each}: {out / (each + '.csv')}, {figure}")

@@ -1,0 +1,301 @@
+"""The chapter-4 experiments: sweeps in worker processes, CSV and PNG out.
+
+Not robot code. Each experiment is a list of independent jobs (one
+placement, one seed, one parameter point) run by a process pool behind a
+progress bar; the rows go to NAME.csv and the figure to NAME.png in the
+output directory.
+
+    fig4.4      Fig. 4.4(a) and (b): Algorithm 2 (CV) against the all-robots
+                relay (AR), on the Gabriel network (DT) and the unit-disk
+                network (UDG), 3 to 1,000 robots, 10 placements each
+    formation   the whole pipeline (run.py) over seeds and sizes 6 to 100, with
+                the defaults and with the thesis' parameters
+    fm          Flajolet-Martin accuracy against Theorem 4.3.1 for several k
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+import multiprocessing
+import time
+from dataclasses import asdict, replace
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from rmr.formation.cardinality import SIGMA_INFINITY, error_bound, log2_estimates
+from rmr.formation.hull import distributed_hull
+from rmr.formation.network import build_network, range_graph
+from rmr.formation.run import FormationSettings, THESIS_SETTINGS, random_placement, run_seed
+
+EXPERIMENTS = ("fig4.4", "formation", "fm")
+
+
+class MissingPlotting(RuntimeError):
+    pass
+
+
+# ---------------------------------------------------------------- jobs
+
+def hull_job(job: tuple[int, int]) -> list[dict]:
+    n, seed = job
+    settings = FormationSettings()
+    positions = random_placement(n, 1000 + seed, settings)
+    networks = {"DT": build_network(positions, settings.active_range),
+                "UDG": range_graph(positions, settings.active_range)}
+    rows = []
+    for network, links in networks.items():
+        for algorithm in ("CV", "AR"):
+            started = time.perf_counter()
+            outcome = distributed_hull(positions, links, relay=algorithm == "AR")
+            ledger = outcome.ledger
+            rows.append(dict(
+                n=n, placement=seed, network=network, algorithm=algorithm,
+                links=sum(len(v) for v in links.values()) // 2,
+                transmissions=ledger.transmissions, deliveries=ledger.deliveries,
+                entries=ledger.entries, mean_size=round(ledger.mean_size, 3),
+                largest=ledger.largest, rounds=outcome.rounds,
+                wrong_first_returns=sum(outcome.first_return[i] != outcome.knowledge[i]
+                                        for i in positions),
+                wakeups=outcome.wakeups,
+                seconds=round(time.perf_counter() - started, 3)))
+    return rows
+
+
+FORMATION_CONFIGS = {
+    "default": FormationSettings(),
+    "thesis": replace(THESIS_SETTINGS, max_ticks=3000),
+}
+
+
+def formation_job(job: tuple[str, int, int]) -> list[dict]:
+    config, n, seed = job
+    started = time.perf_counter()
+    report = run_seed(n, seed, FORMATION_CONFIGS[config])
+    row = {"config": config, **asdict(report)}
+    row["distance_ratio"] = report.distance_ratio
+    row["n_ratio"] = report.n_estimate / n
+    row["wall_seconds"] = round(time.perf_counter() - started, 3)
+    return [row]
+
+
+def fm_job(job: tuple[int, int, int, int]) -> list[dict]:
+    n, k, l, seeds = job
+    e = log2_estimates(n, k, l, np.arange(seeds))
+    estimates = 2.0 ** e
+    rows = []
+    for alpha in (0.05, 0.1):
+        beta = error_bound(k, alpha)
+        rows.append(dict(
+            n=n, k=k, l=l, seeds=seeds, alpha=alpha,
+            log2_bias=float(e.mean() - math.log2(n)),
+            log2_spread=float(e.std(ddof=1)),
+            predicted_spread=SIGMA_INFINITY / math.sqrt(k),
+            theorem_beta=beta,
+            coverage=float(np.mean(np.abs(estimates - n) <= beta * n)),
+            mean_abs_relative_error=float(np.mean(np.abs(estimates - n) / n)),
+            p10_relative_error=float(np.percentile(estimates / n - 1, 10)),
+            p90_relative_error=float(np.percentile(estimates / n - 1, 90)),
+            under_estimates=float(np.mean(estimates < n)),
+            under_with_3_sigma_margin=float(np.mean(
+                estimates * 2.0 ** (3 * SIGMA_INFINITY / math.sqrt(k)) < n)),
+            saturated=float(np.mean(e >= l + math.log2(1.2897) - 1e-9))))
+    return rows
+
+
+def experiment_jobs(name: str, quick: bool) -> tuple[Callable, list]:
+    if name == "fig4.4":
+        sizes = [3, 5, 10, 20, 50, 100, 200] + ([] if quick else [500, 1000])
+        placements = 3 if quick else 10
+        jobs = [(n, s) for n in sizes for s in range(placements)]
+        return hull_job, sorted(jobs, key=lambda j: -j[0])
+    if name == "formation":
+        sizes = [6, 8, 10, 15, 20, 30] + ([40, 50] if quick else [40, 50, 75, 100])
+        seeds = 5 if quick else 20
+        jobs = [("default", n, s) for n in sizes for s in range(seeds)]
+        jobs += [("thesis", n, s) for n in sizes[:6] for s in range(min(seeds, 5))]
+        return formation_job, sorted(jobs, key=lambda j: -j[1])
+    if name == "fm":
+        seeds = 200 if quick else 1000
+        jobs = [(n, k, l, seeds) for n in (10, 100, 1000) for l in (10, 32)
+                for k in (1, 2, 4, 8, 16, 32, 64, 128, 256)]
+        return fm_job, jobs
+    raise KeyError(name)
+
+
+# ---------------------------------------------------------------- running
+
+def run_jobs(function: Callable, jobs: list, workers: int, label: str) -> list[dict]:
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                               TimeElapsedColumn, TimeRemainingColumn)
+    rows: list[dict] = []
+    columns = (TextColumn(f"[bold]{label}"), BarColumn(), MofNCompleteColumn(),
+               TimeElapsedColumn(), TimeRemainingColumn())
+    with Progress(*columns) as progress:
+        task = progress.add_task(label, total=len(jobs))
+        if workers <= 1:
+            for job in jobs:
+                rows.extend(function(job))
+                progress.advance(task)
+        else:
+            with multiprocessing.get_context("spawn").Pool(workers) as pool:
+                for result in pool.imap_unordered(function, jobs):
+                    rows.extend(result)
+                    progress.advance(task)
+    return rows
+
+
+def write_csv(rows: list[dict], path: Path) -> None:
+    keys: list[str] = []
+    for row in rows:
+        keys.extend(k for k in row if k not in keys)
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=keys)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def _pyplot():
+    try:
+        import matplotlib
+    except ImportError as e:
+        raise MissingPlotting("the experiments draw their figures with matplotlib, which is not "
+                              "installed: pip install 'rmr[experiments]'") from e
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    return plt
+
+
+# ---------------------------------------------------------------- summaries and plots
+
+def summarize_fig44(rows: list[dict]) -> list[dict]:
+    out = []
+    for n, network, algorithm in sorted({(r["n"], r["network"], r["algorithm"]) for r in rows}):
+        sel = [r for r in rows if (r["n"], r["network"], r["algorithm"]) == (n, network, algorithm)]
+        out.append(dict(n=n, network=network, algorithm=algorithm, placements=len(sel),
+                        **{f"mean_{v}": float(np.mean([r[v] for r in sel]))
+                           for v in ("links", "transmissions", "deliveries", "entries",
+                                     "mean_size", "largest", "rounds",
+                                     "wrong_first_returns", "wakeups")}))
+    return out
+
+
+def plot_fig44(rows: list[dict], out: Path) -> None:
+    plt = _pyplot()
+    summary = summarize_fig44(rows)
+
+    def series(network, algorithm, value):
+        sel = sorted((r for r in summary if r["network"] == network and r["algorithm"] == algorithm),
+                     key=lambda r: r["n"])
+        return [r["n"] for r in sel], [r[value] for r in sel]
+
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4.2))
+    for network, colour in (("DT", "tab:blue"), ("UDG", "tab:red")):
+        ax[0].loglog(*series(network, "CV", "mean_deliveries"), "o-", color=colour,
+                     label=f"{network}: link messages")
+        ax[0].loglog(*series(network, "CV", "mean_transmissions"), "s--", color=colour,
+                     label=f"{network}: broadcasts")
+    ax[0].set(title="Fig. 4.4(a) hull algorithm (CV), DT vs UDG", xlabel="robots",
+              ylabel="messages (mean over placements)")
+    ax[0].legend(fontsize=8)
+    for algorithm, colour in (("CV", "tab:green"), ("AR", "tab:purple")):
+        ax[1].loglog(*series("DT", algorithm, "mean_deliveries"), "o-", color=colour,
+                     label=f"{algorithm}: link messages")
+        ax[1].loglog(*series("DT", algorithm, "mean_entries"), "^:", color=colour,
+                     label=f"{algorithm}: total size (entries)")
+    ax[1].set(title="Fig. 4.4(b) CV vs AR on DT", xlabel="robots", ylabel="count")
+    ax[1].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "fig4.4.png", dpi=130)
+    plt.close(fig)
+    write_csv(summary, out / "fig4.4_summary.csv")
+
+
+def summarize_formation(rows: list[dict]) -> list[dict]:
+    out = []
+    for config in sorted({r["config"] for r in rows}):
+        for n in sorted({r["n"] for r in rows if r["config"] == config}):
+            sel = [r for r in rows if r["config"] == config and r["n"] == n]
+            ok = [r for r in sel if r["success"]]
+
+            def mean(key, among=ok):
+                vals = [float(r[key]) for r in among]
+                return float(np.mean(vals)) if vals else math.nan
+
+            out.append(dict(
+                config=config, n=n, runs=len(sel), success_rate=len(ok) / len(sel),
+                seconds=mean("seconds"), ticks=mean("ticks_to_circle") + mean("ticks_to_uniform"),
+                radius_error=max((r["radius_error"] for r in ok), default=math.nan),
+                worst_gap_error=max((r["worst_gap_error"] for r in ok), default=math.nan),
+                min_separation=min(float(r["min_separation"]) for r in sel),
+                distance_ratio=mean("distance_ratio"),
+                messages_per_robot=mean("messages_per_robot", sel),
+                n_ratio=mean("n_ratio", sel),
+                failures="; ".join(sorted({r["reason"] for r in sel if not r["success"]}))))
+    return out
+
+
+def plot_formation(rows: list[dict], out: Path) -> None:
+    plt = _pyplot()
+    summary = summarize_formation(rows)
+    panels = [("success_rate", "success rate"), ("seconds", "time to converge (s)"),
+              ("worst_gap_error", "worst gap error / (2π/n)"),
+              ("min_separation", "min separation (robot radii)"),
+              ("distance_ratio", "distance / assignment bound"),
+              ("messages_per_robot", "messages per robot")]
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    for ax, (key, title) in zip(axes.ravel(), panels):
+        for config, style in (("default", "o-"), ("thesis", "s--")):
+            sel = sorted((r for r in summary if r["config"] == config), key=lambda r: r["n"])
+            if sel:
+                ax.plot([r["n"] for r in sel], [r[key] for r in sel], style, label=config)
+        if key == "min_separation":
+            ax.axhline(2.0, color="k", lw=0.8, ls=":")
+        if key == "worst_gap_error":
+            ax.axhline(0.05, color="k", lw=0.8, ls=":")
+        ax.set(title=title, xlabel="robots")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out / "formation.png", dpi=130)
+    plt.close(fig)
+    write_csv(summary, out / "formation_summary.csv")
+
+
+def plot_fm(rows: list[dict], out: Path) -> None:
+    plt = _pyplot()
+    fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
+    for n, colour in ((10, "tab:orange"), (100, "tab:green"), (1000, "tab:blue")):
+        for l, style in ((32, "o-"), (10, "x:")):
+            sel = sorted((r for r in rows if r["n"] == n and r["l"] == l and r["alpha"] == 0.05),
+                         key=lambda r: r["k"])
+            ks = [r["k"] for r in sel]
+            ax[0].loglog(ks, [r["log2_spread"] for r in sel], style, color=colour, label=f"n={n}, l={l}")
+            ax[1].semilogx(ks, [r["coverage"] for r in sel], style, color=colour, label=f"n={n}, l={l}")
+            ax[2].semilogx(ks, [r["log2_bias"] for r in sel], style, color=colour, label=f"n={n}, l={l}")
+    ks = sorted({r["k"] for r in rows})
+    ax[0].loglog(ks, [SIGMA_INFINITY / math.sqrt(k) for k in ks], "k-", lw=2, label="1.12/√k")
+    ax[0].set(title="spread of log2 n̂", xlabel="k")
+    ax[1].axhline(0.95, color="k", lw=1, ls=":")
+    ax[1].set(title="Pr[|n̂−n| ≤ β(k)n], Theorem 4.3.1 at α=5 %", xlabel="k", ylim=(0, 1.02))
+    ax[2].set(title="bias of log2 n̂", xlabel="k")
+    for a in ax:
+        a.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "fm.png", dpi=130)
+    plt.close(fig)
+
+
+PLOTS = {"fig4.4": plot_fig44, "formation": plot_formation, "fm": plot_fm}
+
+
+def run_experiment(name: str, out: Path, *, quick: bool = False, workers: int = 2) -> Path:
+    """Run one experiment, write NAME.csv and NAME.png under `out`."""
+    _pyplot()
+    out.mkdir(parents=True, exist_ok=True)
+    function, jobs = experiment_jobs(name, quick)
+    rows = run_jobs(function, jobs, workers, name)
+    write_csv(rows, out / f"{name}.csv")
+    PLOTS[name](rows, out)
+    return out / f"{name}.png"
