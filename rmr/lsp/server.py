@@ -144,7 +144,15 @@ def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
         uri = params.text_document.uri
         ls.schedule(uri)
         for other in ls.dependents(uri):
+            ls.analyses.pop(other, None)        # its text is the same, its program is not
             ls.schedule(other)
+
+    @server.feature(T.WORKSPACE_DID_CHANGE_WATCHED_FILES)
+    def watched_files_changed(ls: RmrServer, params: T.DidChangeWatchedFilesParams):
+        # An included file changed on disk: every open program may depend on it.
+        ls.analyses.clear()
+        for uri in list(ls.workspace.text_documents):
+            ls.schedule(uri)
 
     @server.feature(T.TEXT_DOCUMENT_DID_SAVE)
     def did_save(ls: RmrServer, params: T.DidSaveTextDocumentParams):

@@ -46,19 +46,15 @@ class Doc:
         self.version = 1
 
     async def open(self) -> list[T.Diagnostic]:
-        waiter = self.client.wait_for_notification(T.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
+        """Open the document and wait for its first diagnostics."""
+        self.client.diagnostics.pop(self.uri, None)
         self.client.text_document_did_open(T.DidOpenTextDocumentParams(
             T.TextDocumentItem(self.uri, "rmr", self.version, self.text)))
-        await self.diagnostics_after(waiter)
-        return self.client.diagnostics[self.uri]
-
-    async def diagnostics_after(self, waiter):
-        await asyncio.wait_for(waiter, 20)
-        # Several documents may publish; wait for ours at our version.
-        for _ in range(200):
-            if self.uri in self.client.diagnostics and self.client.diagnostics.get(self.uri) is not None:
-                return
-            await asyncio.sleep(0.01)
+        for _ in range(600):
+            if self.uri in self.client.diagnostics:
+                return self.client.diagnostics[self.uri]
+            await asyncio.sleep(0.05)
+        raise AssertionError(f"no diagnostics for {self.uri} within 30 s")
 
     def pos(self, needle: str, offset: int = 0, nth: int = 0) -> T.Position:
         """The LSP position of the nth occurrence of `needle`, plus `offset`

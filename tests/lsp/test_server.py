@@ -102,6 +102,22 @@ async def test_changes_are_debounced(slow_client: LanguageClient):
         await asyncio.wait_for(again, 1.0)
 
 
+async def test_editing_an_included_file_rechecks_the_including_one(client: LanguageClient):
+    main = Doc(client, FIXTURES / "corridor.rmr")
+    await main.open()
+    areas = Doc(client, FIXTURES / "areas.rmr")
+    await areas.open()
+    assert codes(client.diagnostics[main.uri]) == ["W002"]
+    at = areas.text.index("type left(robot)") + len("type left(robot")
+    areas.edit(at, at, ", int")
+    # The including file is re-checked against the unsaved include buffer.
+    for _ in range(400):
+        if "E040" in codes(client.diagnostics[main.uri]):
+            break
+        await asyncio.sleep(0.05)
+    assert "E040" in codes(client.diagnostics[main.uri])
+
+
 # ------------------------------------------------------------------ hover
 
 async def test_hover_action_from_prelude(client: LanguageClient):
