@@ -133,6 +133,10 @@ def _undeclared_action(an, d):
         point = _include_point(an)
         out.append(_action(an, d, f'Add `include "{m.group(1)}".`',
                            [_insert(an, point, f'include "{m.group(1)}".\n')]))
+        decl = _inferred_declaration(an, name)
+        out.append(_action(an, d, f"Declare `{name}` here: `{decl}`",
+                           [_insert(an, _declaration_point(an, d.span.start), decl + "\n")],
+                           preferred=False))
         return out
     # Used before its declaration in this file: move the declaration up.
     decl = next((s for s in an.program.statements

@@ -392,9 +392,12 @@ async def test_quick_fixes_for_undeclared_actions(client: LanguageClient):
     assert doc.apply(move.edit.changes[doc.uri]).startswith(
         "p(r1).\ntype action go(robot, area).\np(R) -o go(R, s).\np(R) -o form_line(R).\n")
     diags = [d for d in client.diagnostics[doc.uri] if d.code == "E043" and "formation" in d.message]
-    (include,) = await client.text_document_code_action_async(T.CodeActionParams(
+    (include, declare) = await client.text_document_code_action_async(T.CodeActionParams(
         doc.ident(), diags[0].range, T.CodeActionContext(diagnostics=diags)))
     assert doc.apply(include.edit.changes[doc.uri]).startswith('include "formation.rmr".\n')
+    assert include.is_preferred and not declare.is_preferred
+    # The inferred signature: form_line's one argument is the robot.
+    assert "type action form_line(robot).\np(R) -o form_line(R)." in doc.apply(declare.edit.changes[doc.uri])
 
 
 async def test_folding_ranges(client: LanguageClient):
