@@ -54,7 +54,7 @@ DRIVE, WAIT = 0, 1
 @dataclass(frozen=True, slots=True)
 class FieldOfView:
     angle: float = math.radians(100)   # full opening angle, rad
-    depth: float = 0.06                # m, from the robot's edge to the other's edge
+    depth: float = 0.03                # m, from the robot's edge to the other's edge
 
 
 @dataclass(frozen=True, slots=True)
@@ -73,7 +73,7 @@ class AvoidanceParams:
     step_deg: float = 15.0        # spacing of candidate headings
     max_detour: float = math.radians(90)   # detours turn at most this far from the goal ...
     waits_before_yield: int = 3            # ... until this many back-offs in a row:
-    yield_time: float = 1.0                # then it gives way (heads for free space) this long
+    yield_time: float = 2.0                # then it gives way (heads for free space) this long
     backoff: tuple[float, float] = (0.1, 0.6)   # s, random wait when no heading is free
     backoff_speed: float = 0.3    # of max_speed, reversing while waiting (0: stand)
     min_progress: float = 0.01    # m: a heading making less counts as blocked
@@ -85,6 +85,35 @@ def _offsets(step_deg: float) -> np.ndarray:
         out += [-k * step_deg, k * step_deg]
         k += 1
     return np.radians(np.array(out))
+
+
+def _rotate(f, l, phi):
+    """Body-frame point (f, l) in the frame of a heading phi from the body's."""
+    c, s = np.cos(phi), np.sin(phi)
+    return f * c + l * s, -f * s + l * c
+
+
+def _sweep_to_segment(ax, ay, bx, by, W):
+    """Distance a disc of radius W at the origin moves along +x before it
+    touches segment AB (inf if it never does; 0 if it is touching and
+    moving closer)."""
+    out = np.full(np.broadcast(ax, bx).shape, np.inf)
+    for px, py in ((ax, ay), (bx, by)):               # the end points
+        hit = (px > 0) & (np.abs(py) < W)
+        d = np.maximum(0.0, px - np.sqrt(np.maximum(0.0, W * W - py * py)))
+        out = np.where(hit, np.minimum(out, d), out)
+    ex, ey = bx - ax, by - ay                          # the inside of the edge
+    length = np.hypot(ex, ey)
+    nx, ny = -ey / np.maximum(length, 1e-12), ex / np.maximum(length, 1e-12)
+    g0 = -(nx * ax + ny * ay)                          # signed distance of the origin
+    flip = g0 < 0
+    nx, g0 = np.where(flip, -nx, nx), np.abs(g0)
+    approach = nx < -1e-12                             # moving towards the line
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = np.where(g0 > W, (g0 - W) / -nx, 0.0)
+        lam = ((t - ax) * ex + (0.0 - ay) * ey) / np.maximum(length * length, 1e-18)
+    inside = approach & (lam >= 0) & (lam <= 1)
+    return np.where(inside, np.minimum(out, t), out)
 
 
 class Avoidance:
@@ -116,31 +145,36 @@ class Avoidance:
     def free_distance(self, r: SensorReadings, rows: np.ndarray, rel: np.ndarray,
                       cap: float) -> np.ndarray:
         """free[a, k]: how far robot rows[a] could move along body-frame
-        heading rel[a, k] before its body (inflated by the margin) touches a
-        sensed neighbour or obstacle point; at most `cap`."""
+        heading rel[a, k] before its disc, inflated by the margin, touches a
+        sensed neighbour's disc or an obstacle/wall edge; at most `cap`."""
         R, m, mo = self.R, self.margin, self.obstacle_margin
         A, K = rel.shape
         free = np.full(A * K, cap)
         pos = np.full(self.n, -1, dtype=np.int64)
         pos[rows] = np.arange(A)
-        for who, fwd, left, width in ((r.nb_robot, r.nb_fwd, r.nb_left, 2 * R + m),
-                                      (r.ob_robot, r.ob_fwd, r.ob_left, R + mo)):
-            if len(who) == 0:
-                continue
-            a = pos[who]
-            near = (a >= 0) & (fwd * fwd + left * left < (cap + width) ** 2)
-            if not near.any():
-                continue
-            a, f0, l0 = a[near], fwd[near], left[near]
-            phi = rel[a]                                   # (P, K)
-            c, s = np.cos(phi), np.sin(phi)
-            f = f0[:, None] * c + l0[:, None] * s
-            lat = -f0[:, None] * s + l0[:, None] * c
-            hit = (f > 0) & (np.abs(lat) < width)
-            dist = np.maximum(0.0, f - np.sqrt(np.maximum(0.0, width * width - lat * lat)))
-            idx = (a[:, None] * K + np.arange(K)[None, :])[hit]
-            np.minimum.at(free, idx, dist[hit])
-        return free.reshape(A, K)
+        kk = np.arange(K)[None, :]
+        if len(r.nb_robot):
+            a = pos[r.nb_robot]
+            W = 2 * R + m
+            near = (a >= 0) & (r.nb_fwd ** 2 + r.nb_left ** 2 < (cap + W) ** 2)
+            if near.any():
+                a = a[near]
+                f, lat = _rotate(r.nb_fwd[near, None], r.nb_left[near, None], rel[a])
+                hit = (f > 0) & (np.abs(lat) < W)
+                dist = np.maximum(0.0, f - np.sqrt(np.maximum(0.0, W * W - lat * lat)))
+                np.minimum.at(free, (a[:, None] * K + kk)[hit], dist[hit])
+        if len(r.ed_robot):
+            a = pos[r.ed_robot]
+            sel = a >= 0
+            if sel.any():
+                a = a[sel]
+                phi = rel[a]
+                ax, ay = _rotate(r.ed_a[sel, 0, None], r.ed_a[sel, 1, None], phi)
+                bx, by = _rotate(r.ed_b[sel, 0, None], r.ed_b[sel, 1, None], phi)
+                dist = _sweep_to_segment(ax, ay, bx, by, R + mo)
+                hit = np.isfinite(dist)
+                np.minimum.at(free, (a[:, None] * K + kk)[hit], dist[hit])
+        return np.minimum(free, cap).reshape(A, K)
 
     def in_sector(self, r: SensorReadings) -> np.ndarray:
         """Thesis §3.4.5: another robot or obstacle inside the field of view."""

@@ -164,12 +164,15 @@ class Simulation:
         self.control_period = 1.0 / world.scenario.body.control_rate
         self._next_control = 0.0
         self.readings: SensorReadings | None = None
+        self.after_control = None       # (sim, v, w) -> (v, w): a host's own commands
 
     def step(self) -> None:
         w = self.world
         if w.time + 1e-9 >= self._next_control:
             self.readings = w.sense()
             v, om = self.navigator.control(self.readings, self.control_period)
+            if self.after_control is not None:
+                v, om = self.after_control(self, v, om)
             w.command(v, om)
             self._next_control += self.control_period
         w.step()

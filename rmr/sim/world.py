@@ -89,8 +89,11 @@ class SensorReadings:
     nb_fwd: np.ndarray      # (P,) neighbour centre, body frame, m
     nb_left: np.ndarray
     ob_robot: np.ndarray    # (Q,) the sensing robot
-    ob_fwd: np.ndarray      # (Q,) nearest obstacle/wall point, body frame, m
+    ob_fwd: np.ndarray      # (Q,) nearest point of an obstacle or wall, body frame, m
     ob_left: np.ndarray
+    ed_robot: np.ndarray    # (E,) the sensing robot: obstacle and wall edges in range
+    ed_a: np.ndarray        # (E, 2) one end of the edge, body frame (fwd, left)
+    ed_b: np.ndarray        # (E, 2) the other end
 
     def neighbours(self, i: int) -> list[tuple[int, float, float]]:
         """Robot i's neighbours as (robot, fwd, left)."""
@@ -296,26 +299,38 @@ class World:
         if noise.neighbor_noise > 0 and len(i):
             fwd = fwd + self.rng.normal(0.0, noise.neighbor_noise, len(i))
             left = left + self.rng.normal(0.0, noise.neighbor_noise, len(i))
-        oi, of, ol = self._sense_obstacles(xy, c, s, noise.range)
-        return SensorReadings(self.time, sensed, i, j, fwd, left, oi, of, ol)
+        oi, of, ol, ei, ea, eb = self._sense_obstacles(xy, c, s, noise.range)
+        return SensorReadings(self.time, sensed, i, j, fwd, left, oi, of, ol, ei, ea, eb)
 
     def _sense_obstacles(self, xy, c, s, rng):
-        """Nearest point of each wall and each obstacle within range."""
+        """Nearest point of each wall and obstacle within range, and every
+        wall or obstacle edge that comes within range, in the body frame."""
         w, h = self.scenario.width, self.scenario.height
         R, F, L = [], [], []
-
-        def emit(rows, dx, dy):
-            R.append(rows)
-            F.append(dx * c[rows] + dy * s[rows])
-            L.append(-dx * s[rows] + dy * c[rows])
-
+        ER, EA, EB = [], [], []
         x, y = xy[:, 0], xy[:, 1]
-        for near, dx, dy in ((x <= rng, -x, 0.0), (w - x <= rng, w - x, 0.0),
-                             (y <= rng, 0.0, -y), (h - y <= rng, 0.0, h - y)):
+
+        def body(rows, px, py):
+            dx, dy = px - x[rows], py - y[rows]
+            return np.column_stack([dx * c[rows] + dy * s[rows], -dx * s[rows] + dy * c[rows]])
+
+        def edge(rows, a, b):
+            ER.append(rows)
+            EA.append(body(rows, a[0], a[1]))
+            EB.append(body(rows, b[0], b[1]))
+
+        for near, nearest, a, b in (
+                (x <= rng, lambda r: (np.zeros(len(r)), y[r]), (0.0, 0.0), (0.0, h)),
+                (w - x <= rng, lambda r: (np.full(len(r), w), y[r]), (w, 0.0), (w, h)),
+                (y <= rng, lambda r: (x[r], np.zeros(len(r))), (0.0, 0.0), (w, 0.0)),
+                (h - y <= rng, lambda r: (x[r], np.full(len(r), h)), (0.0, h), (w, h))):
             rows = np.nonzero(near)[0]
             if len(rows):
-                emit(rows, dx[rows] if np.ndim(dx) else np.zeros(len(rows)),
-                     dy[rows] if np.ndim(dy) else np.zeros(len(rows)))
+                q = body(rows, *nearest(rows))
+                R.append(rows)
+                F.append(q[:, 0])
+                L.append(q[:, 1])
+                edge(rows, a, b)
         for lo, hi, a, ab in self._obstacle_edges:
             rows = np.nonzero((x >= lo[0] - rng) & (x <= hi[0] + rng)
                               & (y >= lo[1] - rng) & (y <= hi[1] + rng))[0]
@@ -325,18 +340,27 @@ class World:
             py = y[rows, None] - a[None, :, 1]
             l2 = np.maximum((ab ** 2).sum(axis=1), 1e-18)
             t = np.clip((px * ab[:, 0] + py * ab[:, 1]) / l2, 0.0, 1.0)
-            dx = a[None, :, 0] + t * ab[:, 0] - x[rows, None]
-            dy = a[None, :, 1] + t * ab[:, 1] - y[rows, None]
-            d2 = dx * dx + dy * dy
+            qx = a[None, :, 0] + t * ab[:, 0]
+            qy = a[None, :, 1] + t * ab[:, 1]
+            d2 = (qx - x[rows, None]) ** 2 + (qy - y[rows, None]) ** 2
+            inrange = d2 <= rng * rng
             k = np.argmin(d2, axis=1)
             m = np.arange(len(rows))
-            keep = d2[m, k] <= rng * rng
+            keep = inrange[m, k]
             if keep.any():
-                emit(rows[keep], dx[m, k][keep], dy[m, k][keep])
-        if not R:
-            e = np.empty(0)
-            return e.astype(np.intp), e, e
-        return np.concatenate(R), np.concatenate(F), np.concatenate(L)
+                q = body(rows[keep], qx[m, k][keep], qy[m, k][keep])
+                R.append(rows[keep])
+                F.append(q[:, 0])
+                L.append(q[:, 1])
+            ri, ei = np.nonzero(inrange)
+            if len(ri):
+                rr = rows[ri]
+                edge(rr, (a[ei, 0], a[ei, 1]), (a[ei, 0] + ab[ei, 0], a[ei, 1] + ab[ei, 1]))
+        e1 = np.empty(0)
+        e2 = np.empty((0, 2))
+        cat = (lambda parts, empty: np.concatenate(parts) if parts else empty)
+        return (cat(R, e1.astype(np.intp)), cat(F, e1), cat(L, e1),
+                cat(ER, e1.astype(np.intp)), cat(EA, e2), cat(EB, e2))
 
 
 def _convex(vs) -> bool:

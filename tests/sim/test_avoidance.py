@@ -1,9 +1,9 @@
 import math
 
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import assume, given, settings, strategies as st
 
-from rmr.sim.avoidance import Avoidance, AvoidanceParams
+from rmr.sim.avoidance import Avoidance, AvoidanceParams, _sweep_to_segment
 from rmr.sim.motion import Navigator, Simulation
 from rmr.sim.planning import scenario_grid
 from rmr.sim.scenario import parse_scenario
@@ -54,11 +54,45 @@ def test_robot_parked_on_the_path_is_driven_around():
     assert np.isfinite(nav.arrived_at[0]) and world.contacts_robot == 0
 
 
-def readings(pose, nb, ob=()):
+def readings(pose, nb, edges=()):
     nb = np.array(nb, dtype=float).reshape(-1, 4)
-    ob = np.array(ob, dtype=float).reshape(-1, 3)
+    ed = np.array(edges, dtype=float).reshape(-1, 5)
+    none = np.empty(0)
     return SensorReadings(0.0, np.array(pose, dtype=float), nb[:, 0].astype(int), nb[:, 1].astype(int),
-                          nb[:, 2], nb[:, 3], ob[:, 0].astype(int), ob[:, 1], ob[:, 2])
+                          nb[:, 2], nb[:, 3], none.astype(int), none, none,
+                          ed[:, 0].astype(int), ed[:, 1:3], ed[:, 3:5])
+
+
+coord = st.floats(-0.6, 0.6, allow_nan=False)
+
+
+@settings(max_examples=50, deadline=None)
+@given(coord, coord, coord, coord)
+def test_sweep_to_segment_matches_stepping_the_disc(ax, ay, bx, by):
+    W = 0.074
+    got = float(_sweep_to_segment(np.array(ax), np.array(ay), np.array(bx), np.array(by), W))
+
+    def gap(t):
+        ex, ey = bx - ax, by - ay
+        l2 = ex * ex + ey * ey
+        lam = 0.0 if l2 == 0 else min(1.0, max(0.0, ((t - ax) * ex - ay * ey) / l2))
+        return math.hypot(t - (ax + lam * ex), -(ay + lam * ey)) - W
+    ts = np.linspace(0, 1.5, 3001)
+    touching = [t for t in ts if gap(t) <= 0]
+    assume(gap(0.0) > 1e-3)          # the guard never lets a body overlap an edge
+    expected = touching[0] if touching else math.inf
+    if expected == math.inf:
+        assert got > 1.5 - 1e-3
+    else:
+        assert abs(got - expected) <= 1e-3
+
+
+def test_free_distance_along_a_wall_and_towards_it():
+    a = Avoidance(1, 0.07, 0.2, 3.0)
+    wall = [[0, -1.0, 0.075, 1.0, 0.075]]               # parallel, 5 mm beside the body
+    r = readings([[0.5, 0.5, 0.0]], np.empty((0, 4)), wall)
+    free = a.free_distance(r, np.array([0]), np.array([[0.0, 0.3, -0.3]]), 0.25)[0]
+    assert free[0] == 0.25 and free[2] == 0.25 and free[1] < 0.02
 
 
 def test_stop_if_dangerous_then_turn():
