@@ -411,7 +411,7 @@ class _Lowering:
             return ir.Match(pid, False, tuple(pats))
 
         body = scope.body(r.body, r.linear, fact_of)
-        home_pat = body[0].args[0] if isinstance(body[0], ir.Match) else None
+        home_pat = next(m for m in body if isinstance(m, ir.Match)).args[0]
         home = home_pat.reg if isinstance(home_pat, (ir.Bind, ir.Eq)) else None
         home_const = self.t.literal(facts[0].atom.args[0], "robot") if home is None else None
         derived: list[_Derived] = []
@@ -504,6 +504,12 @@ class _Lowering:
             if isinstance(item, A.HeadFact):
                 out.append(self.emit(scope, item.atom, home, home_const, derived))
             else:
+                for b in item.body:
+                    if isinstance(b, A.BodyFact) and not self._is_home(scope, b.atom.args[0], home, home_const):
+                        _error("E114", f"`{b.atom.name}` in this comprehension belongs to another robot; "
+                               "a comprehension matches only facts of the rule's home robot (match the "
+                               "remote fact in the rule body, where it is shipped along the link)",
+                               b.atom.span)
                 saved_regs, saved_bound = dict(scope.regs), set(scope.bound)
                 for v in item.vars:
                     scope.regs.pop(v.name, None)
@@ -514,6 +520,11 @@ class _Lowering:
                 out.append(ir.Comprehension(tuple(body), tuple(head)))
                 scope.regs, scope.bound = saved_regs, saved_bound
         return out
+
+    def _is_home(self, scope: _Scope, owner: A.Expr, home, home_const) -> bool:
+        if isinstance(owner, A.Var):
+            return home is not None and scope.regs.get(owner.name) == home
+        return home_const is not None and self.t.literal(owner, "robot") == home_const
 
     def emit(self, scope: _Scope, atom: A.Atom, home, home_const, derived) -> ir.Emit:
         pid = self.t.pred_ids[atom.name]

@@ -161,3 +161,18 @@ def test_generated_names_never_clash_with_user_names():
 def test_stdlib_paths_do_not_depend_on_the_checkout():
     p = compile_rel(ROOT / "tests" / "programs" / "valid" / "formation_include.rmr").program
     assert all(not f.startswith("/") for f in p.debug.files)
+
+
+def test_E114_comprehension_over_another_robots_facts():
+    c = compile_source("""!edge(r1, r2). go(r1). !item(r2, 1).
+        go(A), !edge(A, B) -o {N | !item(B, N) | got(A, N)}.""")
+    errors = [d for d in c.diagnostics if d.is_error]
+    assert [d.code for d in errors] == ["E114"] and "comprehension" in errors[0].message
+
+
+def test_a_leading_constant_guard_does_not_hide_the_home_robot():
+    p = compiled_ok("""!next(r1, r2). go(r1).
+        1 < 2, go(A), !next(A, B) -o went(B), here(A).""").program
+    (rule,) = p.rules
+    assert isinstance(rule.body[0], ir.Guard) and rule.home == 0
+    assert [e.kind for e in rule.head] == ["SEND", "FACT"]
