@@ -15,6 +15,8 @@ from rmr.parser.parse import parse
 from tests.fmt.programs import programs, strip_spans
 
 ROOT = Path(__file__).resolve().parents[2]
+# A long run under `make fuzz` (RMR_FUZZ=1), a modest one otherwise.
+EXAMPLES = 5000 if os.environ.get("RMR_FUZZ") == "1" else 300
 SOURCES = sorted([*ROOT.glob("samples/*.rmr"), *ROOT.glob("stdlib/*.rmr"),
                   *(p for p in ROOT.glob("tests/lsp/fixtures/*.rmr")
                     if p.name != "syntax_errors.rmr")])
@@ -126,7 +128,7 @@ def test_sources_keep_their_meaning_and_format_idempotently(path):
     assert format_source(out, str(path)) == out
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(programs())
 def test_random_programs_keep_meaning_docs_and_comments(src):
     out = format_source(src)
@@ -134,7 +136,7 @@ def test_random_programs_keep_meaning_docs_and_comments(src):
     assert format_source(out) == out
 
 
-@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=EXAMPLES, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(programs(own_lines=False))
 def test_random_layouts_keep_meaning_and_comments(src):
     out = format_source(src)
