@@ -14,21 +14,24 @@ robot runs them:
     circle.py       Algorithms 5, 6   move to the circle (clockwise fallback),
                                   uniform transformation
 
-and two drivers that are not robot code:
+and drivers that are not robot code:
 
     rounds.py       a message network (synchronous or asynchronous, FIFO
                     links) that runs robot protocols and counts messages
     run.py          a kinematic formation run (discs, no pymunk) and its
                     referee: success, time, errors, separation, distance,
                     messages
+    experiments.py  the chapter-4 sweeps behind `rmr experiment NAME`
+                    (worker processes, CSV, matplotlib PNG)
 
 Robot code (the first five modules) sees only its own position, the
 positions of robots within sensing range and the messages it receives; it is
 deterministic given its inputs and seeds. The drivers hold the global view
 and use it only to deliver messages, schedule robots and judge results.
 
-May import: the Python standard library and numpy. Nothing from the rest of
-rmr, so that the simulator and the VM can wrap these modules as native
-actions without an import cycle. scipy and matplotlib are used only by the
-tests and bench/formation_experiments.py, and only when installed.
+May import: the Python standard library and numpy (rich for the progress
+bar in experiments.py). Nothing from the rest of rmr, so that the simulator
+and the VM can wrap these modules as native actions without an import cycle.
+scipy (the assignment bound in run.py, the tests) and matplotlib
+(experiments.py) are optional and imported only where used.
 """
