@@ -3,8 +3,10 @@
 Owns: scenario files (`scenario`), the pymunk world with differential-drive
 robots, sensing and contact counting (`world`), the radio message pool of
 thesis §3.5.1 (`radio`), grid A* path planning of §3.4.4 (`planning`),
-field-of-view collision avoidance of §3.4.5 (`avoidance`), the replay viewer
-(`replay`).
+field-of-view collision avoidance of §3.4.5 (`avoidance`), path following
+and the simulation loop (`motion`), the distributed deadline scheduler of
+§3.4.3 (`scheduler`), the corridor demo of Fig. 3.1/3.10 (`corridor`) and
+the replay viewer (`replay`). docs/simulation.md describes them.
 
 May import: the standard library, numpy, pymunk, `rmr.diagnostics`,
 `rmr.parser.ast.Span` and `rmr.profiles` (robot profiles). It does not import
