@@ -86,3 +86,61 @@ def test_lsp_over_tcp():
     finally:
         server.kill()
         server.wait()
+
+
+PROGRAMS = sorted((ROOT / "tests" / "programs").rglob("*.rmr"))
+
+
+def test_every_feature_on_every_feature_folder_program():
+    """The front end's own test programs (many with errors of every code):
+    each feature answers at every token of each, without raising."""
+    from rmr.lsp.fixes import code_actions
+    from rmr.parser.parse import lex
+    assert PROGRAMS
+    for path in PROGRAMS:
+        text = path.read_text(encoding="utf-8", errors="replace")
+        an = analyze(text, str(path), path.as_uri())
+        assert len(F.diagnostics(an)) == len(an.diagnostics)
+        F.document_symbols(an)
+        F.semantic_tokens(an)
+        F.folding_ranges(an)
+        F.formatting(an)
+        for d in F.diagnostics(an):
+            code_actions(an, d.range, [d])
+        for tok in lex(text).tokens:
+            pos = an.index.position(tok.start_pos)
+            F.hover(an, pos)
+            F.definition(an, pos)
+            F.references(an, pos)
+            F.completion(an, pos)
+            if F.prepare_rename(an, pos) is not None:
+                try:
+                    F.rename(an, pos, "Renamed" if tok.value[:1].isupper() or tok.value[:1] == "_"
+                             else "renamed")
+                except F.FeatureError:
+                    pass
+
+
+def apply_edits(text: str, edits: list[T.TextEdit]) -> str:
+    idx = LineIndex(text)
+    for e in sorted(edits, key=lambda e: (e.range.start.line, e.range.start.character), reverse=True):
+        text = text[:idx.offset(e.range.start)] + e.new_text + text[idx.offset(e.range.end):]
+        idx = LineIndex(text)
+    return text
+
+
+def test_a_quick_fix_removes_the_diagnostic_it_fixes():
+    from rmr.lsp.fixes import code_actions
+    fixed = 0
+    for path in PROGRAMS:
+        text = path.read_text(encoding="utf-8", errors="replace")
+        an = analyze(text, str(path), path.as_uri())
+        for d in F.diagnostics(an):
+            for action in code_actions(an, d.range, [d]):
+                after = apply_edits(text, action.edit.changes[an.uri])
+                again = analyze(after, str(path), path.as_uri())
+                before_n = sum(1 for x in an.diagnostics if x.code == d.code)
+                after_n = sum(1 for x in again.diagnostics if x.code == d.code)
+                assert after_n < before_n, (path.name, d.code, action.title, after)
+                fixed += 1
+    assert fixed >= 5
