@@ -17,9 +17,16 @@ from tests.fmt.programs import programs, strip_spans
 ROOT = Path(__file__).resolve().parents[2]
 # A long run under `make fuzz` (RMR_FUZZ=1), a modest one otherwise.
 EXAMPLES = 5000 if os.environ.get("RMR_FUZZ") == "1" else 300
-SOURCES = sorted([*ROOT.glob("samples/*.rmr"), *ROOT.glob("stdlib/*.rmr"),
-                  *(p for p in ROOT.glob("tests/lsp/fixtures/*.rmr")
-                    if p.name != "syntax_errors.rmr")])
+def _parses(p: Path) -> bool:
+    try:
+        return not parse(p.read_text(encoding="utf-8"))[1]
+    except UnicodeDecodeError:
+        return False
+
+
+SOURCES = sorted(p for p in [*ROOT.glob("samples/*.rmr"), *ROOT.glob("stdlib/*.rmr"),
+                             *ROOT.glob("tests/lsp/fixtures/*.rmr"),
+                             *ROOT.glob("tests/programs/**/*.rmr")] if _parses(p))
 
 
 def assert_same_program(before: str, after: str, docs: bool = True):
