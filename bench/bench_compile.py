@@ -5,12 +5,15 @@ every sample and for a generated large program (with relays through links).
 
 `back end` times lowering + encoding (the checked program is prepared once);
 `pipeline` adds parse and check. Bytes per rule counts the whole file,
-with and without the debug sections. Node rules include generated relays.
+with and without the debug sections; for the samples it is dominated by
+the fixed part (header and directory, 248 bytes, and the prelude's
+predicates). Node rules include generated relay and reverse-link rules.
 """
 
 from __future__ import annotations
 
 import argparse
+import gc
 import glob
 import os
 import random
@@ -47,11 +50,17 @@ def generate(rules: int, seed: int = 1) -> str:
 
 
 def best(fn, repeat: int) -> float:
+    """Best of `repeat` runs, with the garbage collector off while timing (as timeit does)."""
     times = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
+        gc.collect()
+        gc.disable()
+        try:
+            t0 = time.perf_counter()
+            fn()
+            times.append(time.perf_counter() - t0)
+        finally:
+            gc.enable()
     return min(times)
 
 
