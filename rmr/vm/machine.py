@@ -371,6 +371,8 @@ class VM:
     def fire(self, rule: RulePlan, frame: list, matched: tuple) -> None:
         self.firings += 1
         self._work += 1
+        if self._work > self.work_budget:
+            raise self._budget_fault(rule)
         if self.observe:
             self.observe("fire", rule=rule.where.name, line=rule.where.line,
                          match=[self.program.fact_text(p, f) for p, f in matched])
