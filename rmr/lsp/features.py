@@ -313,13 +313,25 @@ def completion(an: Analysis, pos: T.Position) -> T.CompletionList:
     items: list[T.CompletionItem] = []
     replace = an.index.range_of_offsets(word_start, offset)
 
-    def add(label, kind, detail=None, insert=None, snippet=False, doc=None, extra_edits=None, sort="5"):
+    def add(label, kind, detail=None, insert=None, snippet=False, doc=None, extra_edits=None, sort="5",
+            rng=None):
         items.append(T.CompletionItem(
             label=label, kind=kind, detail=detail, documentation=doc,
-            text_edit=T.TextEdit(replace, insert or label),
+            text_edit=T.TextEdit(rng or replace, insert or label),
             insert_text_format=T.InsertTextFormat.Snippet if snippet else T.InsertTextFormat.PlainText,
             additional_text_edits=extra_edits, sort_text=sort + label))
 
+    if before and before[-1].type == "INCLUDE":
+        # The file name being typed may have its opening quote already.
+        quote = an.text.rfind('"', before[-1].end_pos, offset)
+        start = quote if quote >= 0 else word_start
+        typed = an.text[start:offset].lstrip('"')
+        rng = an.index.range_of_offsets(start, offset)
+        for name in _includable(an):
+            if name.startswith(typed):
+                add(f'"{name}"', T.CompletionItemKind.File, "include", insert=f'"{name}".',
+                    sort="1", rng=rng)
+        return T.CompletionList(is_incomplete=False, items=items)
     if in_type and depth >= 1 and "NAME" in expected:
         for ty in TYPES:
             add(ty, T.CompletionItemKind.TypeParameter, "type", sort="1")
@@ -349,6 +361,23 @@ def completion(an: Analysis, pos: T.Position) -> T.CompletionList:
         if tok in expected:
             add(word, T.CompletionItemKind.Keyword, "keyword", sort="4")
     return T.CompletionList(is_incomplete=False, items=_filter(items, prefix))
+
+
+def _includable(an: Analysis) -> list[str]:
+    """.rmr files next to this one, then the stdlib modules (not the prelude)."""
+    from rmr.typecheck import stdlib_dir
+    names: list[str] = []
+    here = os.path.dirname(an.path) if os.path.isabs(an.path) else ""
+    for d in (here, stdlib_dir()):
+        try:
+            found = sorted(os.listdir(d)) if d else []
+        except OSError:
+            found = []
+        for n in found:
+            if n.endswith(".rmr") and n != "prelude.rmr" and n != os.path.basename(an.path) \
+                    and n not in names:
+                names.append(n)
+    return names
 
 
 def _in_comment_or_string(an: Analysis, offset: int) -> bool:

@@ -268,6 +268,14 @@ async def test_completion_of_keywords_stdlib_and_no_actions_in_bodies(client: La
     doc.edit(0, len(doc.text), "type action go(r")
     items = await completion_labels(client, doc, doc.pos("(r", 2))
     assert "robot" in items and items["robot"].kind == T.CompletionItemKind.TypeParameter
+    doc.edit(0, len(doc.text), "include ")
+    items = await completion_labels(client, doc, doc.pos("include ", 8))
+    assert {'"areas.rmr"', '"formation.rmr"'} <= set(items)
+    assert items['"formation.rmr"'].text_edit.new_text == '"formation.rmr".'
+    doc.edit(len(doc.text), len(doc.text), '"form')
+    items = await completion_labels(client, doc, doc.pos('"form', 5))
+    assert set(items) == {'"formation.rmr"'}
+    assert doc.apply([items['"formation.rmr"'].text_edit]) == 'include "formation.rmr".'
     doc.edit(0, len(doc.text), "p(R) -o form")
     items = await completion_labels(client, doc, doc.pos("form", 4))
     assert "form_line" in items
