@@ -32,8 +32,27 @@ def check_samples() -> bool:
     return ok
 
 
+def run_thesis_sample(robots: int = 3, seed: int = 1) -> bool:
+    """Fig. 3.4 (s_to_t_moveto.rmr) on a small logical fleet, as `rmr run` shows it."""
+    from rmr.cli.run_cmd import RunError, load_program, print_summary
+    from rmr.fleet.fleet import FleetConfig, run_fleet
+
+    path = str(resources.files("rmr.samples") / "s_to_t_moveto.rmr")
+    print(f"\n== rmr run samples/s_to_t_moveto.rmr --robots {robots} --seed {seed}")
+    try:
+        program = load_program(path, Renderer())
+    except RunError as e:
+        print(f"  skipped: {e.message}")
+        return False
+    names = tuple(f"r{i}" for i in range(1, robots + 1))
+    result = run_fleet(program, FleetConfig(robots=names, seed=seed))
+    print_summary(result, program, None)
+    return not result.faults
+
+
 def main() -> int:
     ok = check_samples()
+    ok = run_thesis_sample() and ok
     return 0 if ok else 1
 
 
