@@ -63,6 +63,10 @@ def compile_(source, output, target, no_debug, emit, quiet):
     if not result.ok:
         click.echo(f"{source}: {summary(list(result.diagnostics))}; nothing written", err=True)
         sys.exit(1)
+    from rmr.codegen.verify import verify
+    refused = verify(result.bytecode)
+    if refused is not None:             # a compiler bug: never write a file the VM would refuse
+        raise RuntimeError(f"the compiler produced bytecode its verifier refuses: {refused}")
     if emit == "ir":
         click.echo(disassemble(result.program), nl=False)
         sys.exit(0)
