@@ -87,9 +87,9 @@ def _offsets(step_deg: float) -> np.ndarray:
     return np.radians(np.array(out))
 
 
-def _rotate(f, l, phi):
-    """Body-frame point (f, l) in the frame of a heading phi from the body's."""
-    c, s = np.cos(phi), np.sin(phi)
+def _rotate(f, l, c, s):
+    """Body-frame point (f, l) in the frame of a heading phi from the body's,
+    given c = cos(phi), s = sin(phi)."""
     return f * c + l * s, -f * s + l * c
 
 
@@ -153,13 +153,14 @@ class Avoidance:
         pos = np.full(self.n, -1, dtype=np.int64)
         pos[rows] = np.arange(A)
         kk = np.arange(K)[None, :]
+        cos, sin = np.cos(rel), np.sin(rel)             # once per robot, not per reading
         if len(r.nb_robot):
             a = pos[r.nb_robot]
             W = 2 * R + m
             near = (a >= 0) & (r.nb_fwd ** 2 + r.nb_left ** 2 < (cap + W) ** 2)
             if near.any():
                 a = a[near]
-                f, lat = _rotate(r.nb_fwd[near, None], r.nb_left[near, None], rel[a])
+                f, lat = _rotate(r.nb_fwd[near, None], r.nb_left[near, None], cos[a], sin[a])
                 hit = (f > 0) & (np.abs(lat) < W)
                 dist = np.maximum(0.0, f - np.sqrt(np.maximum(0.0, W * W - lat * lat)))
                 np.minimum.at(free, (a[:, None] * K + kk)[hit], dist[hit])
@@ -168,9 +169,9 @@ class Avoidance:
             sel = a >= 0
             if sel.any():
                 a = a[sel]
-                phi = rel[a]
-                ax, ay = _rotate(r.ed_a[sel, 0, None], r.ed_a[sel, 1, None], phi)
-                bx, by = _rotate(r.ed_b[sel, 0, None], r.ed_b[sel, 1, None], phi)
+                c, sn = cos[a], sin[a]
+                ax, ay = _rotate(r.ed_a[sel, 0, None], r.ed_a[sel, 1, None], c, sn)
+                bx, by = _rotate(r.ed_b[sel, 0, None], r.ed_b[sel, 1, None], c, sn)
                 dist = _sweep_to_segment(ax, ay, bx, by, R + mo)
                 hit = np.isfinite(dist)
                 np.minimum.at(free, (a[:, None] * K + kk)[hit], dist[hit])
