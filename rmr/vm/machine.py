@@ -24,7 +24,9 @@ Invariants the tests state as laws:
 
 from __future__ import annotations
 
+import bisect
 import heapq
+import itertools
 from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
@@ -38,6 +40,10 @@ from rmr.vm.values import ArithmeticFault, Prng, format_fact
 DEFAULT_CAPACITY = 100_000
 DEFAULT_WORK_BUDGET = 5_000_000
 WILD = object()                         # an argument not known before the firing
+
+
+def _stamps(entry) -> tuple:
+    return entry[0]
 
 
 # ------------------------------------------------------------------ the loaded program
@@ -240,7 +246,7 @@ class VM:
         if not cls:
             return None
         rule, matches = cls[self._choose(len(cls))]
-        frame, matched = matches[self._choose(len(matches))]
+        _, frame, matched = matches[self._choose(len(matches))]
         return rule, frame, matched
 
     def _choose(self, n: int) -> int:
@@ -249,23 +255,72 @@ class VM:
     # ---------------------------------------------------------------- matching
 
     def matches(self, rule: RulePlan) -> list:
-        """All current matches of a rule body: (frame, matched facts), in
-        table order; `:-` matches already fired are left out."""
+        """All current matches of a rule body, as (stamps, frame, matched facts)
+        in nested-loop (= stamp-tuple) order; `:-` matches already fired are
+        left out.
+
+        Cached per rule. When the only changes to the relations the body reads
+        are new distinct facts, only the matches that use a new fact are
+        enumerated (semi-naive: for the first pattern k holding a new fact,
+        patterns before k take old facts, pattern k new ones) and merged in
+        by their stamps; any other change rebuilds the list."""
         relations = self.store.relations
-        versions = tuple(relations[p].version for p in rule.reads)
-        cached = self._cache[rule.id]
-        if cached is not None and cached[0] == versions:
-            return cached[1]
+        churn = tuple(relations[p].churn for p in rule.reads)
+        newest = self.store.stamp
+        cache = self._cache[rule.id]
+        if cache is not None and cache[0] == churn:
+            since, entries = cache[1], cache[2]
+            if since == newest:
+                return entries
+            fresh = [self._newest(relations[p]) > since for p in rule.body.patterns]
+            if any(fresh):
+                found: list = []
+                n = len(fresh)
+                for k in range(n):
+                    if fresh[k]:
+                        modes = (1,) * k + (2,) + (0,) * (n - k - 1)
+                        self._enumerate(rule, rule.body, [None] * rule.nregs, found, modes, since)
+                if not rule.linear:
+                    fired = self._fired[rule.id]
+                    found = [m for m in found if m[2] not in fired]
+                for entry in found:
+                    bisect.insort(entries, entry, key=_stamps)
+            self._cache[rule.id] = (churn, newest, entries)
+            return entries
         found = []
         self._enumerate(rule, rule.body, [None] * rule.nregs, found)
         if not rule.linear:
             fired = self._fired[rule.id]
-            found = [m for m in found if m[1] not in fired]
-        self._cache[rule.id] = (versions, found)
+            found = [m for m in found if m[2] not in fired]
+        self._cache[rule.id] = (churn, newest, found)
         return found
 
-    def _enumerate(self, where: RulePlan, plan: BodyPlan, frame: list, out: list) -> None:
+    @staticmethod
+    def _newest(rel) -> int:
+        if not rel.facts:
+            return 0
+        return rel.stamps[next(reversed(rel.facts))]
+
+    def _forget_fired(self, rule: RulePlan, matched: tuple) -> None:
+        """Drop a fired `:-` match from the rule's cache (keeps it incremental)."""
+        cache = self._cache[rule.id]
+        if cache is None:
+            return
+        entries = cache[2]
+        relations = self.store.relations
+        key = tuple(relations[p].stamps.get(f, -1) for p, f in matched)
+        i = bisect.bisect_left(entries, key, key=_stamps)
+        if i < len(entries) and entries[i][2] == matched:
+            del entries[i]
+        else:
+            self._cache[rule.id] = None
+
+    def _enumerate(self, where, plan: BodyPlan, frame: list, out: list,
+                   modes: tuple | None = None, since: int = 0) -> None:
+        """Append every match of `plan` to `out`. `modes`, one per pattern:
+        0 any fact, 1 only facts stamped <= since, 2 only facts stamped after."""
         steps = plan.steps
+        pattern_of = plan.pattern_of
         relations = self.store.relations
         n = len(steps)
         matched: list = []
@@ -288,7 +343,8 @@ class VM:
                     raise self._arith_fault(e, where) from None
                 i += 1
             if i == n:
-                out.append((frame.copy(), tuple(matched)))
+                stamps = tuple(relations[p].stamps[f] for p, f in matched)
+                out.append((stamps, frame.copy(), tuple(matched)))
                 return
             _, pred, positions, key_parts, binds, checks, consume = steps[i]
             rel = relations[pred]
@@ -296,6 +352,17 @@ class VM:
             candidates = rel.lookup(positions, key)
             if not candidates:
                 return
+            if modes is not None and modes[pattern_of[i]]:
+                stamped = rel.stamps
+                if modes[pattern_of[i]] == 1:
+                    candidates = list(itertools.takewhile(
+                        lambda f: stamped[f] <= since, candidates))
+                else:
+                    candidates = list(itertools.takewhile(
+                        lambda f: stamped[f] > since, reversed(candidates)))
+                    candidates.reverse()
+                if not candidates:
+                    return
             self._work += len(candidates)
             if self._work > budget:
                 raise self._budget_fault(where)
@@ -330,7 +397,7 @@ class VM:
     def _goal_matches(self, rule: RulePlan, matches: list) -> list:
         if not any(g in self.open_goals for g in rule.goals):
             return []
-        return [m for m in matches if self._derives_open_goal(rule.head, m[0])]
+        return [m for m in matches if self._derives_open_goal(rule.head, m[1])]
 
     def _derives_open_goal(self, head: list, frame: list) -> bool:
         for item in head:
@@ -381,7 +448,7 @@ class VM:
                 self._remove(pred, fact)
         if not rule.linear:
             self._fired[rule.id].add(matched)
-            self._cache[rule.id] = None
+            self._forget_fired(rule, matched)
         derived: list = []
         self._derive(rule, rule.head, frame, derived)
         for kind, pred, args in derived:
@@ -398,7 +465,7 @@ class VM:
                 continue
             found: list = []
             self._enumerate(where, item.body, frame.copy(), found)
-            for inner, matched in found:
+            for _, inner, matched in found:
                 if any(consume and self.store.count(p, f) == 0
                        for (p, f), consume in zip(matched, item.body.consumes)):
                     continue        # an earlier match of this comprehension consumed it

@@ -24,6 +24,8 @@ class BodyPlan:
     steps: list
     consumes: tuple[bool, ...]             # per MATCH step, in order
     bound: frozenset                       # registers bound once the body matched
+    patterns: tuple[int, ...] = ()         # the predicate of each MATCH step, in order
+    pattern_of: tuple[int, ...] = ()       # step index -> its MATCH number (-1: a guard)
 
 
 @dataclass(slots=True)
@@ -77,7 +79,12 @@ def plan_body(program: ir.Program, items, outer: frozenset, plans: Plans) -> Bod
             else:
                 steps.append((STORE, closure, item.bind))
                 bound.add(item.bind)
-    return BodyPlan(steps, tuple(consumes), frozenset(bound))
+    patterns = tuple(s[1] for s in steps if s[0] == MATCH)
+    pattern_of, k = [], 0
+    for s in steps:
+        pattern_of.append(k if s[0] == MATCH else -1)
+        k += s[0] == MATCH
+    return BodyPlan(steps, tuple(consumes), frozenset(bound), patterns, tuple(pattern_of))
 
 
 def plan_head(program: ir.Program, items, bound: frozenset, plans: Plans) -> list:

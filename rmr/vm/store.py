@@ -13,6 +13,13 @@ the predicate's own table (insertion order; a fact whose last copy goes and
 comes back moves to the end). So matching through an index enumerates
 exactly what a scan in table order, filtered, would: the simple reference
 interpreter in tests/vm/oracle.py relies on that.
+
+Every distinct fact gets a stamp from one store-wide counter when its first
+copy arrives, so table order is stamp order, and the nested-loop order of a
+body's matches is the lexicographic order of their stamp tuples. The VM's
+incremental match caches use this: facts newer than a stamp are a suffix of
+every table and bucket. `churn` counts the other changes (a copy removed, or
+a second copy added), after which a cache is rebuilt instead.
 """
 
 from __future__ import annotations
@@ -21,26 +28,32 @@ from typing import Iterable
 
 
 class Relation:
-    __slots__ = ("persistent", "facts", "indexes", "version")
+    __slots__ = ("persistent", "facts", "stamps", "indexes", "version", "churn")
 
     def __init__(self, persistent: bool, access: Iterable[tuple[int, ...]]) -> None:
         self.persistent = persistent
         self.facts: dict[tuple, int] = {}
+        self.stamps: dict[tuple, int] = {}
         # positions -> key -> ordered set of facts (dict with None values)
         self.indexes: dict[tuple[int, ...], dict[tuple, dict[tuple, None]]] = {
             positions: {} for positions in access if positions}
         self.version = 0
+        self.churn = 0
 
     def count(self, fact: tuple) -> int:
         return self.facts.get(fact, 0)
 
-    def add(self, fact: tuple) -> bool:
-        """Add one copy; False when a persistent fact was already there."""
+    def add(self, fact: tuple, stamp: int) -> bool:
+        """Add one copy; False when a persistent fact was already there.
+        `stamp` is used when this is the fact's first copy."""
         n = self.facts.get(fact, 0)
         if n and self.persistent:
             return False
         self.facts[fact] = n + 1
-        if not n:
+        if n:
+            self.churn += 1
+        else:
+            self.stamps[fact] = stamp
             for positions, index in self.indexes.items():
                 key = tuple(fact[i] for i in positions)
                 bucket = index.get(key)
@@ -56,10 +69,12 @@ class Relation:
         n = self.facts.get(fact, 0)
         if not n:
             return False
+        self.churn += 1
         if n > 1:
             self.facts[fact] = n - 1
         else:
             del self.facts[fact]
+            del self.stamps[fact]
             for positions, index in self.indexes.items():
                 key = tuple(fact[i] for i in positions)
                 bucket = index[key]
@@ -83,10 +98,15 @@ class FactStore:
     def __init__(self, persistent: list[bool], access: list[set[tuple[int, ...]]]) -> None:
         self.relations = [Relation(p, sorted(a)) for p, a in zip(persistent, access)]
         self.size = 0                      # copies of facts held, all predicates
+        self.stamp = 0                     # the newest fact's stamp
 
     def add(self, pred: int, fact: tuple) -> bool:
-        if self.relations[pred].add(fact):
+        rel = self.relations[pred]
+        fresh = fact not in rel.facts
+        if rel.add(fact, self.stamp + 1):
             self.size += 1
+            if fresh:
+                self.stamp += 1
             return True
         return False
 
