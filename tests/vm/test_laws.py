@@ -229,3 +229,20 @@ def test_a_confluent_program_ends_in_the_same_state_with_or_without_loss(conflue
     lossy = run(program, robots=4, seed=seed, loss=0.3, duplication=0.1)
     assert final_state(lossy) == final_state(clean)
     assert lossy.network["delivered"] == clean.network["delivered"] == clean.network["sent"]
+
+
+@LAW
+@given(text=program(), seed=st.integers(0, 2**32))
+def test_incremental_match_caches_equal_a_rebuild(text, seed):
+    checked, loaded = prepare(text)
+
+    def check(vm, rule, frame, matched, before, events):
+        for r in vm.program.rules:
+            try:
+                cached = [(m[1], m[2]) for m in vm.matches(r)]
+            except VMFault:
+                return
+            vm._cache[r.id] = None
+            assert cached == [(m[1], m[2]) for m in vm.matches(r)]
+
+    steps(checked, loaded, seed, check)
