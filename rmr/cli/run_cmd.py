@@ -69,8 +69,8 @@ def compile_source(path: str, renderer: Renderer) -> bytes:
 
 # ------------------------------------------------------------------ scenarios
 
-SCENARIO_KEYS = {"program", "robots", "seed", "until", "world", "capacity", "work_budget",
-                 "network", "areas", "motion", "sensing"}
+SCENARIO_KEYS = {"program", "robots", "seed", "until", "world", "profile", "capacity",
+                 "work_budget", "network", "areas", "motion", "sensing"}
 
 
 def read_scenario(path: str) -> dict:
@@ -103,21 +103,16 @@ def robot_names(robots) -> tuple[str, ...]:
     raise RunError("E207", "`robots` is a count or a list of robot names")
 
 
+DEFAULT_PROFILE = "pibot"           # the thesis' robot
+
+
 def profile_capacity(name: str) -> int:
+    """The fact-store capacity a robot profile (robots/NAME.toml) gives the VM."""
+    from rmr.profiles import ProfileError, load
     try:
-        from rmr.profiles import load_profile
-    except ImportError:
-        raise RunError("E207", "robot profiles are not available in this build") from None
-    try:
-        profile = load_profile(name)
-    except Exception as e:  # noqa: BLE001 - the profile loader's own error
-        raise RunError("E207", f"robot profile {name}: {e}") from None
-    for attr in ("fact_capacity", "facts"):
-        for holder in (profile, getattr(profile, "mcu", None)):
-            value = getattr(holder, attr, None) if holder is not None else None
-            if isinstance(value, int):
-                return value
-    raise RunError("E207", f"robot profile {name} states no fact-store capacity")
+        return load(name).fact_capacity
+    except ProfileError as e:
+        raise RunError("E207", str(e)) from None
 
 
 # ------------------------------------------------------------------ reporting
@@ -179,7 +174,8 @@ def print_summary(result, program, until) -> None:
 @click.option("--latency", type=int, default=None, help="Mean radio latency in milliseconds [10].")
 @click.option("--duplication", type=float, default=None, help="Datagram duplication probability.")
 @click.option("--world", type=click.Path(dir_okay=False), default=None, help="World TOML file.")
-@click.option("--profile", default=None, help="Robot profile giving the fact-store capacity.")
+@click.option("--profile", default=None,
+              help=f"Robot profile (robots/*.toml) giving the fact-store capacity [{DEFAULT_PROFILE}].")
 @click.option("--capacity", type=int, default=None, help="Fact-store capacity per robot.")
 @click.option("--work-budget", type=int, default=None, help="Matching/firing steps per event.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of tables.")
@@ -243,8 +239,8 @@ def _run(program, robots, seed, until, loss, latency, duplication, world, profil
         raise RunError("E207", "--until is a time in seconds, >= 0")
     until_ms = None if until_s is None else round(until_s * 1000)
     cap = capacity if capacity is not None else scenario.get("capacity")
-    if cap is None and profile:
-        cap = profile_capacity(profile)
+    if cap is None:
+        cap = profile_capacity(profile or scenario.get("profile") or DEFAULT_PROFILE)
     budget = work_budget if work_budget is not None else scenario.get("work_budget")
     if (cap is not None and cap < 1) or (budget is not None and budget < 1):
         raise RunError("E207", "--capacity and --work-budget are positive")

@@ -191,3 +191,13 @@ def test_a_scenario_file_names_program_robots_and_network(tmp_path):
     bad = write(tmp_path, 'program = "x.rmr"\nrobotz = 3\n', "bad.toml")
     result = invoke(bad)
     assert result.exit_code == 1 and "error[E207]" in result.stderr and "robotz" in result.stderr
+
+
+def test_the_robot_profile_gives_the_fact_store_capacity(tmp_path):
+    path = write(tmp_path, GROWTH)
+    result = invoke(path, "--robots", 1, "--profile", "kilobot", "--json")
+    assert result.exit_code == 1
+    error = json.loads(result.stdout)["robots"][0]["error"]
+    assert error["code"] == "E202" and "16 facts" in error["message"] and error["line"] == 2
+    assert invoke(path, "--robots", 1, "--profile", "kilobot", "--capacity", 40,
+                  "--json").stderr.count("40 facts") == 1
