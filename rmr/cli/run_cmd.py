@@ -51,8 +51,8 @@ def load_program(path: str, renderer: Renderer):
 
 
 def compile_source(path: str, renderer: Renderer) -> bytes:
-    from rmr.codegen.encode import encode
-    from rmr.codegen.lower import lower
+    from rmr.codegen.encode import EncodeError, encode
+    from rmr.codegen.lower import LoweringError, lower
     from rmr.typecheck import check_file
 
     if not Path(path).is_file():
@@ -64,7 +64,13 @@ def compile_source(path: str, renderer: Renderer) -> bytes:
             click.echo(renderer.render(d), err=True)
         raise RunError("", f"{path}: {len(errors)} error{'s' if len(errors) != 1 else ''}; "
                        "nothing was run")
-    return encode(lower(checked))
+    try:
+        return encode(lower(checked))
+    except LoweringError as e:
+        click.echo(renderer.render(e.diagnostic), err=True)
+        raise RunError("", f"{path}: 1 error; nothing was run") from None
+    except EncodeError as e:
+        raise RunError("E113", f"{path}: {e}") from None
 
 
 # ------------------------------------------------------------------ scenarios
