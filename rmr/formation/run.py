@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from typing import Mapping
 
 import numpy as np
@@ -166,10 +166,6 @@ class _Fleet:
     closest: float = math.inf
     travelled: float = 0.0
     moves: int = 0
-    index: dict[int, int] = field(default_factory=dict)
-
-    def __post_init__(self):
-        self.index = {rid: i for i, rid in enumerate(self.ids)}
 
     def sensed(self, i: int) -> list[Position]:
         d = np.hypot(self.xy[:, 0] - self.xy[i, 0], self.xy[:, 1] - self.xy[i, 1])
