@@ -82,10 +82,16 @@ def test_missing_file_is_a_diagnostic(tmp_path):
 
 
 def test_explain_every_code():
+    from click.testing import CliRunner
+
+    from rmr.cli.check_cmd import explain
+    runner = CliRunner()
     for code, row in CODES.items():
-        r = rmrc("explain", code.lower())
-        assert r.returncode == 0
-        assert r.stdout.startswith(f"{code} ({row.severity}): {row.title}")
+        r = runner.invoke(explain, [code.lower()])
+        assert r.exit_code == 0
+        assert r.output.startswith(f"{code} ({row.severity}): {row.title}")
+    listing = runner.invoke(explain, []).output.splitlines()
+    assert [line.split()[0] for line in listing] == list(CODES)
 
 
 def test_internal_error_is_short_and_exits_three(tmp_path):
