@@ -88,3 +88,21 @@ def test_unimplemented_actions_are_recorded_and_warned_once():
     result = run(text, robots=2)
     assert [a["action"] for a in result.robot("r1").actions] == ["beep(r1)", "beep(r1)"]
     assert len(result.warnings) == 1 and "beep" in result.warnings[0]
+
+
+def test_a_run_is_reproducible_bit_for_bit_across_processes(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from tests.vm.support import SAMPLES
+    outputs = []
+    for hash_seed in ("1", "2"):
+        trace = tmp_path / f"trace{hash_seed}.jsonl"
+        env = {**os.environ, "PYTHONHASHSEED": hash_seed}
+        done = subprocess.run(
+            [sys.executable, "-m", "rmr.cli.rmr", "run", str(SAMPLES / "comprehension.rmr"),
+             "--robots", "4", "--seed", "11", "--loss", "0.3", "--duplication", "0.2",
+             "--json", "--trace", str(trace)], capture_output=True, env=env, timeout=120)
+        assert done.returncode == 0, done.stderr
+        outputs.append((done.stdout, trace.read_bytes()))
+    assert outputs[0] == outputs[1]
