@@ -1,0 +1,84 @@
+"""Native robot code for stdlib actions on the physical host.
+
+A native action is the firmware side of an action a program starts
+(`moveto`, `form_line`, `form_shape`, `form_circle`, ...). It runs on one
+robot and sees only that robot's own sensing and radio, through `RobotIO`;
+never the world. The physical host (rmr/sim/host.py):
+
+* creates one instance per started action with `NATIVES[name](args, env)`;
+* calls `tick(io)` at the robot's control rate with a fresh `RobotIO`;
+* delivers radio messages whose payload a native sent back to the same
+  robot's running native of the same name (`io.inbox`), and puts what it
+  queues in `io.outbox` on the radio with its stated size;
+* drives the robot each tick from what the native set: `io.goal` (planned
+  path + field-of-view avoidance, as `moveto`), or `io.velocity` (v, omega,
+  the native does its own safety), or neither (stand still);
+* completes the action when `tick` returns DONE (the VM then inserts what
+  the action `ensures`) and fails it on FAILED (recorded, with `io.reason`).
+
+Invariant: a native keeps its state in its own instance; two robots never
+share an object, so whatever they agree on they agreed on by radio.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Callable, Protocol
+
+RUNNING, DONE, FAILED = "running", "done", "failed"
+
+
+@dataclass(frozen=True)
+class NativeEnv:
+    """What a robot knows about itself before it moves (its profile, its
+    settings), never about the others."""
+    robot: str                      # this robot's id, e.g. "r3"
+    index: int                      # its index in the fleet, 0-based
+    radius: float                   # m
+    max_speed: float                # m/s
+    control_rate: float             # Hz
+    comm_range: float               # m, the radio's range
+    sensing_range: float            # m
+    seed: int                       # this robot's own seed
+    options: dict = field(default_factory=dict)   # per-action settings from the scenario
+
+
+@dataclass
+class RobotIO:
+    time: float                                   # s, the robot's clock
+    pose: tuple[float, float, float]              # own sensed x, y, theta (noisy)
+    neighbours: list[tuple[str, float, float]]    # sensed robots: id, x, y (arena frame)
+    obstacles: list[tuple[float, float]]          # nearest obstacle points, arena frame
+    inbox: list[tuple[str, Any]] = field(default_factory=list)    # (sender id, payload)
+    outbox: list[tuple[str | None, Any, int]] = field(default_factory=list)
+    goal: tuple[float, float] | None = None       # drive there (planning + avoidance)
+    velocity: tuple[float, float] | None = None   # or (v m/s, omega rad/s) directly
+    reason: str = ""                              # why, when tick returns FAILED
+
+    def send(self, dst: str | None, payload: Any, size: int) -> None:
+        """Queue a radio message; dst None broadcasts to every robot in range."""
+        self.outbox.append((dst, payload, size))
+
+
+class NativeAction(Protocol):
+    def tick(self, io: RobotIO) -> str: ...       # RUNNING, DONE or FAILED
+
+
+NativeFactory = Callable[[tuple, NativeEnv], NativeAction]
+
+# action name -> factory; filled by the modules that implement natives
+NATIVES: dict[str, NativeFactory] = {}
+
+
+def native(name: str) -> Callable[[NativeFactory], NativeFactory]:
+    """Register the native implementation of action `name`."""
+    def register(factory: NativeFactory) -> NativeFactory:
+        NATIVES[name] = factory
+        return factory
+    return register
+
+
+def load_natives() -> dict[str, NativeFactory]:
+    """Every native the toolchain ships (imports register themselves)."""
+    import rmr.formation.actions  # noqa: F401  (form_line, form_shape, form_circle)
+    return NATIVES
