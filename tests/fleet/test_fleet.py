@@ -87,7 +87,7 @@ def test_unimplemented_actions_are_recorded_and_warned_once():
             "pong(R) -o beep(R).\n")
     result = run(text, robots=2)
     assert [a["action"] for a in result.robot("r1").actions] == ["beep(r1)", "beep(r1)"]
-    assert len(result.warnings) == 1 and "beep" in result.warnings[0]
+    assert len(result.warnings) == 1 and result.warnings[0].startswith("W200: action beep")
 
 
 def test_a_run_is_reproducible_bit_for_bit_across_processes(tmp_path):
