@@ -100,8 +100,10 @@ async def measure(text: str, edits: int, debounce_ms: int) -> dict[str, list[flo
 def analysis_cpu(text: str, repeat: int = 3) -> float:
     """CPU seconds, best of `repeat`, of what the server does per change:
     parse + check + diagnostics to LSP (insensitive to other load on the machine)."""
+    import gc
     from rmr.lsp.analysis import analyze
     from rmr.lsp.features import diagnostics
+    gc.set_threshold(100_000, 50, 100)        # as `rmr lsp` sets it
     path = str(Path(tempfile.gettempdir()) / "bench.rmr")
     best = float("inf")
     for _ in range(repeat):

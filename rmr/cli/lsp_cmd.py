@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import logging
 
 import click
@@ -18,6 +19,10 @@ def lsp(stdio: bool, port: int | None, debounce_ms: int, verbose: bool) -> None:
     """Serve RMR to an editor over the Language Server Protocol."""
     logging.basicConfig(level=logging.DEBUG if verbose else logging.WARNING,
                         format="rmr lsp: %(levelname)s %(name)s: %(message)s")
+    # Each analysis allocates a whole AST; with the default thresholds the
+    # cyclic collector re-scans the live ones over and over (a third of the
+    # time on a 10,000-line file). The AST has no cycles to collect.
+    gc.set_threshold(100_000, 50, 100)
     from rmr.lsp.server import build_server
     server = build_server(debounce_ms / 1000)
     if port is not None:
