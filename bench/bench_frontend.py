@@ -7,33 +7,11 @@
 from __future__ import annotations
 
 import argparse
-import random
 import time
 
+from generated import generate  # bench/generated.py, beside this script
 from rmr.parser import lex, parse
 from rmr.typecheck import check_source
-
-
-def generate(rules: int, seed: int = 1) -> str:
-    """A program in the shape of real ones: chains of facts, guards with
-    arithmetic, persistent links, comprehensions and assertions."""
-    rnd = random.Random(seed)
-    out = ["type action moveto(robot, area).", "type action beep(robot).",
-           "location(R, s).", "!edge(r1, r2). !edge(r2, r1).", "?location(R, middle)."]
-    for i in range(rules):
-        k = rnd.randrange(4)
-        if k == 0:
-            out.append(f"p{i}(R, N), N > {i % 7}, M = N - 1 -o p{i + 1}(R, M).")
-        elif k == 1:
-            out.append(f"p{i}(R, N), !edge(R, B) -o p{i + 1}(R, N), q{i}(B, R).")
-        elif k == 2:
-            out.append(f"p{i}(A, N) :- {{B | !edge(A, B) | p{i + 1}(B, N)}}.")
-        else:
-            out.append(f"p{i}(R, N), location(R, L), L != t -o moveto(R, t), p{i + 1}(R, N).")
-        if i % 50 == 0:
-            out.append(f"assert(p{i}(R, N), p{i + 1}(R, N), 5, beep(R)).")
-    out.append("p0(R, 10).")
-    return "\n".join(out) + "\n"
 
 
 def best(fn, repeat: int) -> float:

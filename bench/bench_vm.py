@@ -49,18 +49,23 @@ def load(text: str) -> LoadedProgram:
 
 # ------------------------------------------------------------------ workloads
 
-def countdown(n: int):
-    rmr = f"count(r1, {n}).\ncount(R, N), N > 0, M = N - 1 -o count(R, M).\n"
-    clips = (f"(deffacts start (count {n}))\n"
-             "(defrule dec ?f <- (count ?n&:(> ?n 0)) => (retract ?f) (assert (count (- ?n 1))))\n")
-
+def on_one_robot(rmr: str):
+    """A runner for a one-robot workload: firings and CPU seconds to quiescence."""
     def run_rmr():
         vm = VM(load(rmr), "r1", 0, work_budget=10**9, capacity=10**7)
         vm.start(0)
         t = time.process_time()
         vm.compute_predicate()
         return vm.firings, time.process_time() - t
-    return run_rmr, clips
+    return run_rmr
+
+
+def countdown(n: int):
+    rmr = f"count(r1, {n}).\ncount(R, N), N > 0, M = N - 1 -o count(R, M).\n"
+    clips = (f"(deffacts start (count {n}))\n"
+             "(defrule dec ?f <- (count ?n&:(> ?n 0)) => (retract ?f) (assert (count (- ?n 1))))\n")
+
+    return on_one_robot(rmr), clips
 
 
 def ring(robots: int, hops: int):
@@ -95,13 +100,7 @@ def closure(nodes: int):
              "(defrule base (edge ?x ?y) => (assert (path ?x ?y)))\n"
              "(defrule step (path ?x ?y) (edge ?y ?z) => (assert (path ?x ?z)))\n")
 
-    def run_rmr():
-        vm = VM(load(rmr), "r1", 0, work_budget=10**9, capacity=10**7)
-        vm.start(0)
-        t = time.process_time()
-        vm.compute_predicate()
-        return vm.firings, time.process_time() - t
-    return run_rmr, clips
+    return on_one_robot(rmr), clips
 
 
 # ------------------------------------------------------------------ CLIPS
