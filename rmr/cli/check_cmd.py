@@ -42,7 +42,7 @@ def check(files, fmt, werror, quiet):
     sys.exit(1 if failed else 0)
 
 
-@click.command()
+@click.command(short_help="Explain a diagnostic code, or list them all.")
 @click.argument("code", required=False)
 def explain(code):
     """Explain a diagnostic code (e.g. `rmrc explain E045`); without a code, list them all."""
