@@ -1,5 +1,5 @@
 """The language reference quotes the grammar file exactly, and every code
-block it marks as `rmr` parses."""
+block the docs and the README mark as `rmr` parses."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ from pathlib import Path
 
 from rmr.parser import grammar_text, parse
 
-DOC = (Path(__file__).parents[2] / "docs" / "language.md").read_text()
+ROOT = Path(__file__).parents[2]
+DOC = (ROOT / "docs" / "language.md").read_text()
 
 
 def test_grammar_is_quoted_verbatim():
@@ -23,3 +24,10 @@ def test_examples_parse():
     for block in blocks:
         _, diags = parse(block, "doc.rmr")
         assert diags == [], (block, diags)
+
+
+def test_every_rmr_block_in_the_docs_and_readme_parses():
+    for page in [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]:
+        for block in re.findall(r"```rmr\n(.*?)```", page.read_text(), re.S):
+            _, diags = parse(block, "doc.rmr")
+            assert diags == [], (page.name, block, diags)
