@@ -3,6 +3,7 @@ time: the grammar, the stdlib, the robot profiles and the samples."""
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
@@ -55,3 +56,37 @@ def test_installed_rmrc_checks_a_sample(installed, tmp_path):
     r = run_installed(installed, code, tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "no problems" in r.stdout
+
+
+def test_installed_rmrc_compiles_for_every_shipped_profile(installed, tmp_path):
+    code = (
+        "import sys\n"
+        "from importlib import resources\n"
+        "from click.testing import CliRunner\n"
+        "from rmr.cli.rmrc import rmrc\n"
+        "profiles = sorted(p.name[:-5] for p in resources.files('rmr.robots').iterdir()\n"
+        "                  if p.name.endswith('.toml'))\n"
+        "assert {'pibot', 'kilobot', 'epuck', 'khepera4', 'rone', 'scarab'} <= set(profiles)\n"
+        "path = str(resources.files('rmr.samples') / 's_to_t_moveto.rmr')\n"
+        "for p in profiles:\n"
+        "    r = CliRunner().invoke(rmrc, ['compile', path, '-o', p + '.rmrb', '--target', p])\n"
+        "    assert r.exit_code == 0, (p, r.output)\n"
+        "print(len(profiles))\n")
+    r = run_installed(installed, code, tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert int(r.stdout.strip()) >= 6
+
+
+def test_installed_rmr_runs_a_sample_on_a_fleet(installed, tmp_path):
+    code = (
+        "import json\n"
+        "from importlib import resources\n"
+        "from click.testing import CliRunner\n"
+        "from rmr.cli.rmr import rmr\n"
+        "path = str(resources.files('rmr.samples') / 's_to_t_moveto.rmr')\n"
+        "r = CliRunner().invoke(rmr, ['run', path, '--robots', '2', '--json'])\n"
+        "assert r.exit_code == 0, r.output\n"
+        "print(json.dumps([x['facts'] for x in json.loads(r.output)['robots']]))\n")
+    r = run_installed(installed, code, tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert json.loads(r.stdout) == [["location(r1, t)"], ["location(r2, t)"]]
