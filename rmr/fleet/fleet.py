@@ -98,6 +98,13 @@ Trace = Callable[[dict], None]
 
 
 class Fleet:
+    """The logical fleet, and the base of every host of the VM: VM activation
+    and output routing, timers, action records, W200 warnings and the result.
+    A host subclass overrides the hooks `_make_network`, `_check_world`,
+    `_start_action`'s `hosted` table and `run`; rmr/sim/host.py is one."""
+
+    HOST_NAME = "logical fleet"
+
     def __init__(self, program: LoadedProgram, config: FleetConfig,
                  trace: Trace | None = None) -> None:
         self.program = program
@@ -105,9 +112,7 @@ class Fleet:
         self.trace = trace
         self.queue = EventQueue()
         self._check_program()
-        self.network = Network(self.queue, random.Random(config.seed), config.network,
-                               deliver=self._deliver,
-                               observe=self._observe_network if trace else None)
+        self.network = self._make_network()
         self.vms: dict[str, VM] = {}
         for index, rid in enumerate(config.robots):
             self.vms[rid] = VM(program, rid, robot_seed(config.seed, index),
@@ -124,6 +129,11 @@ class Fleet:
         self._moveto = program.pred_by_name.get("moveto")
         self.hosted = {self._moveto: self._moveto_action} if self._moveto is not None else {}
 
+    def _make_network(self) -> Network:
+        return Network(self.queue, random.Random(self.config.seed), self.config.network,
+                       deliver=self._deliver,
+                       observe=self._observe_network if self.trace else None)
+
     def _check_program(self) -> None:
         fleet = set(self.config.robots)
         missing = [r for r in self.program.robots if r not in fleet]
@@ -133,6 +143,9 @@ class Fleet:
                              "or name them in a scenario file")
         if len(fleet) != len(self.config.robots):
             raise FleetError("E206", "a robot is named twice in the fleet")
+        self._check_world()
+
+    def _check_world(self) -> None:
         world = self.config.world
         unknown = [a for a in self.program.areas if not world.has_area(a)]
         if unknown:
@@ -227,8 +240,9 @@ class Fleet:
         host = self.hosted.get(pred)
         if host is None:
             name = self.program.names[pred]
-            self._warn_once(name, f"W200: action {name} is not implemented by the logical "
-                            "fleet; it is recorded and completes at once with no effect")
+            self._warn_once(name, f"W200: action {name} is not implemented by the "
+                            f"{self.HOST_NAME}; it is recorded and completes at once with no "
+                            "effect")
             return
         host(rid, pred, args)
 

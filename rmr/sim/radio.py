@@ -70,6 +70,7 @@ class MessagePool:
         self.stats = RadioStats()
         self.log: list[Delivery] = []          # every delivery, for replays
         self.keep_log = True
+        self.on_lost = None     # (message, receiver, "lost" | "out_of_range") -> None
 
     def send(self, now: float, src: int, dst: int | None, payload: Any, size: int) -> Message:
         if size <= 0:
@@ -104,9 +105,13 @@ class MessagePool:
                 dx, dy = positions[r][0] - sx, positions[r][1] - sy
                 if dx * dx + dy * dy > rng2:
                     self.stats.out_of_range += 1
+                    if self.on_lost is not None:
+                        self.on_lost(m, r, "out_of_range")
                     continue
                 if self.rng.random() < self.settings.loss:
                     self.stats.lost += 1
+                    if self.on_lost is not None:
+                        self.on_lost(m, r, "lost")
                     continue
                 d = Delivery(m, r, at)
                 out.append(d)

@@ -98,6 +98,7 @@ class Area:
     polygon: Polygon | None = None
     center: Point | None = None
     radius: float = 0.0
+    exclusive: bool = False      # one robot at a time, granted by the deadline scheduler
 
     def contains(self, x: float, y: float) -> bool:
         if self.polygon is not None:
@@ -114,6 +115,13 @@ class Area:
             return self.polygon.bounds()
         cx, cy = self.center
         return cx - self.radius, cy - self.radius, cx + self.radius, cy + self.radius
+
+    def distance(self, x: float, y: float) -> float:
+        """Distance from (x, y) to the area: 0 inside."""
+        if self.polygon is not None:
+            return self.polygon.distance(x, y)
+        cx, cy = self.center
+        return max(0.0, math.hypot(x - cx, y - cy) - self.radius)
 
 
 # ---------------------------------------------------------------- bodies
@@ -203,6 +211,9 @@ class Scenario:
     radio: Radio
     seed: int
     file: str = "<scenario>"
+    # how the robots were placed, to place another number of them (--robots):
+    # ("explicit" | "grid" | "random", region, area name or None, grid spacing)
+    placement: tuple = ("explicit", None, None, None)
 
     @property
     def count(self) -> int:
@@ -231,7 +242,7 @@ _TOP_KEYS = {"name", "seed", "arena", "obstacle", "areas", "robots", "sensing", 
 _SECTION_KEYS = {
     "arena": {"width", "height", "grid"},
     "obstacle": {"rect", "polygon"},
-    "area": {"rect", "polygon", "center", "radius"},
+    "area": {"rect", "polygon", "center", "radius", "exclusive"},
     "robots": {"profile", "count", "placement", "positions", "region", "area", "spacing",
                "radius", "max_speed", "max_turn_rate", "control_rate"},
     "sensing": {"range", "position_noise", "heading_noise", "neighbor_noise"},
@@ -426,11 +437,16 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         for k in a:
             if k not in _SECTION_KEYS["area"]:
                 r.error("E301", f"unknown key `{k}` in [{sec}]", sec, k)
-        s = shape(a, sec, 0, allow_circle=True)
+        exclusive = a.get("exclusive", False)
+        if not isinstance(exclusive, bool):
+            r.error("E303", f"`exclusive` in [{sec}] must be true or false, not {exclusive!r}",
+                    sec, "exclusive")
+            exclusive = False
+        s = shape({k: v for k, v in a.items() if k != "exclusive"}, sec, 0, allow_circle=True)
         if isinstance(s, Polygon):
-            areas[aname] = Area(aname, polygon=s)
+            areas[aname] = Area(aname, polygon=s, exclusive=exclusive)
         elif s is not None:
-            areas[aname] = Area(aname, center=s[0], radius=s[1])
+            areas[aname] = Area(aname, center=s[0], radius=s[1], exclusive=exclusive)
 
     robots = table("robots", True)
     profile = robots.get("profile", "pibot")
@@ -538,7 +554,27 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
     if r.diags:
         return None, r.diags
     return Scenario(name, width, height, grid, tuple(obstacles), areas, body, tuple(poses),
-                    sensing, radio, seed, file), []
+                    sensing, radio, seed, file,
+                    (placement, region, robots.get("area"), robots.get("spacing", 3 * R))), []
+
+
+def with_count(sc: Scenario, count: int, seed: int | None = None) -> Scenario | None:
+    """The scenario with `count` robots placed the way its file places them
+    (grid or random, same region); None when they do not fit. Explicit
+    placements cannot change their count (None unless it is the same)."""
+    import dataclasses
+    if count == sc.count:
+        return sc
+    kind, region, area, spacing = sc.placement
+    if kind == "explicit" or region is None:
+        return None
+    test = sc.areas[area].contains if area else None
+    if kind == "grid":
+        poses = _grid_placement(sc, count, region, test, spacing)
+    else:
+        poses = _random_placement(sc, count, region, test,
+                                  random.Random(sc.seed if seed is None else seed))
+    return None if poses is None else dataclasses.replace(sc, initial_poses=tuple(poses))
 
 
 def _grid_placement(sc: Scenario, count, region, region_test, spacing) -> list[Pose] | None:
