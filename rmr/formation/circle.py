@@ -68,7 +68,17 @@ def bearing(circle: CommonCircle, p: Position) -> float:
 
 def _motion_is_safe(start: Position, end: Position, sensed: Sequence[Position],
                     robot_radius: float) -> bool:
-    return all(segment_distance(q, start, end) >= 2.0 * robot_radius for q in sensed)
+    """The move keeps 2R from every sensed robot, or at least never comes
+    closer to one that is already nearer than that (robots that move at the
+    same time can end up slightly too close; they may still back away)."""
+    for q in sensed:
+        closest = segment_distance(q, start, end)
+        if closest >= 2.0 * robot_radius:
+            continue
+        if closest >= math.dist(q, start) - 1e-12:
+            continue
+        return False
+    return True
 
 
 @dataclass
@@ -81,6 +91,7 @@ class MoveToCircle:
     shifts: int = 0
     in_lane: bool = False
     lane_used: bool = False
+    occupied_within: float | None = None   # a robot this close blocks a position (default: one slot)
 
     @property
     def positions(self) -> int:
@@ -156,8 +167,9 @@ class MoveToCircle:
     def _way_is_clear(self, me: Position, target: Position, sensed: Sequence[Position]) -> bool:
         corridor = 2.0 * self.robot_radius * CORRIDOR
         tx, ty = target[0] - me[0], target[1] - me[1]
+        occupied = self.circle.slot if self.occupied_within is None else self.occupied_within
         for q in sensed:
-            if math.dist(q, target) < self.circle.slot * (1.0 - 1e-9):
+            if math.dist(q, target) < occupied * (1.0 - 1e-9):
                 return False
             ahead = (q[0] - me[0]) * tx + (q[1] - me[1]) * ty > 0.0
             if ahead and segment_distance(q, me, target) < corridor:
@@ -185,6 +197,7 @@ class UniformTransformation:
     robot_radius: float
     n: int
     tolerance: float = 1e-4
+    on_circle_tolerance: float | None = None   # radial distance counted as on the circle
 
     @property
     def spacing(self) -> float:
@@ -194,7 +207,8 @@ class UniformTransformation:
     def successor_gap(self, me: Position, sensed: Sequence[Position]) -> float | None:
         """Clockwise angle to the nearest sensed robot on the circle, if any."""
         mine = bearing(self.circle, me)
-        on = self.circle.radius * 1e-6 + 1e-12
+        on = (self.circle.radius * 1e-6 + 1e-12 if self.on_circle_tolerance is None
+              else self.on_circle_tolerance)
         gaps = [(mine - bearing(self.circle, q)) % TAU for q in sensed
                 if abs(math.dist(q, self.circle.centre) - self.circle.radius) <= on]
         gaps = [g for g in gaps if g > 0.0]
@@ -211,6 +225,7 @@ class UniformTransformation:
                 return me
             turn = min(gap - TAU / self.n, per_step)
         end = on_circle(self.circle, bearing(self.circle, me) - turn)
-        if not all(math.dist(q, end) >= 2.0 * self.robot_radius for q in sensed):
+        if not all(math.dist(q, end) >= min(2.0 * self.robot_radius, math.dist(q, me))
+                   for q in sensed):
             return me
         return end
