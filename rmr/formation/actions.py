@@ -97,6 +97,7 @@ CIRCLE_DEFAULTS = dict(
     on_circle=0.25,           # radial distance, in robot radii, counted as on the circle
     position_tolerance=0.004, # m, how precisely a settled robot takes its position
     still_time=1.0, linger=0.75,
+    stuck_time=3.0,           # s without an Act before Algorithm 5 restarts from where the robot is
     agree_timeout=30.0, max_time=300.0,
 )
 
@@ -347,20 +348,59 @@ class FormShape:
         self.in_place = True
 
 
+class Refused:
+    """A native that cannot start (bad arguments): fails at its first tick,
+    with the reason, instead of raising inside the host."""
+
+    def __init__(self, reason: str):
+        self.reason = reason
+
+    def tick(self, io: RobotIO) -> str:
+        io.reason = self.reason
+        return FAILED
+
+
+def _numbers(name: str, args: tuple, env: NativeEnv, count: int, first_atom: bool = False):
+    rest = _strip_robot(args, env)
+    if len(rest) < count:
+        return None, f"{name}: expected {count} arguments after the robot, got {len(rest)}"
+    out = []
+    for k, v in enumerate(rest[:count]):
+        if first_atom and k == 0:
+            out.append(str(v))
+            continue
+        try:
+            out.append(float(v))
+        except (TypeError, ValueError):
+            return None, f"{name}: argument {k + 2} must be a number, not {v!r}"
+    return out, ""
+
+
 @native("form_shape")
-def form_shape(args: tuple, env: NativeEnv) -> FormShape:
-    shape, side = _strip_robot(args, env)[:2]
-    shape = str(shape)
+def form_shape(args: tuple, env: NativeEnv):
+    values, why = _numbers("form_shape", args, env, 2, first_atom=True)
+    if values is None:
+        return Refused(why)
+    shape, side = values
     if shape not in SHAPES:
-        raise ValueError(f"form_shape: unknown shape `{shape}` (expected one of "
-                         f"{', '.join(SHAPES)})")
-    return FormShape("form_shape", shape, float(side), 0.0, None, args, env)
+        return Refused(f"form_shape: unknown shape `{shape}` (expected one of "
+                       f"{', '.join(SHAPES)})")
+    if side < 2 * env.radius:
+        return Refused(f"form_shape: side {side} m is less than a robot's diameter "
+                       f"({2 * env.radius} m)")
+    return FormShape("form_shape", shape, side, 0.0, None, args, env)
 
 
 @native("form_line")
-def form_line(args: tuple, env: NativeEnv) -> FormShape:
-    theta, spacing = _strip_robot(args, env)[:2]
-    return FormShape("form_line", "line", float(spacing), float(theta), float(theta), args, env)
+def form_line(args: tuple, env: NativeEnv):
+    values, why = _numbers("form_line", args, env, 2)
+    if values is None:
+        return Refused(why)
+    theta, spacing = values
+    if spacing < 2 * env.radius:
+        return Refused(f"form_line: spacing {spacing} m is less than a robot's diameter "
+                       f"({2 * env.radius} m)")
+    return FormShape("form_line", "line", spacing, theta, theta, args, env)
 
 
 # ---------------------------------------------------------------- form_circle
@@ -426,6 +466,9 @@ class FormCircle:
         self.mover: MoveToCircle | None = None
         self.spreader: UniformTransformation | None = None
         self.virtual: tuple[float, float] | None = None
+        self.progress_at: float | None = None
+        self.restarts = 0
+        self.stuck_after = float(o["stuck_time"])
         self.settled = False
         self.settled_mask = 0
         self.status: dict[int, CircleStatus] = {}
@@ -543,6 +586,11 @@ class FormCircle:
             if elapsed < o["hello_time"]:
                 return RUNNING
             self._start_gossip(io)
+            if self.phase == "isolated":
+                return self._fail(io, f"heard no robot within the active range "
+                                      f"({min(self.env.comm_range, self.env.sensing_range)} m) "
+                                      f"in {o['hello_time']} s: an isolated robot, or the radio "
+                                      "loses everything")
         if self.phase == "gossip":                  # Algorithms 2, 3 and the agreement
             self.body.stop(io)
             return self._agree(io, elapsed)
@@ -567,6 +615,9 @@ class FormCircle:
         initial = Joint((HullKnowledge.of(self.me, *self.p),
                          Bitmaps.of(self.me, self.env.seed, int(o["k"]), int(o["l"])),
                          LeaderKnowledge(self.me)))
+        if not self.neighbours:
+            self.phase = "isolated"
+            return
         self.gossip = RoundGossip(self.me, self.neighbours, initial)
         self.agreement = AgreementEcho(self.me, self.neighbours, self._wave_send)
         self.phase = "gossip"
@@ -640,12 +691,24 @@ class FormCircle:
                 self.body.drive_to(io, self.virtual, o["position_tolerance"], speed=0.05)
                 return True
             self.virtual = nxt
+            self.progress_at = io.time
         self.body.drive_to(io, self.virtual, 0.0005)
         return False
 
     def _move(self, io: RobotIO) -> str:
         o = self.o
         if not self.settled:
+            if self.progress_at is None:
+                self.progress_at = io.time
+            if io.time - self.progress_at > self.stuck_after:
+                # boxed in for a while (robots that moved at the same time can
+                # leave each other no safe Act): start Algorithm 5 afresh from
+                # here, aiming at the position nearest the current ray
+                m = self.mover
+                m.target_angle, m.in_lane, m.lane_used = None, False, False
+                self.restarts += 1
+                self.progress_at = io.time
+                self.stuck_after = self.o["stuck_time"] * (1.0 + self.rng.random())
             self._virtual_step(io, self.mover)
             if self.mover.settled and math.dist(self.body.xy, self.virtual) <= o["position_tolerance"]:
                 self.settled = True
@@ -697,7 +760,8 @@ class FormCircle:
 
 
 @native("form_circle")
-def form_circle(args: tuple, env: NativeEnv) -> FormCircle:
-    rest = _strip_robot(args, env)
-    clearance = float(rest[0]) if rest else 0.0
-    return FormCircle(clearance, args, env)
+def form_circle(args: tuple, env: NativeEnv):
+    values, why = _numbers("form_circle", args, env, 1)
+    if values is None:
+        return Refused(why)
+    return FormCircle(values[0], args, env)

@@ -233,3 +233,21 @@ def shape_error(poses: np.ndarray, shape: str, side: float, theta: float = 0.0) 
     slots = shape_slots(shape, len(xy), side, centre, theta)
     match = assignment(xy, slots)
     return max(math.dist(p, slots[match[i]]) for i, p in enumerate(xy))
+
+
+def scenario_variant(path, count: int | None = None, seed: int | None = None) -> Scenario:
+    """A scenario file with another robot count and/or seed (the seed drives
+    the random placement, sensing noise and radio loss)."""
+    import re
+    from rmr.sim.scenario import ScenarioError, parse_scenario
+    text = Path(path).read_text(encoding="utf-8")
+    if seed is not None:
+        text, k = re.subn(r"(?m)^seed\s*=\s*-?\d+", f"seed = {int(seed)}", text)
+        if not k:
+            text = f"seed = {int(seed)}\n" + text
+    if count is not None:
+        text = re.sub(r"(?m)^count\s*=\s*\d+", f"count = {int(count)}", text)
+    sc, diags = parse_scenario(text, str(path))
+    if sc is None:
+        raise ScenarioError(diags)
+    return sc

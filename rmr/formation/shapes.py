@@ -8,9 +8,9 @@ robots' announced start positions, agreed by radio in actions.py):
 * `line`: n slots `spacing` apart along direction `theta` (a single file,
   the first slot ahead in direction theta);
 * `rectangle` (side x side/2), `triangle` (equilateral, side), `rhombus`
-  (side, angles 60 and 120 degrees): the vertices first, then the remaining
-  robots spread evenly along the edges, edge by edge (four robots in a
-  triangle: three vertices and the middle of the base);
+  (side, angles 60 and 120 degrees): the vertices first, then each further
+  robot on the edge whose robots are spaced widest, spread evenly along it
+  (four robots in a triangle: three vertices and the middle of the base);
 * then robots go to slots by the assignment of least total distance
   (straight paths of such an assignment do not cross), computed exactly
   (Hungarian method), ties broken by the order of the roster.
@@ -53,9 +53,12 @@ def shape_slots(shape: str, n: int, side: float, centre: Position = (0.0, 0.0),
         if n <= len(vertices):
             local = vertices[:n]
         else:
+            lengths = [math.dist(vertices[e], vertices[(e + 1) % len(vertices)])
+                       for e in range(len(vertices))]
             extra = [0] * len(vertices)
-            for e in range(n - len(vertices)):
-                extra[e % len(vertices)] += 1
+            for _ in range(n - len(vertices)):        # to the edge with the widest spacing
+                e = max(range(len(vertices)), key=lambda e: (lengths[e] / (extra[e] + 1), -e))
+                extra[e] += 1
             local = list(vertices)
             for e, count in enumerate(extra):
                 (ax, ay), (bx, by) = vertices[e], vertices[(e + 1) % len(vertices)]
