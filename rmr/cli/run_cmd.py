@@ -121,6 +121,187 @@ def profile_capacity(name: str) -> int:
         raise RunError("E207", str(e)) from None
 
 
+# ------------------------------------------------------------------ physical scenarios
+
+def physical_scenario_path(world: str) -> str | None:
+    """The file of a physical scenario named by --world: a TOML file with an
+    [arena] table, or a shipped scenario's name ("corridor", "testbed").
+    None for a logical world file."""
+    import re
+
+    p = Path(world)
+    if not p.exists() and "/" not in world and "\\" not in world:
+        from rmr.sim.scenario import shipped_scenario
+        name = world[:-5] if world.endswith(".toml") else world
+        shipped = shipped_scenario(name)
+        if shipped.is_file():
+            return str(shipped)
+        if not world.endswith(".toml"):
+            raise RunError("E300", f"no scenario file or shipped scenario named {world!r} "
+                           "(shipped: corridor, testbed)")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return None                 # the logical world reader reports it
+    return str(p) if re.search(r"(?m)^\s*\[\s*arena\s*\]", text) else None
+
+
+def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency, profile,
+                     capacity, work_budget, as_json, trace_path, view_path, renderer) -> int:
+    import dataclasses
+
+    from rmr.fleet.fleet import FleetError
+    from rmr.fleet.network import NetworkConfig
+    from rmr.sim.host import PhysicalConfig, PhysicalFleet
+    from rmr.sim.scenario import ScenarioError, load_scenario, with_count
+    from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET
+
+    try:
+        sc = load_scenario(scenario_path)
+    except ScenarioError as e:
+        for d in e.diagnostics:
+            click.echo(renderer.render(d), err=True)
+        n = len(e.diagnostics)
+        raise RunError("", f"{scenario_path}: {n} error{'s' if n != 1 else ''}; "
+                       "nothing was run") from None
+    the_seed = int(seed if seed is not None else scenario.get("seed", sc.seed))
+    count = robots if robots is not None else scenario.get("robots")
+    if isinstance(count, list):
+        count = len(count)
+    if count is not None:
+        if not isinstance(count, int) or count < 1:
+            raise RunError("E207", "a fleet has at least one robot")
+        placed = with_count(sc, count, the_seed)
+        if placed is None:
+            if sc.placement[0] == "explicit":
+                raise RunError("E308", f"{scenario_path}: the scenario places {sc.count} "
+                               f"robot(s) at explicit positions; --robots {count} cannot "
+                               "change that (edit [robots] positions)")
+            raise RunError("E306", f"{scenario_path}: cannot place {count} robots "
+                           "collision-free and connected in the scenario's placement region")
+        sc = placed
+    radio = sc.radio
+    if loss is not None:
+        if not 0.0 <= loss < 1.0:
+            raise RunError("E207", "--loss is a probability, 0 <= P < 1")
+        radio = dataclasses.replace(radio, loss=loss)
+    if latency is not None:
+        if latency < 0:
+            raise RunError("E207", "--latency is a number of milliseconds, >= 0")
+        radio = dataclasses.replace(radio, latency=latency / 1000)
+    sc = dataclasses.replace(sc, radio=radio)
+    until_s = until if until is not None else scenario.get("until")
+    if until_s is not None and until_s < 0:
+        raise RunError("E207", "--until is a time in seconds, >= 0")
+    until_ms = None if until_s is None else round(until_s * 1000)
+    cap = capacity if capacity is not None else scenario.get("capacity")
+    if cap is None:
+        cap = profile_capacity(profile or scenario.get("profile") or sc.body.profile)
+    budget = work_budget if work_budget is not None else scenario.get("work_budget")
+    if (cap is not None and cap < 1) or (budget is not None and budget < 1):
+        raise RunError("E207", "--capacity and --work-budget are positive")
+
+    loaded = load_program(scenario["program"], renderer)
+    names = tuple(f"r{i}" for i in range(1, sc.count + 1))
+    lat_ms = round(sc.radio.latency * 1000)
+    config = PhysicalConfig(robots=names, seed=the_seed, until_ms=until_ms,
+                            network=NetworkConfig(latency_ms=lat_ms, rto_ms=max(50, 4 * lat_ms)),
+                            capacity=cap or DEFAULT_CAPACITY,
+                            work_budget=budget or DEFAULT_WORK_BUDGET, scenario=sc,
+                            pose_trace_s=0.1 if trace_path else 0.0)
+    recorder = None
+    if view_path:
+        from rmr.sim.replay import Recorder
+        recorder = Recorder(sc, every=3)
+    trace_file = None
+    progress = _Progress() if (not as_json and sys.stderr.isatty()) else None
+    try:
+        if trace_path:
+            try:
+                trace_file = open(trace_path, "w", encoding="utf-8")
+            except OSError as e:
+                raise RunError("E207", f"cannot write trace {trace_path}: {e.strerror}") from None
+        trace = (lambda rec: trace_file.write(json.dumps(rec, ensure_ascii=False) + "\n")) \
+            if trace_file else None
+        try:
+            fleet = PhysicalFleet(loaded, config, trace, recorder,
+                                  progress.update if progress else None)
+            result = fleet.run()
+        except FleetError as e:
+            raise RunError(e.code, e.message) from None
+    finally:
+        if progress:
+            progress.close()
+        if trace_file:
+            trace_file.close()
+    if view_path:
+        from rmr.sim.replay import write_replay
+        rec = recorder.recording(robots=sc.count, makespan=round(result.makespan, 2),
+                                 deadlines_met=result.deadlines_met,
+                                 deadlines_missed=result.deadlines_missed,
+                                 contacts=result.contacts,
+                                 messages=result.radio.get("messages", 0))
+        try:
+            write_replay(view_path, rec)
+        except OSError as e:
+            raise RunError("E207", f"cannot write replay {view_path}: {e.strerror}") from None
+    if as_json:
+        click.echo(json.dumps(result.as_json(), ensure_ascii=False))
+    else:
+        print_summary(result, loaded, until_ms)
+        print_physical_summary(result, sc, view_path)
+    for fault in result.faults:
+        d = fault_diagnostic(fault)
+        if d is not None:
+            click.echo(renderer.render(d), err=True)
+        else:
+            click.echo(f"error[{fault.code}]: {fault}", err=True)
+    return 1 if result.faults else 0
+
+
+class _Progress:
+    """A rich progress bar on stderr, shown once a run has taken 2 s."""
+
+    def __init__(self) -> None:
+        import time
+        self._t0 = time.perf_counter()
+        self._bar = None
+        self._task = None
+
+    def update(self, sim_s: float, limit_s: float) -> None:
+        import time
+        if self._bar is None:
+            if time.perf_counter() - self._t0 < 2.0:
+                return
+            from rich.console import Console
+            from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+            self._bar = Progress(TextColumn("simulating"), BarColumn(),
+                                 TextColumn("{task.fields[t]:.1f} s simulated"),
+                                 TimeElapsedColumn(), console=Console(stderr=True),
+                                 transient=True)
+            self._bar.start()
+            self._task = self._bar.add_task("run", total=limit_s, t=0.0)
+        self._bar.update(self._task, completed=min(sim_s, limit_s), t=sim_s)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.stop()
+
+
+def print_physical_summary(result, sc, view_path) -> None:
+    from rich.console import Console
+
+    console = Console(highlight=False, soft_wrap=True)
+    radio = result.radio
+    console.print(f"scenario {sc.name}: makespan {result.makespan:g} s, deadlines "
+                  f"{result.deadlines_met} met / {result.deadlines_missed} missed, "
+                  f"contacts {result.contacts} robot-robot / {result.obstacle_contacts} "
+                  f"robot-obstacle, radio {radio.get('messages', 0)} messages "
+                  f"({radio.get('bytes', 0)} bytes, {radio.get('lost', 0)} lost)")
+    if view_path:
+        console.print(f"replay: {view_path}")
+
+
 # ------------------------------------------------------------------ reporting
 
 def fault_diagnostic(fault) -> Diagnostic | None:
@@ -179,23 +360,27 @@ def print_summary(result, program, until) -> None:
 @click.option("--loss", type=float, default=None, help="Datagram loss probability, 0 <= P < 1.")
 @click.option("--latency", type=int, default=None, help="Mean radio latency in milliseconds [10].")
 @click.option("--duplication", type=float, default=None, help="Datagram duplication probability.")
-@click.option("--world", type=click.Path(dir_okay=False), default=None, help="World TOML file.")
+@click.option("--world", default=None,
+              help="World TOML: a logical world, or a physical scenario (it has [arena]); "
+                   "also a shipped scenario name (corridor, testbed).")
 @click.option("--profile", default=None,
               help=f"Robot profile (robots/*.toml) giving the fact-store capacity [{DEFAULT_PROFILE}].")
 @click.option("--capacity", type=int, default=None, help="Fact-store capacity per robot.")
 @click.option("--work-budget", type=int, default=None, help="Matching/firing steps per event.")
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of tables.")
 @click.option("--trace", "trace_path", type=click.Path(dir_okay=False), default=None,
-              help="Write one JSON line per event to this file.")
+              help="Write one JSON line per event to this file (physical runs: poses too).")
+@click.option("--view", "view_path", type=click.Path(dir_okay=False), default=None,
+              help="Physical runs: write a self-contained HTML replay to this file.")
 def run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
-        work_budget, as_json, trace_path):
+        work_budget, as_json, trace_path, view_path):
     """Run PROGRAM (.rmr, .rmrb, or a .toml scenario) on a logical fleet.
 
     Exit status: 0 when every robot ran without a runtime error, 1 otherwise."""
     renderer = Renderer(color=not as_json and sys.stderr.isatty())
     try:
         code = _run(program, robots, seed, until, loss, latency, duplication, world, profile,
-                    capacity, work_budget, as_json, trace_path, renderer)
+                    capacity, work_budget, as_json, trace_path, renderer, view_path)
     except RunError as e:
         if e.code:
             click.echo(f"error[{e.code}]: {e.message}", err=True)
@@ -206,7 +391,7 @@ def run(program, robots, seed, until, loss, latency, duplication, world, profile
 
 
 def _run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
-         work_budget, as_json, trace_path, renderer) -> int:
+         work_budget, as_json, trace_path, renderer, view_path=None) -> int:
     from rmr.fleet.fleet import Fleet, FleetConfig, FleetError
     from rmr.fleet.network import NetworkConfig
     from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world, world_from_dict
@@ -227,8 +412,16 @@ def _run(program, robots, seed, until, loss, latency, duplication, world, profil
         network = NetworkConfig(**net)
     except (ValueError, TypeError) as e:
         raise RunError("E207", f"network: {e}") from None
+    world_path = world or scenario.get("world")
+    physical = physical_scenario_path(world_path) if world_path else None
+    if physical is not None:
+        return run_physical_cmd(scenario, physical, robots, seed, until, loss, latency,
+                                profile, capacity, work_budget, as_json, trace_path, view_path,
+                                renderer)
+    if view_path:
+        raise RunError("E207", "--view replays a physical run: give --world a scenario with "
+                       "an [arena] (e.g. --world corridor)")
     try:
-        world_path = world or scenario.get("world")
         if world_path:
             the_world = load_world(world_path)
         elif any(k in scenario for k in ("areas", "motion", "sensing")):

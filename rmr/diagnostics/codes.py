@@ -380,6 +380,12 @@ CODES: dict[str, Code] = {c.code: c for c in [
     _row("E307", "unknown robot profile", """
         `[robots] profile` names no robot profile in `robots/*.toml`.
         """),
+    _row("E308", "fleet does not fit the scenario", """
+        The command line asks for a fleet the scenario cannot give: for
+        example `--robots N` when the scenario places its robots at explicit
+        positions (a grid or random placement can place any number that
+        fits). Edit `[robots]` in the scenario, or drop `--robots`.
+        """),
     # ------------------------------------------------------------ formation (E4xx, owner: rmr/formation)
 ]}
 

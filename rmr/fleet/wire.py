@@ -25,7 +25,8 @@ def _symbols(program) -> dict[str, int]:
         ir = program.ir
         table = {}
         for k, c in enumerate(ir.constants):
-            table.setdefault(ir.strings[c.word], k)
+            if c.type not in ("int", "float", "bool"):
+                table.setdefault(str(ir.constant_value(k)), k)
         _tables[id(program)] = table
     return table
 

@@ -117,9 +117,10 @@ class SlotBook:
     R + 2 cm clear of walls and obstacles, each held by at most one robot.
     A robot's slot is held from its moveto's start until its next one."""
 
-    def __init__(self, scenario: Scenario, radius: float):
+    def __init__(self, scenario: Scenario, radius: float, want: int = 1):
         self.sc = scenario
         self.R = radius
+        self.want = want                 # slots an area should have (the fleet size)
         self.slots: dict[str, np.ndarray] = {}
         self.preferred: dict[str, np.ndarray] = {}
         self.holder: dict[str, np.ndarray] = {}
@@ -129,13 +130,32 @@ class SlotBook:
         sc, R = self.sc, self.R
         a = sc.areas[name]
         x0, y0, x1, y1 = a.bounds()
-        cx, cy = a.anchor()
-        sp = 2 * R + 0.06
-        pts, pref = [], []
+        best = None
+        # roomy slots if the area holds the fleet that way, else tighter ones;
+        # the grid anchored at the centroid or at a corner, whichever fits more
+        for sp in (2 * R + 0.06, 2 * R + 0.02):
+            for ax, ay in (a.anchor(), (x0 + R + 0.02, y0 + R + 0.02)):
+                pts, pref = self._grid(a, ax, ay, sp)
+                if best is None or len(pts) > len(best[0]):
+                    best = (pts, pref)
+            if len(best[0]) >= self.want:
+                break
+        pts, pref = best
+        if not pts:                              # a tiny area: its anchor
+            pts, pref = [a.anchor()], [True]
+        self.slots[name] = np.array(pts)
+        self.preferred[name] = np.array(pref)
+        self.holder[name] = np.full(len(pts), -1, dtype=np.int64)
+
+    def _grid(self, a, cx, cy, sp):
+        sc, R = self.sc, self.R
+        x0, y0, x1, y1 = a.bounds()
         kx = int((x1 - x0) / sp) + 2
         ky = int((y1 - y0) / sp) + 2
         cand = [(cx + i * sp, cy + j * sp) for i in range(-kx, kx + 1) for j in range(-ky, ky + 1)]
-        cand.sort(key=lambda p: (math.hypot(p[0] - cx, p[1] - cy), p))
+        ax, ay = a.anchor()
+        cand.sort(key=lambda p: (math.hypot(p[0] - ax, p[1] - ay), p))
+        pts, pref = [], []
         for x, y in cand:
             if not (x0 <= x <= x1 and y0 <= y <= y1) or not a.contains(x, y):
                 continue
@@ -144,28 +164,25 @@ class SlotBook:
             ob = min((o.distance(x, y) for o in sc.obstacles), default=math.inf)
             pts.append((x, y))
             pref.append(ob >= 3 * R + 0.02)     # leaves a passage to a neighbouring obstacle
-        if not pts:                              # a tiny area: its anchor
-            pts, pref = [(cx, cy)], [True]
-        self.slots[name] = np.array(pts)
-        self.preferred[name] = np.array(pref)
-        self.holder[name] = np.full(len(pts), -1, dtype=np.int64)
+        return pts, pref
 
     def release(self, robot: int) -> None:
         held = self.held.pop(robot, None)
         if held is not None:
             self.holder[held[0]][held[1]] = -1
 
-    def claim(self, name: str, robot: int, pos, away_from=None) -> tuple[float, float]:
+    def claim(self, name: str, robot: int, pos, away_from=None) -> tuple[float, float] | None:
         """A free slot of area `name`: the nearest to `pos`, or, when
         `away_from` is given (the robot comes through a bottleneck there),
-        the farthest from it, so that later robots can still get past."""
+        the farthest from it, so that later robots can still get past.
+        None when every slot is held."""
         self.release(robot)
         if name not in self.slots:
             self._make(name)
         pts, holder = self.slots[name], self.holder[name]
         free = holder < 0
         if not free.any():
-            free = np.ones(len(pts), dtype=bool)          # full: share the nearest
+            return None                                   # full
         if away_from is not None:
             d = np.hypot(pts[:, 0] - away_from[0], pts[:, 1] - away_from[1])
             score = -d
@@ -238,6 +255,7 @@ class _Move:
     phase: str                       # "waiting" (for the grant) or "driving"
     face: float = 0.0                # heading to turn to while waiting
     inside: bool = False             # has entered the gate area
+    anywhere: bool = False           # no free slot: done anywhere inside the area
 
 
 @dataclass
@@ -311,7 +329,7 @@ class PhysicalFleet(Fleet):
         self.navigator = Navigator(self.world, self.grid, seed=config.seed)
         self.recorder = recorder
         self.progress = progress
-        self.slots = SlotBook(sc, sc.body.radius)
+        self.slots = SlotBook(sc, sc.body.radius, sc.count)
         self.exclusive = [a for a in sc.areas.values() if a.exclusive]
         self.agents = [SchedulerAgent(i, self.pool, config.policy, service_estimate=3.0,
                                       max_gather=4.0, gather_share=0.5) for i in range(n)]
@@ -624,7 +642,8 @@ class PhysicalFleet(Fleet):
             gate = None if not a.exclusive else gate
         away = sc.areas[gate].anchor() if gate else None
         target = self.slots.claim(area, i, pos, away_from=away)
-        move = _Move(pred, args, area, target, gate, "driving")
+        move = _Move(pred, args, area, target or a.anchor(), gate, "driving",
+                     anywhere=target is None)
         self.moves[i] = move
         if gate is None:
             self._drive(i, move)
@@ -709,6 +728,12 @@ class PhysicalFleet(Fleet):
         R = self.scenario.body.radius
         for i in sorted(self.moves):
             m = self.moves[i]
+            if m.anywhere and m.phase == "driving" and m.gate is None \
+                    and self.scenario.areas[m.area].contains(*r.pose[i, :2]):
+                del self.moves[i]
+                self.navigator.stop(i)
+                self._done(i, m.pred, m.args)
+                continue
             if m.gate is None:
                 continue
             agent = self.agents[i]
