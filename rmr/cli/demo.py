@@ -50,9 +50,56 @@ def run_thesis_sample(robots: int = 3, seed: int = 1) -> bool:
     return not result.faults
 
 
+def run_corridor_sample(out_dir, seed: int = 3) -> bool:
+    """Fig. 3.1/3.10 (corridor.rmr) on the corridor scene, VMs on the physical
+    host; writes the replay into out_dir and prints its path."""
+    from pathlib import Path
+
+    from rmr.cli.run_cmd import RunError, load_program, print_physical_summary
+    from rmr.fleet.fleet import FleetError
+    from rmr.sim.host import PhysicalConfig, run_physical
+    from rmr.sim.replay import Recorder, write_replay
+    from rmr.sim.scenario import ScenarioError, load_scenario, shipped_scenario
+
+    path = str(resources.files("rmr.samples") / "corridor.rmr")
+    out = Path(out_dir) / "corridor.html"
+    print(f"\n== rmr run samples/corridor.rmr --world corridor --view {out}")
+    try:
+        program = load_program(path, Renderer())
+        sc = load_scenario(shipped_scenario("corridor"))
+    except (RunError, ScenarioError) as e:
+        print(f"  skipped: {getattr(e, 'message', e)}")
+        return False
+    recorder = Recorder(sc, every=3)
+    names = tuple(f"r{i}" for i in range(1, sc.count + 1))
+    try:
+        result = run_physical(program, PhysicalConfig(robots=names, seed=seed, scenario=sc),
+                              recorder=recorder)
+    except FleetError as e:
+        print(f"  error[{e.code}]: {e.message}")
+        return False
+    Path(out_dir).mkdir(parents=True, exist_ok=True)
+    write_replay(out, recorder.recording(
+        robots=sc.count, makespan=round(result.makespan, 2),
+        deadlines_met=result.deadlines_met, deadlines_missed=result.deadlines_missed,
+        contacts=result.contacts, messages=result.radio.get("messages", 0)))
+    order = [f"r{i + 1}" for _, i, _ in result.corridor_order]
+    print(f"  corridor order: {' '.join(order)} (earliest deadline first)")
+    print_physical_summary(result, sc, str(out))
+    return not result.faults and result.contacts == 0
+
+
 def main() -> int:
+    import os
+
     ok = check_samples()
     ok = run_thesis_sample() and ok
+    out_dir = os.path.join(os.getcwd(), "demo-out")
+    ok = run_corridor_sample(out_dir) and ok
+    # ---- lead: the uniform-circle demo step goes here, e.g.
+    #     from rmr.formation.demo import run_circle_demo
+    #     ok = run_circle_demo(out_dir) and ok
+    # ---- end of the demo steps
     return 0 if ok else 1
 
 
