@@ -8,7 +8,7 @@ import click
 
 
 @click.command("experiment")
-@click.argument("name", type=click.Choice(["fig4.4", "formation", "fm", "all"]))
+@click.argument("name", type=click.Choice(["fig4.4", "formation", "fm", "natives", "all"]))
 @click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
               default=Path("out/experiments"), show_default=True,
               help="Directory for the CSV files and PNG plots.")
@@ -21,7 +21,7 @@ def experiment(name: str, out: Path, quick: bool, workers: int):
     fig4.4: hull messages, Gabriel (DT) vs unit-disk (UDG) network, hull
     merging (CV) vs all-robots relay (AR). formation: the uniform circle
     pipeline over seeds and sizes. fm: Flajolet-Martin accuracy against
-    Theorem 4.3.1."""
+    Theorem 4.3.1. natives: the native form_circle on the physical world."""
     from rmr.formation.experiments import EXPERIMENTS, MissingPlotting, run_experiment
     names = EXPERIMENTS if name == "all" else (name,)
     for each in names:

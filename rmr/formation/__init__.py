@@ -14,6 +14,16 @@ robot runs them:
     circle.py       Algorithms 5, 6   move to the circle (clockwise fallback),
                                   uniform transformation
 
+and, for the physical host (rmr/sim/natives.py), the robot code as natives:
+
+    link.py         reliable FIFO links (per-link sequence numbers, acks,
+                    retransmission) over the lossy broadcast radio
+    agreement.py    echo waves with a knowledge digest: termination of
+                    Algorithm 2 and the exact count
+    shapes.py       slots of line / rectangle / triangle / rhombus and the
+                    least-distance assignment (§3.5.3, Fig. 3.13)
+    actions.py      the natives form_line, form_shape, form_circle
+
 and drivers that are not robot code:
 
     rounds.py       a message network (synchronous or asynchronous, FIFO
@@ -23,6 +33,9 @@ and drivers that are not robot code:
                     messages
     experiments.py  the chapter-4 sweeps behind `rmr experiment NAME`
                     (worker processes, CSV, matplotlib PNG)
+    native_run.py   a stand-in host: natives on the pymunk world with the
+                    radio message pool, without a VM; its referee
+    demo.py         the uniform circle sample on the physical host
 
 Robot code (the first five modules) sees only its own position, the
 positions of robots within sensing range and the messages it receives; it is
@@ -30,8 +43,9 @@ deterministic given its inputs and seeds. The drivers hold the global view
 and use it only to deliver messages, schedule robots and judge results.
 
 May import: the Python standard library and numpy (rich for the progress
-bar in experiments.py). Nothing from the rest of rmr, so that the simulator
-and the VM can wrap these modules as native actions without an import cycle.
+bar in experiments.py). The algorithm modules import nothing from the rest of
+rmr; actions.py, native_run.py and demo.py (the adapters) import rmr.sim, and
+rmr.sim imports actions.py only lazily (`load_natives`), so there is no cycle.
 scipy (the assignment bound in run.py, the tests) and matplotlib
 (experiments.py) are optional and imported only where used.
 """

@@ -98,7 +98,7 @@ CIRCLE_DEFAULTS = dict(
     position_tolerance=0.004, # m, how precisely a settled robot takes its position
     still_time=1.0, linger=0.75,
     stuck_time=3.0,           # s without an Act before Algorithm 5 restarts from where the robot is
-    agree_timeout=30.0, max_time=300.0,
+    agree_timeout=30.0, max_time=600.0,
 )
 
 # the thesis' §4.4 parameters (l = 10, k = 4, gamma = 1.2, no margin,

@@ -11,6 +11,9 @@ output directory.
     formation   the whole pipeline (run.py) over seeds and sizes 6 to 100, with
                 the defaults and with the thesis' parameters
     fm          Flajolet-Martin accuracy against Theorem 4.3.1 for several k
+    natives     the native form_circle, each robot on its own with the lossy
+                radio, on the pymunk world (native_run.py), 6 to 20 robots,
+                with the defaults and with the thesis' parameters
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from rmr.formation.hull import distributed_hull
 from rmr.formation.network import build_network, range_graph
 from rmr.formation.run import FormationSettings, THESIS_SETTINGS, random_placement, run_seed
 
-EXPERIMENTS = ("fig4.4", "formation", "fm")
+EXPERIMENTS = ("fig4.4", "formation", "fm", "natives")
 
 
 class MissingPlotting(RuntimeError):
@@ -105,6 +108,119 @@ def fm_job(job: tuple[int, int, int, int]) -> list[dict]:
     return rows
 
 
+NATIVE_SCENARIO = """
+name = "natives{n}"
+seed = {seed}
+[arena]
+width = {side}
+height = {side}
+[robots]
+profile = "pibot"
+count = {n}
+placement = "random"
+region = [{lo}, {lo}, {hi}, {hi}]
+[sensing]
+range = 0.5
+position_noise = 0.005
+heading_noise = 0.02
+[radio]
+range = {radio}
+loss = 0.05
+bandwidth = 31250
+latency = 0.005
+"""
+
+
+def native_scenario(n: int, seed: int):
+    """An arena that holds the circle n robots form (radius about
+    0.043 n m with the default slot and margin), the robots placed at random
+    in its middle, the radio reaching across the circle."""
+    from rmr.sim.scenario import parse_scenario
+    radius = 0.1 / math.sin(math.pi / (1.4 * n))
+    side = round(max(3.0, 2 * radius + 1.6), 2)
+    half = max(0.4, 0.17 * math.sqrt(n))
+    sc, diags = parse_scenario(NATIVE_SCENARIO.format(
+        n=n, seed=seed, side=side, lo=round(side / 2 - half, 3), hi=round(side / 2 + half, 3),
+        radio=round(2 * radius + 0.6, 2)))
+    if sc is None:
+        raise ValueError("; ".join(d.message for d in diags))
+    return sc
+
+
+def native_job(job: tuple[str, int, int]) -> list[dict]:
+    from rmr.formation.native_run import circle_quality, run_natives
+    config, n, seed = job
+    started = time.perf_counter()
+    options = {"thesis": True} if config == "thesis" else {}
+    run = run_natives(native_scenario(n, seed), [("form_circle", (0.06,))], options=options,
+                      until=max(400.0, 40.0 * n))
+    q = circle_quality(run.poses, 0.07)
+    robots = [r[0] for r in run.natives]
+    agreed = [r.agreed_at for r in robots if r.agreed_at is not None]
+    success = (run.finished and q["worst_gap_error"] <= 0.05 and q["radial_error"] <= 0.25 * 0.07
+               and run.closest >= 0.14 and run.contacts == 0)
+    n_hat = robots[0].circle.n_estimate if robots[0].circle is not None else math.nan
+    return [dict(config=config, n=n, seed=seed, success=success, reason="; ".join(run.failures[:1]),
+                 seconds=round(run.time, 2), agreed_at=round(max(agreed), 2) if agreed else math.nan,
+                 radius=q["radius"], radius_error=q["radial_error"] / 0.07,
+                 worst_gap_error=q["worst_gap_error"], min_separation=run.closest / 0.07,
+                 contacts=run.contacts, messages_per_robot=run.messages / n,
+                 bytes_per_robot=run.message_bytes / n,
+                 retransmissions=sum(r.link.stats.retransmissions for r in robots),
+                 restarts=sum(r.restarts for r in robots), n_ratio=n_hat / n,
+                 wall_seconds=round(time.perf_counter() - started, 2))]
+
+
+def summarize_natives(rows: list[dict]) -> list[dict]:
+    out = []
+    for config in sorted({r["config"] for r in rows}):
+        for n in sorted({r["n"] for r in rows if r["config"] == config}):
+            sel = [r for r in rows if r["config"] == config and r["n"] == n]
+            ok = [r for r in sel if r["success"]]
+
+            def mean(key, among=ok):
+                vals = [float(r[key]) for r in among if not math.isnan(float(r[key]))]
+                return float(np.mean(vals)) if vals else math.nan
+            out.append(dict(config=config, n=n, runs=len(sel), success_rate=len(ok) / len(sel),
+                            seconds=mean("seconds"), agreed_at=mean("agreed_at", sel),
+                            radius_error=max((r["radius_error"] for r in ok), default=math.nan),
+                            worst_gap_error=max((r["worst_gap_error"] for r in ok), default=math.nan),
+                            min_separation=min(float(r["min_separation"]) for r in sel),
+                            messages_per_robot=mean("messages_per_robot", sel),
+                            bytes_per_robot=mean("bytes_per_robot", sel),
+                            n_ratio=mean("n_ratio", sel),
+                            failures="; ".join(sorted({r["reason"].split(": ", 1)[-1][:80]
+                                                      for r in sel if not r["success"]}))))
+    return out
+
+
+def plot_natives(rows: list[dict], out: Path) -> None:
+    plt = _pyplot()
+    summary = summarize_natives(rows)
+    panels = [("success_rate", "success rate"), ("seconds", "time to DONE (s, simulated)"),
+              ("worst_gap_error", "worst gap error / (2π/n)"),
+              ("min_separation", "min separation (robot radii)"),
+              ("messages_per_robot", "radio messages per robot"),
+              ("bytes_per_robot", "radio bytes per robot")]
+    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
+    for ax, (key, title) in zip(axes.ravel(), panels):
+        for config, style in (("default", "o-"), ("thesis", "s--")):
+            sel = sorted((r for r in summary if r["config"] == config), key=lambda r: r["n"])
+            if sel:
+                ax.plot([r["n"] for r in sel], [r[key] for r in sel], style, label=config)
+        if key == "min_separation":
+            ax.axhline(2.0, color="k", lw=0.8, ls=":")
+        if key == "worst_gap_error":
+            ax.axhline(0.05, color="k", lw=0.8, ls=":")
+        ax.set(title=title, xlabel="robots")
+        ax.legend(fontsize=8)
+    fig.suptitle("native form_circle on the pymunk world, 5 % radio loss, 5 mm pose noise")
+    fig.tight_layout()
+    fig.savefig(out / "natives.png", dpi=130)
+    plt.close(fig)
+    write_csv(summary, out / "natives_summary.csv")
+
+
 def experiment_jobs(name: str, quick: bool) -> tuple[Callable, list]:
     if name == "fig4.4":
         sizes = [3, 5, 10, 20, 50, 100, 200] + ([] if quick else [500, 1000])
@@ -122,6 +238,12 @@ def experiment_jobs(name: str, quick: bool) -> tuple[Callable, list]:
         jobs = [(n, k, l, seeds) for n in (10, 100, 1000) for l in (10, 32)
                 for k in (1, 2, 4, 8, 16, 32, 64, 128, 256)]
         return fm_job, jobs
+    if name == "natives":
+        sizes = [6, 8, 10, 12] + ([] if quick else [16, 20])
+        seeds = 4 if quick else 10
+        jobs = [("default", n, s) for n in sizes for s in range(seeds)]
+        jobs += [("thesis", n, s) for n in (6, 8) for s in range(min(seeds, 5))]
+        return native_job, sorted(jobs, key=lambda j: -j[1])
     raise KeyError(name)
 
 
@@ -287,7 +409,7 @@ def plot_fm(rows: list[dict], out: Path) -> None:
     plt.close(fig)
 
 
-PLOTS = {"fig4.4": plot_fig44, "formation": plot_formation, "fm": plot_fm}
+PLOTS = {"fig4.4": plot_fig44, "formation": plot_formation, "fm": plot_fm, "natives": plot_natives}
 
 
 def run_experiment(name: str, out: Path, *, quick: bool = False, workers: int = 2) -> Path:

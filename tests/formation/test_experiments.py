@@ -5,7 +5,8 @@ import csv
 import pytest
 
 from rmr.formation.experiments import (experiment_jobs, fm_job, formation_job, hull_job,
-                                       plot_fig44, plot_fm, plot_formation, write_csv)
+                                       native_job, native_scenario, plot_fig44, plot_fm,
+                                       plot_formation, plot_natives, write_csv)
 
 
 def test_hull_job_compares_networks_and_algorithms():
@@ -39,3 +40,21 @@ def test_plots_and_csv(tmp_path):
     with (tmp_path / "formation_summary.csv").open() as f:
         summary = list(csv.DictReader(f))
     assert [float(r["success_rate"]) for r in summary] == [1.0, 1.0]
+
+
+def test_native_experiment_job_and_plot(tmp_path):
+    pytest.importorskip("matplotlib")
+    for n in (6, 20, 40):
+        sc = native_scenario(n, 1)
+        assert sc.count == n and sc.width >= 3.0
+    _, jobs = experiment_jobs("natives", quick=True)
+    assert {c for c, _, _ in jobs} == {"default", "thesis"} and min(n for _, n, _ in jobs) == 6
+    rows = native_job(("default", 6, 0)) + native_job(("thesis", 6, 0))
+    assert rows[0]["success"] and rows[0]["min_separation"] >= 2.0
+    assert not rows[1]["success"] and "positions for 6 robots" in rows[1]["reason"]
+    plot_natives(rows, tmp_path)
+    assert (tmp_path / "natives.png").stat().st_size > 0
+    with (tmp_path / "natives_summary.csv").open() as f:
+        summary = {r["config"]: r for r in csv.DictReader(f)}
+    assert float(summary["default"]["success_rate"]) == 1.0
+    assert float(summary["thesis"]["success_rate"]) == 0.0
