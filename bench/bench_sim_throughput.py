@@ -5,14 +5,21 @@ For 10, 100, 1,000 and 10,000 PiBots (arena grown to keep one robot per
 
   physics   pymunk only: wheel commands held, 60 Hz steps (the baseline)
   +sensing  physics and every robot's sensing sweep at its control rate
-  full      physics, sensing and every robot's controller: path following
-            with field-of-view avoidance, each robot driving to random
-            goals one after another (a `moveto` loop)
+  native    physics, sensing and every robot's controller without a VM:
+            path following with field-of-view avoidance, each robot
+            driving to random goals one after another
+  full      the sample program samples/s_to_t_moveto.rmr (Fig. 3.4) on the
+            physical host (rmr/sim/host.py): one RMR VM per robot, started
+            at t = 0, its `moveto` actions run by the native moveto (slot,
+            A*/straight path, avoidance), completions back into the VM;
+            areas s (the arena), middle (the centre half), t (the upper
+            right quarter)
 
 Reported: robot-steps per second (robots x physics steps / wall second) and
-the real-time factor (simulated seconds / wall second). The robots' RMR VMs
-are not in this loop yet (rmr/vm is being written); the controllers are the
-native `moveto` implementation a VM would call.
+the real-time factor (simulated seconds / wall second); for `full` also the
+start-up (VM creation, first activation, first plans), which is not in the
+rate. PiBot's control rate is 60 Hz, so sensing and control run on every
+physics step.
 
     .venv/bin/python bench/bench_sim_throughput.py [--seconds 2] [--sizes 10,100,1000,10000]
 """
@@ -28,7 +35,8 @@ from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
 
 from rmr.sim.motion import Navigator, Simulation  # noqa: E402
 from rmr.sim.scenario import PIBOT, Pose, parse_scenario  # noqa: E402
@@ -39,7 +47,11 @@ AREA_PER_ROBOT = 0.25
 
 def fleet(n: int, seed: int = 1):
     side = math.sqrt(n * AREA_PER_ROBOT)
+    q = side / 4
     sc, diags = parse_scenario(f"seed = {seed}\n[arena]\nwidth = {side}\nheight = {side}\n"
+                               f"[areas.s]\nrect = [0, 0, {side}, {side}]\n"
+                               f"[areas.middle]\nrect = [{q}, {q}, {3 * q}, {3 * q}]\n"
+                               f"[areas.t]\nrect = [{2 * q}, {2 * q}, {side}, {side}]\n"
                                "[robots]\npositions = [[0.5, 0.5]]\n")
     assert not diags
     g = math.ceil(math.sqrt(n))
@@ -90,9 +102,28 @@ def measure(n: int, seconds: float):
         for _, i, what in nav.events[seen:]:
             new_goal(i)
         seen = len(nav.events)
+    out["native"] = time.perf_counter() - t0
+    out["native_contacts"] = w.contacts_robot
+    out["native_arrivals"] = sum(1 for e in nav.events if e[2] == "arrived")
+    # full: the sample program, one VM per robot, on the physical host
+    from rmr.cli.run_cmd import load_program
+    from rmr.diagnostics.render import Renderer
+    from rmr.sim.host import PhysicalConfig, PhysicalFleet
+    program = load_program(str(ROOT / "samples" / "s_to_t_moveto.rmr"), Renderer(color=False))
+    names = tuple(f"r{i}" for i in range(1, n + 1))
+    t0 = time.perf_counter()
+    host = PhysicalFleet(program, PhysicalConfig(robots=names, seed=1, scenario=sc))
+    host.start()
+    host.advance(0)                               # t = 0: VMs start, first movetos planned
+    out["startup"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    host.advance(round(steps * 1000 / 60))
     out["full"] = time.perf_counter() - t0
-    out["contacts"] = w.contacts_robot
-    out["arrivals"] = sum(1 for e in nav.events if e[2] == "arrived")
+    res = host._physical_result(host.queue.now, False)
+    out["contacts"] = res.contacts
+    out["completions"] = sum(len(r.actions) for r in res.robots) - n
+    out["moving"] = int(host.navigator.active.sum())
+    out["profile"] = host
     return steps / 60, out
 
 
@@ -106,10 +137,12 @@ def main(argv=None):
     print(f"{'robots':>7} {'part':>9} {'robot-steps/s':>14} {'x real time':>12}")
     for n in [int(s) for s in args.sizes.split(",")]:
         sim_s, out = measure(n, args.seconds if n <= 1000 else max(1.0, args.seconds / 2))
-        for part in ("physics", "+sensing", "full"):
+        for part in ("physics", "+sensing", "native", "full"):
             wall = out[part]
             print(f"{n:>7} {part:>9} {n * sim_s * 60 / wall:>14,.0f} {sim_s / wall:>12.2f}")
-        print(f"{'':>7} {'':>9} (full run: {out['arrivals']} arrivals, "
+        print(f"{'':>7} {'':>9} (native: {out['native_arrivals']} arrivals, "
+              f"{out['native_contacts']} contacts; full: start-up {out['startup']:.2f} s, "
+              f"{out['completions']} moveto completions, {out['moving']} robots moving, "
               f"{out['contacts']} robot-robot contacts)", flush=True)
 
 

@@ -125,6 +125,7 @@ class SlotBook:
         self.preferred: dict[str, np.ndarray] = {}
         self.holder: dict[str, np.ndarray] = {}
         self.held: dict[int, tuple[str, int]] = {}
+        self.lattice: dict[str, tuple] = {}     # area -> (x0, y0, spacing, {(i, j): slot})
 
     def _make(self, name: str) -> None:
         sc, R = self.sc, self.R
@@ -135,36 +136,66 @@ class SlotBook:
         # the grid anchored at the centroid or at a corner, whichever fits more
         for sp in (2 * R + 0.06, 2 * R + 0.02):
             for ax, ay in (a.anchor(), (x0 + R + 0.02, y0 + R + 0.02)):
-                pts, pref = self._grid(a, ax, ay, sp)
+                pts, pref, ij = self._grid(a, ax, ay, sp)
                 if best is None or len(pts) > len(best[0]):
-                    best = (pts, pref)
+                    best = (pts, pref, ij, (ax, ay, sp))
             if len(best[0]) >= self.want:
                 break
-        pts, pref = best
+        pts, pref, ij, lattice = best
         if not pts:                              # a tiny area: its anchor
-            pts, pref = [a.anchor()], [True]
+            pts, pref, ij = [a.anchor()], [True], [(0, 0)]
+            lattice = (*a.anchor(), 1.0)
         self.slots[name] = np.array(pts)
         self.preferred[name] = np.array(pref)
         self.holder[name] = np.full(len(pts), -1, dtype=np.int64)
+        self.lattice[name] = (*lattice, {c: k for k, c in enumerate(ij)})
 
     def _grid(self, a, cx, cy, sp):
         sc, R = self.sc, self.R
         x0, y0, x1, y1 = a.bounds()
         kx = int((x1 - x0) / sp) + 2
         ky = int((y1 - y0) / sp) + 2
-        cand = [(cx + i * sp, cy + j * sp) for i in range(-kx, kx + 1) for j in range(-ky, ky + 1)]
+        cand = [(cx + i * sp, cy + j * sp, i, j)
+                for i in range(-kx, kx + 1) for j in range(-ky, ky + 1)]
         ax, ay = a.anchor()
         cand.sort(key=lambda p: (math.hypot(p[0] - ax, p[1] - ay), p))
-        pts, pref = [], []
-        for x, y in cand:
+        pts, pref, ij = [], [], []
+        obstacles = [o for o in sc.obstacles if _near_box(o, x0 - 3 * R, y0 - 3 * R,
+                                                          x1 + 3 * R, y1 + 3 * R)]
+        for x, y, i, j in cand:
             if not (x0 <= x <= x1 and y0 <= y <= y1) or not a.contains(x, y):
                 continue
-            if sc.clearance(x, y) < R + 0.02:
+            if min(x, y, sc.width - x, sc.height - y) < R + 0.02:
                 continue
-            ob = min((o.distance(x, y) for o in sc.obstacles), default=math.inf)
+            ob = min((o.distance(x, y) for o in obstacles), default=math.inf)
+            if ob < R + 0.02:
+                continue
             pts.append((x, y))
+            ij.append((i, j))
             pref.append(ob >= 3 * R + 0.02)     # leaves a passage to a neighbouring obstacle
-        return pts, pref
+        return pts, pref, ij
+
+    def _nearest_free(self, name: str, pos, rings: int = 12):
+        """The nearest free preferred slot within `rings` lattice steps, by
+        searching the lattice ring by ring (None: fall back to a scan)."""
+        ax, ay, sp, index = self.lattice[name]
+        holder, pref, pts = self.holder[name], self.preferred[name], self.slots[name]
+        x0, y0, x1, y1 = self.sc.areas[name].bounds()
+        pos = (min(max(pos[0], x0), x1), min(max(pos[1], y0), y1))   # from outside: its edge
+        ci, cj = round((pos[0] - ax) / sp), round((pos[1] - ay) / sp)
+        best, best_d = None, math.inf
+        for r in range(rings + 1):
+            if best is not None and (r - 1) * sp > best_d:
+                break
+            for i in range(ci - r, ci + r + 1):
+                for j in ((cj - r, cj + r) if abs(i - ci) != r else range(cj - r, cj + r + 1)):
+                    k = index.get((i, j))
+                    if k is None or holder[k] >= 0 or not pref[k]:
+                        continue
+                    d = math.hypot(pts[k, 0] - pos[0], pts[k, 1] - pos[1])
+                    if d < best_d or (d == best_d and k < best):
+                        best, best_d = k, d
+        return best
 
     def release(self, robot: int) -> None:
         held = self.held.pop(robot, None)
@@ -180,6 +211,12 @@ class SlotBook:
         if name not in self.slots:
             self._make(name)
         pts, holder = self.slots[name], self.holder[name]
+        if away_from is None:
+            k = self._nearest_free(name, pos)
+            if k is not None:
+                holder[k] = robot
+                self.held[robot] = (name, k)
+                return float(pts[k, 0]), float(pts[k, 1])
         free = holder < 0
         if not free.any():
             return None                                   # full
@@ -196,6 +233,11 @@ class SlotBook:
 
 
 # ---------------------------------------------------------------- grid helpers
+
+
+def _near_box(poly, x0, y0, x1, y1) -> bool:
+    bx0, by0, bx1, by1 = poly.bounds()
+    return bx0 <= x1 and bx1 >= x0 and by0 <= y1 and by1 >= y0
 
 
 def segment_free(grid: Grid, a, b) -> bool:
@@ -336,6 +378,8 @@ class PhysicalFleet(Fleet):
         self._engaged: set[int] = set()
         self.known_paths: list[dict] = [{} for _ in range(n)]   # gate -> shared cells
         self.moves: dict[int, _Move] = {}
+        self._special: set[int] = set()     # moves checked every control tick (gated, anywhere)
+        self._k: int | None = None          # the next physics tick
         self.running: dict[int, list[_Running]] = {}
         self.natives = load_natives()
         self._nav_seen = 0
@@ -381,45 +425,56 @@ class PhysicalFleet(Fleet):
     # ------------------------------------------------------------ the run
 
     def run(self) -> PhysicalRunResult:
-        for rid in self.config.robots:
-            self.queue.schedule(0, self._start, rid)
         until = self.config.until_ms
         limit_ms = until if until is not None else round(self.config.limit_s * 1000)
-        stopped = False
-        k = 0
-        q = self.queue
-        last_progress = -1.0
-        while True:
-            t_phys = (k * 1000) // 60
-            nt = q.next_time()
-            if nt is not None and nt <= t_phys:
-                if nt > limit_ms:
-                    stopped = until is None
-                    break
-                q.step()
-                self.events += 1
-                continue
-            if k > 0 and not self._busy():
-                if nt is None:
-                    break
-                k = max(k + 1, -(-nt * 60 // 1000))      # the first tick at or after nt
-                continue
-            if t_phys > limit_ms:
-                stopped = until is None
-                break
-            q.now = t_phys
-            self._tick(k)
-            k += 1
-            if self.progress is not None and self.world.time - last_progress >= 0.5:
-                last_progress = self.world.time
-                self.progress(self.world.time, limit_ms / 1000)
-        end = q.now
-        if until is not None and (q.next_time() is not None or self._busy()):
+        self.start()
+        stopped = self.advance(limit_ms) and until is None
+        end = self.queue.now
+        if until is not None and (self.queue.next_time() is not None or self._busy()):
             end = until
         if stopped:
             self.warnings.append(f"the run stopped at the time limit of {limit_ms / 1000:g} s "
                                  "with robots still busy (give --until to choose the limit)")
         return self._physical_result(end, stopped)
+
+    def start(self) -> None:
+        """Schedule every robot's VM start at t = 0 (once)."""
+        if self._k is None:
+            self._k = 0
+            for rid in self.config.robots:
+                self.queue.schedule(0, self._start, rid)
+
+    def advance(self, limit_ms: int) -> bool:
+        """Run events and physics ticks up to limit_ms; True when work was
+        left at the limit, False when the run ended by itself before it."""
+        k = self._k
+        q = self.queue
+        last_progress = -1.0
+        try:
+            while True:
+                t_phys = (k * 1000) // 60
+                nt = q.next_time()
+                if nt is not None and nt <= t_phys:
+                    if nt > limit_ms:
+                        return True
+                    q.step()
+                    self.events += 1
+                    continue
+                if k > 0 and not self._busy():
+                    if nt is None:
+                        return False
+                    k = max(k + 1, -(-nt * 60 // 1000))      # the first tick at or after nt
+                    continue
+                if t_phys > limit_ms:
+                    return True
+                q.now = t_phys
+                self._tick(k)
+                k += 1
+                if self.progress is not None and self.world.time - last_progress >= 0.5:
+                    last_progress = self.world.time
+                    self.progress(self.world.time, limit_ms / 1000)
+        finally:
+            self._k = k
 
     def _busy(self) -> bool:
         return bool(self.moves or self.running or self.pool.pending or self._engaged
@@ -457,7 +512,8 @@ class PhysicalFleet(Fleet):
         self._update_moves(now, r)
         overrides = self._tick_natives(now, r) if self.running else None
         v, om = nav.control(r, self._period)
-        waiting = [i for i, m in self.moves.items() if m.phase == "waiting"]
+        waiting = [i for i in sorted(self._special)
+                   if i in self.moves and self.moves[i].phase == "waiting"]
         if waiting:
             rows = np.array(waiting)
             faces = np.array([self.moves[i].face for i in waiting])
@@ -645,6 +701,8 @@ class PhysicalFleet(Fleet):
         move = _Move(pred, args, area, target or a.anchor(), gate, "driving",
                      anywhere=target is None)
         self.moves[i] = move
+        if gate is not None or move.anywhere:
+            self._special.add(i)
         if gate is None:
             self._drive(i, move)
             return
@@ -723,11 +781,12 @@ class PhysicalFleet(Fleet):
         return PathPlan(True, tuple(pts), tuple(cells[best:]) + tail.cells, polyline_length(pts))
 
     def _update_moves(self, now: float, r) -> None:
-        if not self.moves:
-            return
         R = self.scenario.body.radius
-        for i in sorted(self.moves):
-            m = self.moves[i]
+        for i in sorted(self._special):
+            m = self.moves.get(i)
+            if m is None or (m.gate is None and not m.anywhere):
+                self._special.discard(i)
+                continue
             if m.anywhere and m.phase == "driving" and m.gate is None \
                     and self.scenario.areas[m.area].contains(*r.pose[i, :2]):
                 del self.moves[i]
