@@ -45,14 +45,15 @@ from rmr.sim.world import World  # noqa: E402
 AREA_PER_ROBOT = 0.25
 
 
-def fleet(n: int, seed: int = 1):
+def fleet(n: int, seed: int = 1, control_rate: float | None = None):
     side = math.sqrt(n * AREA_PER_ROBOT)
     q = side / 4
     sc, diags = parse_scenario(f"seed = {seed}\n[arena]\nwidth = {side}\nheight = {side}\n"
                                f"[areas.s]\nrect = [0, 0, {side}, {side}]\n"
                                f"[areas.middle]\nrect = [{q}, {q}, {3 * q}, {3 * q}]\n"
                                f"[areas.t]\nrect = [{2 * q}, {2 * q}, {side}, {side}]\n"
-                               "[robots]\npositions = [[0.5, 0.5]]\n")
+                               "[robots]\npositions = [[0.5, 0.5]]\n"
+                               + (f"control_rate = {control_rate}\n" if control_rate else ""))
     assert not diags
     g = math.ceil(math.sqrt(n))
     sp = side / g
@@ -63,10 +64,10 @@ def fleet(n: int, seed: int = 1):
     return dataclasses.replace(sc, initial_poses=poses), rng
 
 
-def measure(n: int, seconds: float):
+def measure(n: int, seconds: float, control_rate: float | None = None):
     steps = max(1, round(seconds * 60))
     out = {}
-    sc, rng = fleet(n)
+    sc, rng = fleet(n, control_rate=control_rate)
     # physics only
     w = World(sc)
     w.command(np.full(n, 0.1), rng.uniform(-1, 1, n))
@@ -123,7 +124,6 @@ def measure(n: int, seconds: float):
     out["contacts"] = res.contacts
     out["completions"] = sum(len(r.actions) for r in res.robots) - n
     out["moving"] = int(host.navigator.active.sum())
-    out["profile"] = host
     return steps / 60, out
 
 
@@ -131,19 +131,24 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=float, default=2.0, help="simulated seconds per measurement")
     ap.add_argument("--sizes", default="10,100,1000,10000")
+    ap.add_argument("--control-rates", default="60,10",
+                    help="control rates (Hz) to measure; 60 is PiBot's, 10 ARGoS' default tick")
     args = ap.parse_args(argv)
-    print(f"PiBot: radius {PIBOT.radius} m, control rate {PIBOT.control_rate:.0f} Hz, physics 60 Hz; "
-          f"{AREA_PER_ROBOT} m^2 per robot\n")
-    print(f"{'robots':>7} {'part':>9} {'robot-steps/s':>14} {'x real time':>12}")
+    print(f"PiBot: radius {PIBOT.radius} m, profile control rate {PIBOT.control_rate:.0f} Hz, "
+          f"physics 60 Hz; {AREA_PER_ROBOT} m^2 per robot\n")
+    print(f"{'robots':>7} {'control':>8} {'part':>9} {'robot-steps/s':>14} {'x real time':>12}")
     for n in [int(s) for s in args.sizes.split(",")]:
-        sim_s, out = measure(n, args.seconds if n <= 1000 else max(1.0, args.seconds / 2))
-        for part in ("physics", "+sensing", "native", "full"):
-            wall = out[part]
-            print(f"{n:>7} {part:>9} {n * sim_s * 60 / wall:>14,.0f} {sim_s / wall:>12.2f}")
-        print(f"{'':>7} {'':>9} (native: {out['native_arrivals']} arrivals, "
-              f"{out['native_contacts']} contacts; full: start-up {out['startup']:.2f} s, "
-              f"{out['completions']} moveto completions, {out['moving']} robots moving, "
-              f"{out['contacts']} robot-robot contacts)", flush=True)
+        for rate in [float(r) for r in args.control_rates.split(",")]:
+            sim_s, out = measure(n, args.seconds if n <= 1000 else max(1.0, args.seconds / 2),
+                                 control_rate=rate)
+            for part in ("physics", "+sensing", "native", "full"):
+                wall = out[part]
+                print(f"{n:>7} {rate:>6g}Hz {part:>9} {n * sim_s * 60 / wall:>14,.0f} "
+                      f"{sim_s / wall:>12.2f}")
+            print(f"{'':>7} {'':>8} {'':>9} (native: {out['native_arrivals']} arrivals, "
+                  f"{out['native_contacts']} contacts; full: start-up {out['startup']:.2f} s, "
+                  f"{out['completions']} moveto completions, {out['moving']} robots moving, "
+                  f"{out['contacts']} robot-robot contacts)", flush=True)
 
 
 if __name__ == "__main__":
