@@ -727,7 +727,11 @@ class FormCircle:
     def _uniform(self, io: RobotIO) -> str:
         o = self.o
         still = self._virtual_step(io, self.spreader)
-        if still and math.dist(self.body.xy, self.virtual) <= 2 * o["position_tolerance"]:
+        # in place: not merely blocked, but the successor is seen and at most d (1 + tol) ahead
+        sp = self.spreader
+        gap = sp.successor_gap(self.virtual, self._positions(io))
+        gap_ok = gap is not None and gap <= (TAU / sp.n) * (1.0 + sp.tolerance)
+        if still and gap_ok and math.dist(self.body.xy, self.virtual) <= 2 * o["position_tolerance"]:
             if self.ok_since is None:
                 self.ok_since = io.time
         else:

@@ -26,8 +26,9 @@ thesis' figure suggests, fragments it: free arcs shorter than two slots are
 wasted, and the last robots find no room.)
 
 Algorithm 6. With n known, d = 2 R^CIR sin(pi / n). A robot whose clockwise
-successor r+ is farther than d moves clockwise along the circle toward the
-point at distance d behind r+; a robot that senses no successor moves
+successor r+ is farther than d (compared as the angle 2 pi / n, since a gap
+of more than half the circle has a short chord again) moves clockwise along
+the circle toward the point at distance d behind r+; a robot that senses no successor moves
 clockwise (its gap is longer than the sensing range, hence than d). Robots
 only ever close the gap ahead of them down to d >= one slot and never pass,
 so the order on the circle and the separation are kept; excess gap is
@@ -220,8 +221,10 @@ class UniformTransformation:
         if gap is None:
             turn = per_step
         else:
-            chord = 2.0 * self.circle.radius * math.sin(gap / 2.0)
-            if chord <= self.spacing * (1.0 + self.tolerance):
+            # compare angles, not chords: a robot that senses only robots
+            # behind it sees a "successor" almost a full turn ahead, whose
+            # chord is short again
+            if gap <= (TAU / self.n) * (1.0 + self.tolerance):
                 return me
             turn = min(gap - TAU / self.n, per_step)
         end = on_circle(self.circle, bearing(self.circle, me) - turn)

@@ -88,3 +88,15 @@ def test_uniform_transformation_evens_the_gaps_and_keeps_order(n, seed):
     cyclic = sorted(range(n), key=lambda i: bearing(c, robots[i]))
     k = cyclic.index(order[0])
     assert cyclic[k:] + cyclic[:k] == order
+
+
+def test_a_robot_that_senses_only_the_robot_behind_it_still_moves():
+    """Its nearest clockwise robot is almost a full turn ahead: a long gap
+    whose chord is short. Algorithm 6 compares angles, so it moves on."""
+    c = circle_for(12)
+    n = 8
+    me = on_circle(c, 0.0)
+    behind = on_circle(c, 0.6 * TAU / n)            # counter-clockwise neighbour
+    rule = UniformTransformation(c, R, n)
+    assert rule.successor_gap(me, [behind]) == pytest.approx(TAU - 0.6 * TAU / n)
+    assert rule.act(me, [behind], 0.01) != me
