@@ -65,7 +65,8 @@ from rmr.fleet.network import Network
 from rmr.fleet.wire import ACK_SIZE, message_size
 from rmr.sim.motion import Navigator
 from rmr.sim.natives import DONE, FAILED, NATIVES, NativeEnv, RobotIO, load_natives, native
-from rmr.sim.planning import Grid, PathPlan, plan_path, polyline_length, scenario_grid
+from rmr.sim.planning import (Grid, PathPlan, direct_or_plan, plan_path, polyline_length,
+                              scenario_grid, segment_free)
 from rmr.sim.radio import MessagePool
 from rmr.sim.scenario import Scenario
 from rmr.sim.scheduler import SIZE as SCHED_SIZE
@@ -240,24 +241,7 @@ def _near_box(poly, x0, y0, x1, y1) -> bool:
     return bx0 <= x1 and bx1 >= x0 and by0 <= y1 and by1 >= y0
 
 
-def segment_free(grid: Grid, a, b) -> bool:
-    """True when the straight segment a-b stays on free cells of the grid
-    (obstacles already inflated by the robot radius)."""
-    d = math.dist(a, b)
-    n = max(2, int(d / (0.5 * min(grid.cell_w, grid.cell_h))) + 2)
-    xs = np.linspace(a[0], b[0], n)
-    ys = np.linspace(a[1], b[1], n)
-    cx = np.floor(xs / grid.cell_w).astype(np.intp)
-    cy = np.floor(ys / grid.cell_h).astype(np.intp)
-    if (cx < 0).any() or (cy < 0).any() or (cx >= grid.nx).any() or (cy >= grid.ny).any():
-        return False
-    return not grid.blocked[cy, cx].any()
-
-
-def direct_or_astar(grid: Grid | None, start, target) -> PathPlan:
-    if grid is None or segment_free(grid, start, target):
-        return PathPlan(True, (tuple(start), tuple(target)), (), math.dist(start, target))
-    return plan_path(grid, tuple(start), tuple(target))
+direct_or_astar = direct_or_plan
 
 
 # ---------------------------------------------------------------- moveto

@@ -16,7 +16,8 @@ import math
 import numpy as np
 
 from rmr.sim.avoidance import Avoidance, AvoidanceParams
-from rmr.sim.planning import Grid, PathPlan, follower_plan, plan_path, polyline_length
+from rmr.sim.planning import (Grid, PathPlan, direct_or_plan, follower_plan, plan_path,
+                              polyline_length)
 from rmr.sim.world import SensorReadings, World
 
 
@@ -72,7 +73,7 @@ class Navigator:
         if self.grid is None:
             plan = PathPlan(True, (start, target), (), math.dist(start, target))
         else:
-            plan = plan_path(self.grid, start, target)
+            plan = direct_or_plan(self.grid, start, target)
         return self._start(i, plan)
 
     def follow(self, i: int, leader: PathPlan, target) -> PathPlan:

@@ -235,3 +235,27 @@ def follower_plan(grid: Grid, leader: PathPlan, start: Point, target: Point) -> 
     pts = [start] + [grid.center(c) for c in leader.cells] + [target]
     pts = [p for i, p in enumerate(pts) if i == 0 or math.dist(p, pts[i - 1]) > 1e-9]
     return PathPlan(True, tuple(pts), leader.cells, polyline_length(pts))
+
+
+def segment_free(grid: Grid, a: Point, b: Point) -> bool:
+    """True when the straight segment a-b stays on free cells of the grid
+    (obstacles already inflated by the robot radius), sampled every half
+    cell."""
+    d = math.dist(a, b)
+    n = max(2, int(d / (0.5 * min(grid.cell_w, grid.cell_h))) + 2)
+    xs = np.linspace(a[0], b[0], n)
+    ys = np.linspace(a[1], b[1], n)
+    cx = np.floor(xs / grid.cell_w).astype(np.intp)
+    cy = np.floor(ys / grid.cell_h).astype(np.intp)
+    if (cx < 0).any() or (cy < 0).any() or (cx >= grid.nx).any() or (cy >= grid.ny).any():
+        return False
+    return not grid.blocked[cy, cx].any()
+
+
+def direct_or_plan(grid: Grid | None, start: Point, target: Point) -> PathPlan:
+    """The straight segment when it is free (the shortest path there is),
+    else the A* plan."""
+    start, target = tuple(start), tuple(target)
+    if grid is None or segment_free(grid, start, target):
+        return PathPlan(True, (start, target), (), math.dist(start, target))
+    return plan_path(grid, start, target)
