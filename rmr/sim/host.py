@@ -509,7 +509,7 @@ class PhysicalFleet(Fleet):
                 v[i], om[i] = vi, wi
         self.world.command(v, om)
         self._nav_events()
-        for i in list(self._engaged):
+        for i in sorted(self._engaged):
             if not _agent_busy(self.agents[i]):
                 self._engaged.discard(i)
 
@@ -676,8 +676,10 @@ class PhysicalFleet(Fleet):
         nav = self.navigator
         pos = tuple(float(v) for v in self.world.pose[i, :2])
         a = sc.areas[area]
-        probe = direct_or_astar(self.grid, pos, a.anchor())
-        gate = self._gate_of(probe.waypoints, pos) if probe.found else None
+        gate = None
+        if self.exclusive:
+            probe = direct_or_astar(self.grid, pos, a.anchor())
+            gate = self._gate_of(probe.waypoints, pos) if probe.found else None
         if gate == area:
             gate = None if not a.exclusive else gate
         away = sc.areas[gate].anchor() if gate else None
@@ -792,7 +794,7 @@ class PhysicalFleet(Fleet):
                     m.gate = None
                     agent.finish(now)
         # grants nobody needs: release them once no assertion is armed
-        for i in list(self._engaged):
+        for i in sorted(self._engaged):
             a = self.agents[i]
             if a.granted and i not in self.moves and self._earliest_deadline(i) is None:
                 a.finish(now)

@@ -33,6 +33,9 @@ _ARB = (batch.ArbiterFields.BODY_A_ID | batch.ArbiterFields.BODY_B_ID
         | batch.ArbiterFields.IS_FIRST_CONTACT | batch.ArbiterFields.NORMAL)
 
 
+VERLET_SKIN = 0.10      # m, of the neighbour list kept between rebuilds
+
+
 def wrap_angle(a):
     return (a + np.pi) % (2 * np.pi) - np.pi
 
@@ -189,6 +192,7 @@ class World:
         self.wheel = np.zeros((self.n, 2))      # commanded (v, w)
         self.contacts_robot = 0
         self.contacts_obstacle = 0
+        self._verlet = None         # (i, j, positions at build, range): see _pairs
         self._read_poses()
 
     # ------------------------------------------------------------ motion
@@ -292,8 +296,7 @@ class World:
             sensed[:, 2] = wrap_angle(sensed[:, 2] + self.rng.normal(0.0, noise.heading_noise, n))
         xy = pose[:, :2]
         c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-        i, j = pairs_within(xy, noise.range)
-        d = xy[j] - xy[i]
+        i, j, d = self._pairs(xy, noise.range)
         fwd = d[:, 0] * c[i] + d[:, 1] * s[i]
         left = -d[:, 0] * s[i] + d[:, 1] * c[i]
         if noise.neighbor_noise > 0 and len(i):
@@ -301,6 +304,31 @@ class World:
             left = left + self.rng.normal(0.0, noise.neighbor_noise, len(i))
         oi, of, ol, ei, ea, eb = self._sense_obstacles(xy, c, s, noise.range)
         return SensorReadings(self.time, sensed, i, j, fwd, left, oi, of, ol, ei, ea, eb)
+
+    def _pairs(self, xy, r):
+        """Ordered pairs within r and their offsets, from a Verlet list: the
+        unordered pairs within r + skin, rebuilt (cell list) once some robot
+        has moved more than skin / 2 since the last build, so that no pair
+        within r can be missing from it. Same layout as `pairs_within`: each
+        unordered pair once, then the same pairs the other way round."""
+        v = self._verlet
+        half = 0.5 * VERLET_SKIN
+        if v is None or v[3] != r or len(v[2]) != len(xy) or \
+                float(((xy - v[2]) ** 2).sum(axis=1).max(initial=0.0)) > half * half:
+            ci, cj = pairs_within(xy, r + VERLET_SKIN)
+            m = len(ci) // 2
+            v = self._verlet = (ci[:m].copy(), cj[:m].copy(), xy.copy(), r)
+        ui, uj = v[0], v[1]
+        x = np.ascontiguousarray(xy[:, 0])
+        y = np.ascontiguousarray(xy[:, 1])
+        dx = x.take(uj) - x.take(ui)
+        dy = y.take(uj) - y.take(ui)
+        keep = dx * dx + dy * dy <= r * r
+        ki, kj, dx, dy = ui[keep], uj[keep], dx[keep], dy[keep]
+        m = len(ki)
+        d = np.empty((2 * m, 2))
+        d[:m, 0], d[m:, 0], d[:m, 1], d[m:, 1] = dx, -dx, dy, -dy
+        return np.concatenate([ki, kj]), np.concatenate([kj, ki]), d
 
     def _sense_obstacles(self, xy, c, s, rng):
         """Nearest point of each wall and obstacle within range, and every
