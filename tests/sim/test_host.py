@@ -304,3 +304,20 @@ def test_view_needs_a_physical_world(two):
     tmp, prog, _ = two
     r = CliRunner().invoke(run_cli, [prog, "--view", str(tmp / "x.html")])
     assert r.exit_code == 1 and "error[E207]" in r.stderr
+
+
+def test_physical_runs_are_identical_across_processes(tmp_path):
+    import os
+    import subprocess
+    import sys
+    outputs = []
+    for hash_seed in ("1", "2"):
+        trace = tmp_path / f"trace{hash_seed}.jsonl"
+        env = {**os.environ, "PYTHONHASHSEED": hash_seed}
+        done = subprocess.run(
+            [sys.executable, "-m", "rmr.cli.rmr", "run", str(SAMPLES / "s_to_t_moveto.rmr"),
+             "--world", "testbed", "--robots", "3", "--seed", "4", "--loss", "0.2",
+             "--json", "--trace", str(trace)], capture_output=True, env=env, timeout=120)
+        assert done.returncode == 0, done.stderr
+        outputs.append((done.stdout, trace.read_bytes()))
+    assert outputs[0] == outputs[1]
