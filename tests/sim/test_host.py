@@ -321,3 +321,38 @@ def test_physical_runs_are_identical_across_processes(tmp_path):
         assert done.returncode == 0, done.stderr
         outputs.append((done.stdout, trace.read_bytes()))
     assert outputs[0] == outputs[1]
+
+
+# ---------------------------------------------------------------- generic natives
+
+
+def test_a_native_action_talks_by_radio_drives_and_completes():
+    from rmr.sim.natives import DONE, RUNNING, native
+
+    @native("test_hello")
+    class Hello:
+        def __init__(self, args, env):
+            self.env, self.sent, self.ticks, self.heard = env, False, 0, set()
+
+        def tick(self, io):
+            self.ticks += 1
+            if not self.sent:
+                io.send(None, ("hello", self.env.robot), 8)
+                self.sent = True
+            io.velocity = (0.0, 1.0)                      # turn in place
+            self.heard |= {src for src, payload in io.inbox if payload[0] == "hello"}
+            return DONE if self.heard and self.ticks > 30 else RUNNING
+
+    program = compile_text("type action test_hello(robot R) ensures greeted(R).\n"
+                           "go(R).\ngo(R) -o test_hello(R).\n?greeted(R).\n")
+    res = physical(program, scenario(TWO)).run()
+    assert all(f"greeted({r.id})" in r.facts for r in res.robots)
+    assert abs(res.poses[0][2]) > 0.2 and not res.warnings
+    assert res.radio["messages"] >= 2
+
+
+def test_an_action_nothing_implements_is_recorded_and_warned():
+    program = compile_text("type action beep(robot).\ngo(R).\ngo(R) -o beep(R).\n")
+    res = physical(program, scenario(TWO)).run()
+    assert res.robot("r1").actions[0]["action"] == "beep(r1)"
+    assert res.warnings[0].startswith("W200: action beep is not implemented by the physical host")
