@@ -785,6 +785,10 @@ class PhysicalFleet(Fleet):
             if m.phase == "waiting":
                 if agent.granted:
                     self._drive(i, m)
+                elif not _agent_busy(agent):          # served another event since: ask again
+                    d = self._earliest_deadline(i)
+                    self._trigger(i, f"area:{m.gate}", d if d is not None else
+                                  now + FAR_DEADLINE_S)
             else:
                 area = self.scenario.areas[m.gate]
                 x, y = float(r.pose[i, 0]), float(r.pose[i, 1])

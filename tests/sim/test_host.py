@@ -356,3 +356,38 @@ def test_an_action_nothing_implements_is_recorded_and_warned():
     res = physical(program, scenario(TWO)).run()
     assert res.robot("r1").actions[0]["action"] == "beep(r1)"
     assert res.warnings[0].startswith("W200: action beep is not implemented by the physical host")
+
+
+DOOR = """
+[arena]
+width = 1.5
+height = 1.5
+[[obstacle]]
+rect = [0.65, 0.00, 0.85, 0.65]
+[[obstacle]]
+rect = [0.65, 0.85, 0.85, 1.50]
+[areas.w]
+rect = [0.05, 0.05, 0.5, 1.45]
+[areas.e]
+rect = [1.0, 0.05, 1.45, 1.45]
+[areas.door]
+exclusive = true
+rect = [0.65, 0.65, 0.85, 0.85]
+[robots]
+positions = [[0.2, 0.3], [0.2, 0.75], [1.2, 0.75], [1.2, 1.2]]
+[radio]
+range = 3.0
+"""
+
+
+def test_an_exclusive_door_without_deadlines_serves_both_ways_and_twice():
+    # no time assertion: each gated moveto asks for the door itself (FCFS);
+    # r1 goes through twice, so its scheduler agent asks again
+    program = compile_text("go(R).\ngo(r1) -o moveto(r1, e).\ngo(r2) -o moveto(r2, e).\n"
+                           "go(r3) -o moveto(r3, w).\ngo(r4) -o moveto(r4, w).\n"
+                           "!back(r1).\nlocation(R, e), back(R) -o moveto(R, w).\n")
+    res = physical(program, scenario(DOOR)).run()
+    assert [r.facts[0] for r in res.robots] == [
+        "location(r1, w)", "location(r2, e)", "location(r3, w)", "location(r4, w)"]
+    assert sorted(i for _, i, _ in res.corridor_order) == [0, 0, 1, 2, 3]
+    assert res.contacts == 0 and res.obstacle_contacts == 0 and not res.stopped_at_limit
