@@ -8,10 +8,16 @@ and the simulation loop (`motion`), the distributed deadline scheduler of
 §3.4.3 (`scheduler`), the corridor demo of Fig. 3.1/3.10 (`corridor`) and
 the replay viewer (`replay`). docs/simulation.md describes them.
 
+The physical host (`host`) runs robot VMs on all of it: it subclasses the
+logical fleet (`rmr.fleet.fleet.Fleet`), turns sensor readings into facts
+(`neighbor(R, N)`, `position(R, X, Y)`, ...), runs actions as natives
+(`natives`), carries facts over the radio under the fleet's reliable
+protocol, and gates exclusive areas by the scheduler.
+
 May import: the standard library, numpy, pymunk, `rmr.diagnostics`,
-`rmr.parser.ast.Span` and `rmr.profiles` (robot profiles). It does not import
-the VM or the logical fleet; the fleet host imports this package and turns
-sensor readings into facts (`neighbor(R, N)`, `position(R, X, Y)`, ...).
+`rmr.parser.ast.Span` and `rmr.profiles` (robot profiles); `host` also
+`rmr.fleet` (and through it `rmr.vm`) and `natives`' `load_natives` the
+formation natives. The other modules do not import the VM or the fleet.
 
 Units: metres, seconds, radians; headings are counter-clockwise from +x
 (the thesis' clockwise-from-y convention is converted at the fact boundary).
