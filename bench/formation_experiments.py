@@ -1,6 +1,6 @@
 """The chapter-4 experiments without the CLI: same as `rmr experiment NAME`.
 
-    python bench/formation_experiments.py [fig4.4|formation|fm|all] [--out DIR] [--quick]
+    python bench/formation_experiments.py [fig4.4|formation|fm|natives|all] [--out DIR] [--quick]
 """
 
 from __future__ import annotations

@@ -93,7 +93,9 @@ CIRCLE_DEFAULTS = dict(
     cruise=0.5,               # share of max_speed
     hello_time=1.5, hello_period=0.25, average_time=0.25,
     quiet=0.3, retry=0.5, link_timeout=0.2, status_period=0.25,
-    uniform_tolerance=0.01,   # chord to the successor within d (1 + tol) counts as in place
+    uniform_tolerance=0.01,   # gap to the successor within (1 + tol) 2 pi / n counts as in place
+    done_tolerance=0.03,      # gap within (1 + this) 2 pi / n counts as in place for the done test
+    anchor=0.005,             # m a robot in place may be nudged and still count as still
     on_circle=0.25,           # radial distance, in robot radii, counted as on the circle
     position_tolerance=0.004, # m, how precisely a settled robot takes its position
     still_time=1.0, linger=0.75,
@@ -467,6 +469,7 @@ class FormCircle:
         self.spreader: UniformTransformation | None = None
         self.virtual: tuple[float, float] | None = None
         self.progress_at: float | None = None
+        self.anchor: tuple[float, float] | None = None
         self.restarts = 0
         self.stuck_after = float(o["stuck_time"])
         self.settled = False
@@ -726,16 +729,19 @@ class FormCircle:
 
     def _uniform(self, io: RobotIO) -> str:
         o = self.o
-        still = self._virtual_step(io, self.spreader)
-        # in place: not merely blocked, but the successor is seen and at most d (1 + tol) ahead
         sp = self.spreader
+        self._virtual_step(io, sp)
+        # in place: not merely blocked, but the successor is seen and its gap
+        # is right; still: the rule's corrections since then stayed within
+        # `anchor` (sensed positions jitter by millimetres, which at 20
+        # robots is the whole tolerance, so the rule keeps nudging)
         gap = sp.successor_gap(self.virtual, self._positions(io))
-        gap_ok = gap is not None and gap <= (TAU / sp.n) * (1.0 + sp.tolerance)
-        if still and gap_ok and math.dist(self.body.xy, self.virtual) <= 2 * o["position_tolerance"]:
-            if self.ok_since is None:
-                self.ok_since = io.time
-        else:
+        in_place = (gap is not None and gap <= (TAU / sp.n) * (1.0 + o["done_tolerance"])
+                    and math.dist(self.body.xy, self.virtual) <= 2 * o["position_tolerance"])
+        if not in_place:
             self.ok_since = None
+        elif self.ok_since is None or math.dist(self.virtual, self.anchor) > o["anchor"]:
+            self.ok_since, self.anchor = io.time, self.virtual
         if self._everyone_still(io):
             self.all_done_at = io.time
             self.phase = "linger"
