@@ -563,7 +563,7 @@ class PhysicalFleet(Fleet):
         if a.role in ("querying", "member") and not a.granted and math.isnan(a.finished_at):
             return                                   # already asking
         a.granted, a.finished_at = False, math.nan
-        a.trigger(self.world.time, event, deadline)
+        a.trigger(self.queue.now / 1000, event, deadline)
         self._engaged.add(i)
 
     def _earliest_deadline(self, i: int) -> float | None:
@@ -700,7 +700,7 @@ class PhysicalFleet(Fleet):
         if not (agent.granted or _agent_busy(agent)):
             d = self._earliest_deadline(i)
             self._trigger(i, f"area:{gate}", d if d is not None else
-                          self.world.time + FAR_DEADLINE_S)
+                          self.queue.now / 1000 + FAR_DEADLINE_S)
 
     def _drive(self, i: int, move: _Move) -> None:
         nav = self.navigator
@@ -715,16 +715,16 @@ class PhysicalFleet(Fleet):
                     cells = self._shared_cells(plan, move.gate)
                     self.known_paths[i][move.gate] = cells
                     # the leader of the passage shares its path (u16 cells)
-                    self.pool.send(self.world.time, i, None, ("path", move.gate, cells),
+                    self.pool.send(self.queue.now / 1000, i, None, ("path", move.gate, cells),
                                    4 + 4 * len(cells))
             else:
                 plan = self._join(pos, shared, move.target)
-            self.gate_entries.append((self.world.time, i, move.gate))
+            self.gate_entries.append((self.queue.now / 1000, i, move.gate))
         if not plan.found:
             self.moves.pop(i, None)
             self.slots.release(i)
             if move.gate is not None:
-                self.agents[i].finish(self.world.time)
+                self.agents[i].finish(self.queue.now / 1000)
             self._fail(i, move.pred, move.args, plan.reason or "no path")
             return
         move.phase = "driving"
