@@ -241,6 +241,12 @@ def segment_free(grid: Grid, a: Point, b: Point) -> bool:
     """True when the straight segment a-b stays on free cells of the grid
     (obstacles already inflated by the robot radius), sampled every half
     cell."""
+    x0, x1 = sorted((math.floor(a[0] / grid.cell_w), math.floor(b[0] / grid.cell_w)))
+    y0, y1 = sorted((math.floor(a[1] / grid.cell_h), math.floor(b[1] / grid.cell_h)))
+    if x0 < 0 or y0 < 0 or x1 >= grid.nx or y1 >= grid.ny:
+        return False
+    if not grid.blocked[y0:y1 + 1, x0:x1 + 1].any():
+        return True                    # nothing blocked in its bounding box
     d = math.dist(a, b)
     n = max(2, int(d / (0.5 * min(grid.cell_w, grid.cell_h))) + 2)
     xs = np.linspace(a[0], b[0], n)
