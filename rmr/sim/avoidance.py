@@ -109,10 +109,10 @@ def _sweep_to_segment(ax, ay, bx, by, W):
     flip = g0 < 0
     nx, g0 = np.where(flip, -nx, nx), np.abs(g0)
     approach = nx < -1e-12                             # moving towards the line
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
         t = np.where(g0 > W, (g0 - W) / -nx, 0.0)
         lam = ((t - ax) * ex + (0.0 - ay) * ey) / np.maximum(length * length, 1e-18)
-    inside = approach & (lam >= 0) & (lam <= 1)
+    inside = approach & (lam >= 0) & (lam <= 1) & (length > 1e-9)   # a point has no inside
     return np.where(inside, np.minimum(out, t), out)
 
 
