@@ -580,9 +580,11 @@ class PhysicalFleet(Fleet):
             self._start_moveto(i, pred, args)
             return
         body = self.scenario.body
+        settings = self.scenario.actions.get(name)
         env = NativeEnv(rid, i, body.radius, body.max_speed, body.control_rate,
                         self.scenario.radio.range, self.scenario.sensing.range,
-                        (self.config.seed * 1_000_003 + i) & 0x7FFFFFFF, {})
+                        (self.config.seed * 1_000_003 + i) & 0x7FFFFFFF,
+                        {name: dict(settings)} if settings else {})
         try:
             impl = self.natives[name](args, env)
         except Exception as e:          # a native that cannot start fails its action

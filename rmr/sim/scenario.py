@@ -13,6 +13,7 @@ A scenario is a TOML file::
                  control_rate (override the profile)
     [sensing]    range, position_noise, heading_noise, neighbor_noise
     [radio]      range, loss, bandwidth (bytes/s), latency (s)
+    [actions.NAME]  settings for the native of action NAME (any keys)
 
 `load_scenario(path)` returns a `Scenario` or raises `ScenarioError`
 carrying every diagnostic of the file (codes E300-E309).
@@ -214,6 +215,8 @@ class Scenario:
     # how the robots were placed, to place another number of them (--robots):
     # ("explicit" | "grid" | "random", region, area name or None, grid spacing)
     placement: tuple = ("explicit", None, None, None)
+    # [actions.NAME] tables: settings handed to the native of action NAME
+    actions: dict = field(default_factory=dict)
 
     @property
     def count(self) -> int:
@@ -238,7 +241,8 @@ class ScenarioError(Exception):
         super().__init__("\n".join(f"{d.span}: error[{d.code}]: {d.message}" for d in diagnostics))
 
 
-_TOP_KEYS = {"name", "seed", "arena", "obstacle", "areas", "robots", "sensing", "radio"}
+_TOP_KEYS = {"name", "seed", "arena", "obstacle", "areas", "robots", "sensing", "radio",
+             "actions"}
 _SECTION_KEYS = {
     "arena": {"width", "height", "grid"},
     "obstacle": {"rect", "polygon"},
@@ -448,6 +452,15 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         elif s is not None:
             areas[aname] = Area(aname, center=s[0], radius=s[1], exclusive=exclusive)
 
+    actions: dict[str, dict] = {}
+    actions_data = data.get("actions", {})
+    if not isinstance(actions_data, dict) or not all(isinstance(v, dict)
+                                                     for v in actions_data.values()):
+        r.error("E303", "native action settings are written as `[actions.NAME]` tables",
+                key="actions", section="actions" if isinstance(actions_data, dict) else None)
+    else:
+        actions = {k: dict(v) for k, v in actions_data.items()}
+
     robots = table("robots", True)
     profile = robots.get("profile", "pibot")
     body = robot_body(profile) if isinstance(profile, str) else None
@@ -555,7 +568,8 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         return None, r.diags
     return Scenario(name, width, height, grid, tuple(obstacles), areas, body, tuple(poses),
                     sensing, radio, seed, file,
-                    (placement, region, robots.get("area"), robots.get("spacing", 3 * R))), []
+                    (placement, region, robots.get("area"), robots.get("spacing", 3 * R)),
+                    actions), []
 
 
 def with_count(sc: Scenario, count: int, seed: int | None = None) -> Scenario | None:

@@ -391,3 +391,27 @@ def test_an_exclusive_door_without_deadlines_serves_both_ways_and_twice():
         "location(r1, w)", "location(r2, e)", "location(r3, w)", "location(r4, w)"]
     assert sorted(i for _, i, _ in res.corridor_order) == [0, 0, 1, 2, 3]
     assert res.contacts == 0 and res.obstacle_contacts == 0 and not res.stopped_at_limit
+
+
+def test_scenario_action_settings_reach_the_native():
+    from rmr.sim.natives import DONE, native
+    seen = []
+
+    @native("test_settings")
+    class Settings:
+        def __init__(self, args, env):
+            seen.append(env.options)
+
+        def tick(self, io):
+            return DONE
+
+    text = TWO + "[actions.test_settings]\nspeed = 0.2\nmode = \"fast\"\n"
+    program = compile_text("type action test_settings(robot).\ngo(R).\ngo(R) -o test_settings(R).\n")
+    physical(program, scenario(text)).run()
+    assert seen == [{"test_settings": {"speed": 0.2, "mode": "fast"}}] * 2
+    assert codes_of(TWO + "[actions]\nspeed = 1\n") == ["E303"]
+
+
+def codes_of(text):
+    sc, diags = parse_scenario(text, "bad.toml")
+    return [d.code for d in diags]
