@@ -12,7 +12,7 @@ output directory.
                 the defaults and with the thesis' parameters
     fm          Flajolet-Martin accuracy against Theorem 4.3.1 for several k
     natives     the native form_circle, each robot on its own with the lossy
-                radio, on the pymunk world (native_run.py), 6 to 20 robots,
+                radio, on the pymunk world (native_run.py), 6 to 30 robots,
                 with the defaults and with the thesis' parameters
 """
 
@@ -239,7 +239,7 @@ def experiment_jobs(name: str, quick: bool) -> tuple[Callable, list]:
                 for k in (1, 2, 4, 8, 16, 32, 64, 128, 256)]
         return fm_job, jobs
     if name == "natives":
-        sizes = [6, 8, 10, 12] + ([] if quick else [16, 20])
+        sizes = [6, 8, 10, 12] + ([] if quick else [16, 20, 30])
         seeds = 4 if quick else 10
         jobs = [("default", n, s) for n in sizes for s in range(seeds)]
         jobs += [("thesis", n, s) for n in (6, 8) for s in range(min(seeds, 5))]

@@ -157,6 +157,15 @@ def test_four_robots_form_rectangle_triangle_rhombus_line(seed):
         assert max(times) - min(times) <= 1.5
 
 
+def test_shapes_tolerate_heavy_radio_loss():
+    sc = scenario_variant(SHAPES, seed=3)
+    sc = replace(sc, radio=replace(sc.radio, loss=0.3))
+    run = run_natives(sc, FIG_3_13, until=120)
+    assert run.finished, run.failures
+    for (name, (shape, side)), poses in zip(FIG_3_13, run.stage_poses.values()):
+        assert shape_error(poses, shape, side) <= 0.03, shape
+
+
 def test_form_line_faces_theta():
     run = run_natives(scenario_variant(SHAPES, seed=5), [("form_line", (math.pi / 2, 0.25))],
                       until=60)
