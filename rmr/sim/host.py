@@ -198,6 +198,27 @@ class SlotBook:
                         best, best_d = k, d
         return best
 
+    def _reachable(self, pts, holder, order, free, origin, fallback) -> int:
+        """The first free slot in `order` whose straight way from `origin`
+        passes no held slot closer than 2R + 2 cm: robots coming through a
+        bottleneck fill the area from the far side without walling in the
+        slots still to be taken."""
+        held = pts[holder >= 0]
+        clear = 2 * self.R + 0.02
+        ox, oy = origin
+        for k in order:
+            if not free[k]:
+                break
+            if len(held):
+                ex, ey = pts[k, 0] - ox, pts[k, 1] - oy
+                l2 = max(ex * ex + ey * ey, 1e-12)
+                t = np.clip(((held[:, 0] - ox) * ex + (held[:, 1] - oy) * ey) / l2, 0.0, 1.0)
+                d = np.hypot(held[:, 0] - (ox + t * ex), held[:, 1] - (oy + t * ey))
+                if (d < clear).any():
+                    continue
+            return int(k)
+        return fallback
+
     def release(self, robot: int) -> None:
         held = self.held.pop(robot, None)
         if held is not None:
@@ -228,6 +249,8 @@ class SlotBook:
             score = np.hypot(pts[:, 0] - pos[0], pts[:, 1] - pos[1])
         score = score + np.where(self.preferred[name], 0.0, 1e3) + np.where(free, 0.0, 1e6)
         k = int(np.argmin(score))
+        if away_from is not None:
+            k = self._reachable(pts, holder, np.argsort(score, kind="stable"), free, away_from, k)
         holder[k] = robot
         self.held[robot] = (name, k)
         return float(pts[k, 0]), float(pts[k, 1])
@@ -684,8 +707,11 @@ class PhysicalFleet(Fleet):
             gate = self._gate_of(probe.waypoints, pos) if probe.found else None
         if gate == area:
             gate = None if not a.exclusive else gate
-        away = sc.areas[gate].anchor() if gate else None
-        target = self.slots.claim(area, i, pos, away_from=away)
+        if gate is None:
+            target = self.slots.claim(area, i, pos)
+        else:                             # claimed when granted: in the order of passage
+            self.slots.release(i)
+            target = a.anchor()
         move = _Move(pred, args, area, target or a.anchor(), gate, "driving",
                      anywhere=target is None)
         self.moves[i] = move
@@ -707,6 +733,11 @@ class PhysicalFleet(Fleet):
     def _drive(self, i: int, move: _Move) -> None:
         nav = self.navigator
         pos = tuple(float(v) for v in self.world.pose[i, :2])
+        if move.gate is not None:
+            slot = self.slots.claim(move.area, i, pos,
+                                    away_from=self.scenario.areas[move.gate].anchor())
+            move.target, move.anywhere = slot or self.scenario.areas[move.area].anchor(), \
+                slot is None
         if move.gate is None:
             plan = direct_or_astar(self.grid, pos, move.target)
         else:
