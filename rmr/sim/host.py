@@ -388,7 +388,12 @@ class PhysicalFleet(Fleet):
         self._special: set[int] = set()     # moves checked every control tick (gated, anywhere)
         self._k: int | None = None          # the next physics tick
         self.running: dict[int, list[_Running]] = {}
-        self.natives = load_natives()
+        try:
+            self.natives = load_natives()
+        except Exception as e:       # a broken native module must not stop every run
+            self.natives = NATIVES
+            self.warnings.append(f"the shipped native actions could not be loaded "
+                                 f"({type(e).__name__}: {e}); only moveto runs natively")
         self._nav_seen = 0
         self._armed_seen: list[set] = [set() for _ in range(n)]
         self._timer_seq = [0] * n
@@ -400,13 +405,10 @@ class PhysicalFleet(Fleet):
         self.readings = None
         self._net_lost = 0
         self._sensed = _Sensing(self)
-        natives_used = {program.names[p] for p in range(len(program.names))
-                        if program.is_action[p]}
         self.hosted = {}
         for p, name in enumerate(program.names):
             if program.is_action[p] and name in self.natives:
                 self.hosted[p] = self._start_native
-        self._natives_used = natives_used
 
     # ------------------------------------------------------------ hooks of the base
 
