@@ -118,7 +118,7 @@ def execution_time(n: int, seed: int = 3):
     assert not diags, diags
     names = tuple(f"r{i}" for i in range(1, n + 1))
     res = run_physical(program, PhysicalConfig(robots=names, seed=seed, scenario=sc,
-                                               limit_s=60.0 + 10.0 * n))
+                                               limit_s=60.0 + 20.0 * n))
     done = sum(1 for r in res.robots if f"location({r.id}, t)" in r.facts)
     return res.makespan, res.deadlines_met, done, res.contacts
 
