@@ -69,12 +69,13 @@ import math
 import random
 import struct
 import zlib
+from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
 from rmr.formation.agreement import AgreementEcho, digest
 from rmr.formation.cardinality import Bitmaps
-from rmr.formation.circle import TAU, MoveToCircle, UniformTransformation, bearing, on_circle
+from rmr.formation.circle import TAU, MoveToCircle, UniformTransformation
 from rmr.formation.consensus import CircleParameters, LeaderKnowledge, agree_on_circle
 from rmr.formation.hull import HullKnowledge, Joint, RoundGossip
 from rmr.formation.link import ReliableLinks
@@ -94,8 +95,8 @@ CIRCLE_DEFAULTS = dict(
     hello_time=1.5, hello_period=0.25, average_time=0.25,
     quiet=0.3, retry=0.5, link_timeout=0.2, status_period=0.25,
     uniform_tolerance=0.01,   # gap to the successor within (1 + tol) 2 pi / n counts as in place
-    done_tolerance=0.03,      # gap within (1 + this) 2 pi / n counts as in place for the done test
-    anchor=0.005,             # m a robot in place may be nudged and still count as still
+    done_tolerance=0.02,      # gap within (1 + this) 2 pi / n counts as in place for the done test
+    creep=0.01,               # m per second a robot in place may be nudged and count as settled
     on_circle=0.25,           # radial distance, in robot radii, counted as on the circle
     position_tolerance=0.004, # m, how precisely a settled robot takes its position
     still_time=1.0, linger=0.75,
@@ -469,7 +470,7 @@ class FormCircle:
         self.spreader: UniformTransformation | None = None
         self.virtual: tuple[float, float] | None = None
         self.progress_at: float | None = None
-        self.anchor: tuple[float, float] | None = None
+        self.trail: deque = deque()
         self.restarts = 0
         self.stuck_after = float(o["stuck_time"])
         self.settled = False
@@ -732,16 +733,21 @@ class FormCircle:
         sp = self.spreader
         self._virtual_step(io, sp)
         # in place: not merely blocked, but the successor is seen and its gap
-        # is right; still: the rule's corrections since then stayed within
-        # `anchor` (sensed positions jitter by millimetres, which at 20
-        # robots is the whole tolerance, so the rule keeps nudging)
+        # is right; settled: the rule's corrections over the last second stay
+        # within `creep` (sensed positions jitter by millimetres, which at 20
+        # robots is the whole tolerance, so the rule keeps nudging and, as it
+        # only ever moves robots clockwise, the ring creeps)
         gap = sp.successor_gap(self.virtual, self._positions(io))
         in_place = (gap is not None and gap <= (TAU / sp.n) * (1.0 + o["done_tolerance"])
                     and math.dist(self.body.xy, self.virtual) <= 2 * o["position_tolerance"])
-        if not in_place:
+        self.trail.append((io.time, self.virtual))
+        while len(self.trail) > 2 and self.trail[1][0] <= io.time - 1.0:
+            self.trail.popleft()
+        creeping = math.dist(self.trail[0][1], self.virtual) > o["creep"]
+        if not in_place or creeping:
             self.ok_since = None
-        elif self.ok_since is None or math.dist(self.virtual, self.anchor) > o["anchor"]:
-            self.ok_since, self.anchor = io.time, self.virtual
+        elif self.ok_since is None:
+            self.ok_since = io.time
         if self._everyone_still(io):
             self.all_done_at = io.time
             self.phase = "linger"
