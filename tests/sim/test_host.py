@@ -415,3 +415,12 @@ def test_scenario_action_settings_reach_the_native():
 def codes_of(text):
     sc, diags = parse_scenario(text, "bad.toml")
     return [d.code for d in diags]
+
+
+def test_time_assertion_sample_on_the_testbed_meets_its_deadlines():
+    program = compile_text(sample("time_assertion.rmr"))
+    sc = load_scenario(shipped_scenario("testbed"))
+    res = physical(program, sc).run()
+    (a,) = res.assertions
+    assert a["met"] == 4 and a["violated"] == 0 and a["pending"] == 0
+    assert all(f"online({r.id}, l1)" in r.facts for r in res.robots)
