@@ -377,6 +377,8 @@ class PhysicalFleet(Fleet):
         self.grid = scenario_grid(sc)
         self.navigator = Navigator(self.world, self.grid, seed=config.seed)
         self.recorder = recorder
+        if recorder is not None and hasattr(recorder, "rec"):
+            recorder.rec.names = list(config.robots)
         self.progress = progress
         self.slots = SlotBook(sc, sc.body.radius, sc.count)
         self.exclusive = [a for a in sc.areas.values() if a.exclusive]

@@ -38,6 +38,7 @@ class Recording:
     paths: list[dict] = field(default_factory=list)      # {"t", "robot", "points"}
     messages: list[dict] = field(default_factory=list)   # {"t0", "t1", "src", "dst"}
     summary: dict = field(default_factory=dict)
+    names: list[str] = field(default_factory=list)       # robot labels (default: index)
 
     def to_json(self) -> dict:
         return {k: getattr(self, k) for k in self.__dataclass_fields__}
@@ -201,7 +202,8 @@ function draw(k) {
     ctx.strokeStyle = "#fff"; ctx.lineWidth = 2;
     ctx.beginPath(); ctx.moveTo(X(x), Y(y));
     ctx.lineTo(X(x + rec.radius * Math.cos(th)), Y(y + rec.radius * Math.sin(th))); ctx.stroke();
-    ctx.fillStyle = "#fff"; ctx.font = "10px sans-serif"; ctx.fillText(String(i), X(x) - 3, Y(y) + 12);
+    ctx.fillStyle = "#fff"; ctx.font = "10px sans-serif"; const label = rec.names && rec.names[i] ? rec.names[i] : String(i);
+    ctx.fillText(label, X(x) - 3 * label.length, Y(y) + 12);
   }
   clockEl.textContent = "t = " + t.toFixed(2) + " s";
   const img = ctx.getImageData(0, 0, canvas.width, canvas.height).data;
