@@ -424,3 +424,13 @@ def test_time_assertion_sample_on_the_testbed_meets_its_deadlines():
     (a,) = res.assertions
     assert a["met"] == 4 and a["violated"] == 0 and a["pending"] == 0
     assert all(f"online({r.id}, l1)" in r.facts for r in res.robots)
+
+
+def test_until_stops_a_physical_run_there():
+    r = CliRunner().invoke(run_cli, [str(SAMPLES / "corridor.rmr"), "--world", "corridor",
+                                     "--until", "5", "--json"])
+    assert r.exit_code == 0, r.output
+    out = json.loads(r.stdout)
+    assert out["time"] == 5.0
+    assert not any("location(" + x["id"] + ", t)" in x["facts"] for x in out["robots"])
+    assert out["assertions"][0]["pending"] == 6            # all lined up, none through yet
