@@ -654,8 +654,11 @@ class PhysicalFleet(Fleet):
                     overrides[i] = (float(io.velocity[0]), float(io.velocity[1]))
                 elif io.goal is not None:
                     g = (float(io.goal[0]), float(io.goal[1]))
-                    if not nav.active[i] or math.dist(g, tuple(nav.final[i])) > 0.01:
-                        nav._start(i, direct_or_astar(self.grid, tuple(r.pose[i, :2]), g))
+                    here = (x, y)
+                    moved_goal = math.dist(g, tuple(nav.final[i])) > 0.01
+                    if (nav.active[i] and moved_goal) or \
+                            (not nav.active[i] and (moved_goal or math.dist(g, here) > 0.03)):
+                        nav._start(i, direct_or_astar(self.grid, here, g))
                 else:
                     nav.stop(i)
                 if status in (DONE, FAILED):
