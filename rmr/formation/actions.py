@@ -95,6 +95,7 @@ CIRCLE_DEFAULTS = dict(
     hello_time=1.5, hello_period=0.25, average_time=0.25,
     quiet=0.3, retry=0.5, link_timeout=0.2, status_period=0.25,
     uniform_tolerance=0.01,   # gap to the successor within (1 + tol) 2 pi / n counts as in place
+    balance=True,             # Algorithm 6 also evens out a short gap behind (circle.py)
     done_tolerance=0.02,      # gap within (1 + this) 2 pi / n counts as in place for the done test
     creep=0.01,               # m per second a robot in place may be nudged and count as settled
     on_circle=0.25,           # radial distance, in robot radii, counted as on the circle
@@ -723,7 +724,8 @@ class FormCircle:
         if bin(self.settled_mask).count("1") >= self.n:
             self.spreader = UniformTransformation(self.circle, self.R + o["margin"] / 2, self.n,
                                                   tolerance=o["uniform_tolerance"],
-                                                  on_circle_tolerance=o["on_circle"] * self.R)
+                                                  on_circle_tolerance=o["on_circle"] * self.R,
+                                                  balance=bool(o["balance"]))
             self.phase = "uniform"
             self.uniform_at = io.time
         return RUNNING
@@ -737,8 +739,12 @@ class FormCircle:
         # within `creep` (sensed positions jitter by millimetres, which at 20
         # robots is the whole tolerance, so the rule keeps nudging and, as it
         # only ever moves robots clockwise, the ring creeps)
-        gap = sp.successor_gap(self.virtual, self._positions(io))
-        in_place = (gap is not None and gap <= (TAU / sp.n) * (1.0 + o["done_tolerance"])
+        sensed = self._positions(io)
+        gap = sp.successor_gap(self.virtual, sensed)
+        back = sp.predecessor_gap(self.virtual, sensed)
+        target = TAU / sp.n
+        in_place = (gap is not None and gap <= target * (1.0 + o["done_tolerance"])
+                    and (back is None or back >= target * (1.0 - o["done_tolerance"]))
                     and math.dist(self.body.xy, self.virtual) <= 2 * o["position_tolerance"])
         self.trail.append((io.time, self.virtual))
         while len(self.trail) > 2 and self.trail[1][0] <= io.time - 1.0:

@@ -199,6 +199,7 @@ class UniformTransformation:
     n: int
     tolerance: float = 1e-4
     on_circle_tolerance: float | None = None   # radial distance counted as on the circle
+    balance: bool = False        # also even out a short gap behind (see `act`)
 
     @property
     def spacing(self) -> float:
@@ -215,18 +216,41 @@ class UniformTransformation:
         gaps = [g for g in gaps if g > 0.0]
         return min(gaps) if gaps else None
 
+    def predecessor_gap(self, me: Position, sensed: Sequence[Position]) -> float | None:
+        """Counter-clockwise angle to the nearest sensed robot on the circle."""
+        mine = bearing(self.circle, me)
+        on = (self.circle.radius * 1e-6 + 1e-12 if self.on_circle_tolerance is None
+              else self.on_circle_tolerance)
+        gaps = [(bearing(self.circle, q) - mine) % TAU for q in sensed
+                if abs(math.dist(q, self.circle.centre) - self.circle.radius) <= on]
+        gaps = [g for g in gaps if g > 0.0]
+        return min(gaps) if gaps else None
+
     def act(self, me: Position, sensed: Sequence[Position], step: float) -> Position:
         gap = self.successor_gap(me, sensed)
         per_step = step / self.circle.radius
+        target = TAU / self.n
         if gap is None:
             turn = per_step
         else:
             # compare angles, not chords: a robot that senses only robots
             # behind it sees a "successor" almost a full turn ahead, whose
             # chord is short again
-            if gap <= (TAU / self.n) * (1.0 + self.tolerance):
-                return me
-            turn = min(gap - TAU / self.n, per_step)
+            if gap <= target * (1.0 + self.tolerance):
+                # Algorithm 6 stops here. With a tolerance every gap may end
+                # up to (1 + tol) 2 pi/n and the shortest gap takes the sum of
+                # the excesses, (n - 1) tol in the worst case; with `balance`
+                # a robot whose gap behind is short and shorter than the gap
+                # ahead moves on (clockwise still) to split the difference
+                if not self.balance:
+                    return me
+                back = self.predecessor_gap(me, sensed)
+                if (back is None or back >= target * (1.0 - self.tolerance)
+                        or gap - back <= target * self.tolerance):
+                    return me
+                turn = min((gap - back) / 2.0, per_step)
+            else:
+                turn = min(gap - target, per_step)
         end = on_circle(self.circle, bearing(self.circle, me) - turn)
         if not all(math.dist(q, end) >= min(2.0 * self.robot_radius, math.dist(q, me))
                    for q in sensed):

@@ -100,3 +100,19 @@ def test_a_robot_that_senses_only_the_robot_behind_it_still_moves():
     rule = UniformTransformation(c, R, n)
     assert rule.successor_gap(me, [behind]) == pytest.approx(TAU - 0.6 * TAU / n)
     assert rule.act(me, [behind], 0.01) != me
+
+
+def test_balance_evens_out_a_short_gap_behind():
+    c = circle_for(12)
+    n = 8
+    g = TAU / n
+    me = on_circle(c, 0.0)
+    ahead = on_circle(c, -1.009 * g)               # within 1 % of 2 pi / n ahead
+    behind = on_circle(c, 0.9 * g)                  # 10 % short behind
+    plain = UniformTransformation(c, R, n, tolerance=0.01)
+    assert plain.act(me, [ahead, behind], 0.01) == me
+    balanced = UniformTransformation(c, R, n, tolerance=0.01, balance=True)
+    assert balanced.predecessor_gap(me, [ahead, behind]) == pytest.approx(0.9 * g)
+    moved = balanced.act(me, [ahead, behind], 0.01)
+    assert moved != me and bearing(c, moved) < 0.0       # clockwise, never backwards
+    assert bearing(c, moved) >= -(1.009 - 0.9) / 2 * g - 1e-12
