@@ -8,7 +8,7 @@
 #include <stdint.h>
 
 #define RMRB_MAGIC 0x42524D52u /* "RMRB" */
-#define RMRB_VERSION 1u
+#define RMRB_VERSION 2u
 #define RMRB_FLAG_DEBUG 0x0001u
 #define RMRB_HEADER_SIZE 248u
 #define RMRB_CRC_OFFSET 16u
@@ -31,6 +31,7 @@
 
 /* flags */
 #define RMRB_ASSERT_DEADLINE_REG 0x01u
+#define RMRB_ENSURE_CONST 0x8000u
 #define RMRB_MATCH_CONSUME 0x01u
 #define RMRB_PRED_ACTION 0x02u
 #define RMRB_PRED_GENERATED 0x04u
@@ -182,7 +183,7 @@ typedef char rmrb_actions_size_check[(sizeof(rmrb_actions) == 8) ? 1 : -1];
 typedef struct rmrb_ensures {
     uint16_t  fact;            /* the fact predicate its completion inserts */
     uint16_t  _pad;            /* zero */
-    uint32_t  params;          /* DATA offset of arity(fact) u8 action-parameter indices */
+    uint32_t  args;            /* DATA offset of arity(fact) u16 argument sources: an action-parameter index, or ENSURE_CONST | constant id */
 } rmrb_ensures;
 typedef char rmrb_ensures_size_check[(sizeof(rmrb_ensures) == 8) ? 1 : -1];
 

@@ -43,7 +43,7 @@ def header() -> str:
     ]
     out += [f"#define RMRB_TYPE_{t.upper()} {i}u" for i, t in enumerate(TYPES)]
     out += ["", "/* flags */"]
-    for name in sorted(n for n in vars(fmt) if n.split("_")[0] in ("PRED", "RULE", "ASSERT", "MATCH")
+    for name in sorted(n for n in vars(fmt) if n.split("_")[0] in ("PRED", "RULE", "ASSERT", "MATCH", "ENSURE")
                        and isinstance(getattr(fmt, n), int)):
         out.append(f"#define RMRB_{name} 0x{getattr(fmt, name):02X}u")
     out += ["", "/* sections: index into rmrb_header.sections */"]

@@ -300,9 +300,13 @@ def decode(data: bytes) -> ir.Program:
         ens = []
         for eat, (fact, _, poff) in ensure_rows[first:first + nens]:
             fp = pred_at(fact, "ENSURES", eat, action=False)
-            params = r.array("DATA", "u8", poff, fp.arity, "ENSURES", eat)
+            params = r.array("DATA", "u16", poff, fp.arity, "ENSURES", eat)
             for j, k in enumerate(params):
-                if k >= preds[pred].arity or preds[pred].types[k] != fp.types[j]:
+                if k & fmt.ENSURE_CONST:
+                    c = k & ~fmt.ENSURE_CONST
+                    if c >= len(constants) or constants[c].type != fp.types[j]:
+                        raise BytecodeError("E106", "ENSURES", eat, f"argument {j} takes constant {c} of the wrong type or range")
+                elif k >= preds[pred].arity or preds[pred].types[k] != fp.types[j]:
                     raise BytecodeError("E106", "ENSURES", eat, f"argument {j} takes action parameter {k} of the wrong type or range")
             ens.append(ir.Ensure(fact, params))
         next_ensure = first + nens

@@ -146,7 +146,7 @@ def disassemble(p: ir.Program, data: bytes | None = None) -> str:
     out.append(f"actions ({len(p.actions)})")
     for a in p.actions:
         params = p.predicates[a.pred].types
-        ens = ", ".join(f"{t.pred(e.pred)}({', '.join('$' + str(k) for k in e.params)})" for e in a.ensures)
+        ens = ", ".join(f"{t.pred(e.pred)}({', '.join(_source(t, k) for k in e.params)})" for e in a.ensures)
         out.append(f"  {t.pred(a.pred)}({', '.join(f'${i}:{ty}' for i, ty in enumerate(params))})"
                    + (f" ensures {ens}" if ens else ""))
     out.append("")
@@ -216,3 +216,8 @@ def disassemble_bytes(data: bytes) -> str:
 
 
 __all__ = ["disassemble", "disassemble_bytes", "header_summary"]
+
+
+def _source(t, k: int) -> str:
+    """An ENSURES argument: `$k` for an action parameter, else the constant."""
+    return t.const(k & ~fmt.ENSURE_CONST) if k & fmt.ENSURE_CONST else f"${k}"

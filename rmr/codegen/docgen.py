@@ -67,6 +67,8 @@ def limits_table() -> str:
             ("MAX_ARITY", fmt.MAX_ARITY, "arguments per predicate"),
             ("MAX_INDEX16", fmt.MAX_INDEX16, "largest predicate, constant, string or goal id"),
             ("MAX_COMP_DEPTH", fmt.MAX_COMP_DEPTH, "nesting of comprehensions"),
+            ("ENSURE_CONST", f"0x{fmt.ENSURE_CONST:04X}", "an ENSURES argument source with this bit "
+             "set is a constant id (low 15 bits, so at most 32767); else an action-parameter index"),
             ("HEADER_SIZE", fmt.HEADER_SIZE, "bytes before the first section")]
     return "\n".join(["| limit | value | meaning |", "| --- | --- | --- |"]
                      + [f"| `{n}` | {v} | {m} |" for n, v, m in rows])

@@ -126,6 +126,9 @@ def encode(program: ir.Program) -> bytes:
     _limit(len(program.constants) <= fmt.MAX_INDEX16, "too many constants")
     _limit(len(program.strings) <= fmt.MAX_INDEX16, "too many strings")
     _limit(len(program.goals) <= fmt.MAX_INDEX16, "too many goals")
+    _limit(all(k < fmt.ENSURE_CONST or k & ~fmt.ENSURE_CONST < len(program.constants)
+               for a in program.actions for e in a.ensures for k in e.params),
+           "an `ensures` argument names a constant that does not exist")
     _limit(len(program.rules) <= 0xFFFFFF, "too many rules")
     data = _Blob()
     code: list[int] = []
@@ -166,7 +169,7 @@ def encode(program: ir.Program) -> bytes:
     for a in program.actions:
         rows["ACTIONS"].append((a.pred, len(a.ensures), len(rows["ENSURES"])))
         for e in a.ensures:
-            rows["ENSURES"].append((e.pred, 0, data.u8s(e.params)))
+            rows["ENSURES"].append((e.pred, 0, data.u16s(e.params)))
 
     for g in program.goals:
         rows["GOALS"].append((g.pred, fmt.NONE16 if g.owner is None else g.owner, data.u16s(g.args)))

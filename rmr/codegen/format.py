@@ -23,7 +23,7 @@ from dataclasses import dataclass
 from rmr.codegen.ir import TYPES
 
 MAGIC = b"RMRB"
-VERSION = 1
+VERSION = 2                      # 2: ENSURES arguments may be constants
 
 FLAG_DEBUG = 0x0001              # header flags: the debug sections are present
 
@@ -94,6 +94,8 @@ ASSERT_DEADLINE_REG = 0x01
 # MATCH flags (operand A)
 MATCH_CONSUME = 0x01
 
+ENSURE_CONST = 0x8000     # an ENSURES argument: a constant id in the low 15 bits; else a parameter index
+
 _SPAN = (
     F("file", "u32", "index into DEBUG_FILES", "file"),
     F("line", "u32", "first line (from 1)", "line"),
@@ -147,7 +149,8 @@ SECTIONS: tuple[Section, ...] = (
     Section(5, "ENSURES", "table", (
         F("fact", "u16", "the fact predicate its completion inserts", "pred"),
         F("_pad", "u16", "zero"),
-        F("params", "u32", "DATA offset of arity(fact) u8 action-parameter indices", "data"),
+        F("args", "u32", "DATA offset of arity(fact) u16 argument sources: an action-parameter "
+          "index, or ENSURE_CONST | constant id", "data"),
     ), "facts an action's completion inserts, grouped by action"),
     Section(6, "GOALS", "table", (
         F("pred", "u16", "the goal's predicate", "pred"),

@@ -200,7 +200,8 @@ class Rule:
 @dataclass(frozen=True, slots=True)
 class Ensure:
     pred: int                      # the fact the action's completion inserts
-    params: tuple[int, ...]        # for each argument, the action parameter index
+    params: tuple[int, ...]        # for each argument: the action parameter index, or
+                                   # ENSURE_CONST | k for the constant k (format.py)
 
 
 @dataclass(frozen=True, slots=True)

@@ -374,9 +374,20 @@ class _Lowering:
         out = []
         for e in info.ensures:
             fp = self.t.pred_ids.get(e.name)
-            if fp is None or not all(isinstance(a, A.Var) and a.name in params for a in e.args):
+            if fp is None:
                 continue
-            out.append(ir.Ensure(fp, tuple(params[a.name] for a in e.args)))
+            sources = []
+            for a, ty in zip(e.args, self.t.preds[fp].types):
+                if isinstance(a, A.Var):
+                    sources.append(params.get(a.name))
+                else:
+                    k = self.t.literal(a, ty)
+                    if k is not None and k >= fmt.ENSURE_CONST:
+                        raise LoweringError(Diagnostic("E113", "too many constants: an `ensures` "
+                                                       "constant needs an id below 32768", a.span))
+                    sources.append(None if k is None else fmt.ENSURE_CONST | k)
+            if None not in sources:            # the checker reported anything else (E033)
+                out.append(ir.Ensure(fp, tuple(sources)))
         return tuple(out)
 
     # rules ---------------------------------------------------------------
@@ -538,7 +549,8 @@ class _Lowering:
             args = tuple(_const_of(c) for c in codes)
             derived.append(_Derived(pid, args))
             for e in (self.ensures(pid) if p.is_action else ()):
-                derived.append(_Derived(e.pred, tuple(args[k] for k in e.params)))
+                derived.append(_Derived(e.pred, tuple(
+                    k & ~fmt.ENSURE_CONST if k & fmt.ENSURE_CONST else args[k] for k in e.params)))
         return ir.Emit(kind, pid, tuple(i for c in codes for i in c))
 
     def goals_of(self, derived: list[_Derived]) -> tuple[int, ...]:

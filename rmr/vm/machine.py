@@ -31,6 +31,7 @@ from dataclasses import dataclass, field
 from typing import Callable, Iterable
 
 from rmr.codegen import ir
+from rmr.codegen.format import ENSURE_CONST
 from rmr.vm.code import constant_value
 from rmr.vm.errors import LoadError, VMFault, Where
 from rmr.vm.plan import MATCH, STORE, TEST, BodyPlan, CompPlan, Emit, Plans, plan_body, plan_head
@@ -88,8 +89,12 @@ class LoadedProgram:
             self.pred_by_name.setdefault(self.names[p.id], p.id)
             if p.interface is not None:
                 self.pred_by_name.setdefault(program.strings[p.interface], p.id)
-        self.ensures: dict[int, list[tuple[int, tuple[int, ...]]]] = {
-            a.pred: [(e.pred, e.params) for e in a.ensures] for a in program.actions}
+        # action -> [(fact, per argument: (True, parameter index) or (False, value))]
+        self.ensures: dict[int, list[tuple[int, tuple[tuple[bool, object], ...]]]] = {
+            a.pred: [(e.pred, tuple((False, constant_value(program, k & ~ENSURE_CONST))
+                                    if k & ENSURE_CONST else (True, k) for k in e.params))
+                     for e in a.ensures]
+            for a in program.actions}
         plans = Plans(access=[set() for _ in range(npred)])
         self.rules: list[RulePlan] = []
         for rule in program.rules:
@@ -409,8 +414,8 @@ class VM:
             if args[0] is not WILD and args[0] != self.robot:
                 continue
             if self.program.is_action[item.pred]:
-                for fact_pred, params in self.program.ensures.get(item.pred, ()):
-                    if self._open_goal_like(fact_pred, tuple(args[i] for i in params)):
+                for fact_pred, sources in self.program.ensures.get(item.pred, ()):
+                    if self._open_goal_like(fact_pred, _ensured(sources, args)):
                         return True
             elif self._open_goal_like(item.pred, args):
                 return True
@@ -547,8 +552,8 @@ class VM:
 
     def complete_action(self, pred: int, args: tuple) -> None:
         """An action finished: insert what its declaration `ensures`."""
-        for fact_pred, params in self.program.ensures.get(pred, ()):
-            self.insert_fact(fact_pred, tuple(args[i] for i in params))
+        for fact_pred, sources in self.program.ensures.get(pred, ()):
+            self.insert_fact(fact_pred, _ensured(sources, args))
 
     def take_outputs(self) -> list[Output]:
         out, self.outbox = self.outbox, []
@@ -675,3 +680,8 @@ def _unify(program: ir.Program, match: ir.Match, fact: tuple, frame: list) -> bo
             if constant_value(program, pat.const) != value:
                 return False
     return True
+
+
+def _ensured(sources: tuple[tuple[bool, object], ...], args: tuple) -> tuple:
+    """The arguments of an ensured fact from the action's arguments."""
+    return tuple(args[v] if is_param else v for is_param, v in sources)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from hypothesis import strategies as st
 
+from rmr.codegen import format as fmt
 from rmr.codegen import ir
 
 VALUE_TYPES = ("robot", "int", "float", "bool", "atom", "area", "string")
@@ -197,6 +198,8 @@ def ir_programs(draw) -> ir.Program:
             params = []
             for t in f.types:
                 options = [k for k, at in enumerate(p.types) if at == t]
+                if t != "robot":          # a constant argument (`ensures in_formation(R, line)`)
+                    options += [fmt.ENSURE_CONST | k for k, c in enumerate(pool.constants) if c.type == t]
                 if not options:
                     break
                 params.append(draw(st.sampled_from(options)))

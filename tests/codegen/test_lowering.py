@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from rmr.codegen import format as fmt
 from rmr.codegen import ir
 from rmr.codegen.driver import compile_source
 from tests.codegen.support import ROOT, compile_rel, compiled_ok
@@ -176,3 +177,18 @@ def test_a_leading_constant_guard_does_not_hide_the_home_robot():
     (rule,) = p.rules
     assert isinstance(rule.body[0], ir.Guard) and rule.home == 0
     assert [e.kind for e in rule.head] == ["SEND", "FACT"]
+
+
+def test_an_ensures_constant_is_kept_and_seen_by_goal_analysis():
+    p = compiled_ok("""type action settle(robot R, atom How) ensures placed(R, done), how(R, How).
+        type placed(robot, atom). type how(robot, atom).
+        go(R). ?placed(R, done).
+        go(R) -o settle(R, slowly).
+        go(R) -o wait(R).""").program
+    (settle,) = [a for a in p.actions if p.predicate_name(a.pred) == "settle"]
+    placed, how = settle.ensures
+    assert p.predicate_name(placed.pred) == "placed" and placed.params[0] == 0
+    assert placed.params[1] & fmt.ENSURE_CONST
+    assert p.constant_value(placed.params[1] & ~fmt.ENSURE_CONST) == "done"
+    assert how.params == (0, 1)
+    assert [r.goals for r in p.rules] == [(0,), ()]

@@ -97,3 +97,13 @@ def test_a_program_the_vm_cannot_run_is_refused_at_load_E201(tmp_path, monkeypat
     with pytest.raises(RunError) as e:
         load_program(str(source), Renderer())
     assert e.value.code == "E201" and "matches no fact" in e.value.message
+
+
+def test_completion_inserts_ensured_constants_too():
+    program = compile_text("type action settle(robot R, atom How) ensures placed(R, done), "
+                           "how(R, How).\ntype placed(robot, atom). type how(robot, atom).\n"
+                           "placed(R, done), how(R, H) -o settled(R, H).\n")
+    vm = single(program)
+    vm.complete_action(program.pred_by_name["settle"], ("r1", "slowly"))
+    vm.compute_predicate()
+    assert vm.facts() == ["settled(r1, slowly)"]
