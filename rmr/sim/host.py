@@ -567,20 +567,19 @@ class PhysicalFleet(Fleet):
 
     def _watch_assertions(self, i: int) -> None:
         vm = self.vms[self.names[i]]
-        seq = vm._timer_seq
+        seq = vm.arming_seq
         if seq == self._timer_seq[i]:
             return
         self._timer_seq[i] = seq
         seen = self._armed_seen[i]
-        for aid, armed in enumerate(vm._armed):
-            for key, inst in armed.items():
-                tag = (aid, key, inst.generation)
-                if tag in seen:
-                    continue
-                seen.add(tag)
-                deadline = inst.deadline / 1000
-                self.armed_log.append((i, aid, deadline))
-                self._trigger(i, f"assertion{aid}", deadline)
+        for aid, key, generation, deadline_ms in vm.armed():
+            tag = (aid, key, generation)
+            if tag in seen:
+                continue
+            seen.add(tag)
+            deadline = deadline_ms / 1000
+            self.armed_log.append((i, aid, deadline))
+            self._trigger(i, f"assertion{aid}", deadline)
 
     def _trigger(self, i: int, event: str, deadline: float) -> None:
         a = self.agents[i]
@@ -595,7 +594,7 @@ class PhysicalFleet(Fleet):
 
     def _earliest_deadline(self, i: int) -> float | None:
         vm = self.vms[self.names[i]]
-        ds = [inst.deadline for armed in vm._armed for inst in armed.values()]
+        ds = [deadline for _, _, _, deadline in vm.armed()]
         return min(ds) / 1000 if ds else None
 
     # ------------------------------------------------------------ actions

@@ -621,6 +621,18 @@ class VM:
                         self.observe("assert_met", assertion=a.where.name, line=a.where.line,
                                      finish=self.program.fact_text(pred, fact))
 
+    @property
+    def arming_seq(self) -> int:
+        """Grows each time an assertion arms (or re-arms); a host compares it
+        with the last value it saw to learn cheaply that `armed()` changed."""
+        return self._timer_seq
+
+    def armed(self) -> list[tuple[int, tuple, int, int]]:
+        """The armed time assertions: (assertion id, start-fact match,
+        generation, deadline ms). The generation tells a re-arming apart."""
+        return [(aid, key, inst.generation, inst.deadline)
+                for aid, armed in enumerate(self._armed) for key, inst in armed.items()]
+
     def next_deadline(self) -> int | None:
         while self._timers:
             deadline, _, aid, key, gen = self._timers[0]

@@ -107,3 +107,19 @@ def test_completion_inserts_ensured_constants_too():
     vm.complete_action(program.pred_by_name["settle"], ("r1", "slowly"))
     vm.compute_predicate()
     assert vm.facts() == ["settled(r1, slowly)"]
+
+
+def test_a_host_sees_assertions_arm_and_rearm(program):
+    vm = single(program)
+    seq = vm.arming_seq
+    assert vm.armed() == []
+    vm.now = 1000
+    vm.insert_fact("safe", ("r1",))
+    ((aid, key, generation, deadline),) = vm.armed()
+    assert (aid, generation, deadline) == (0, 0, 6000) and vm.arming_seq > seq
+    seq = vm.arming_seq
+    vm.now = 2000
+    vm.insert_fact("safe", ("r1",))          # the same start again re-arms it
+    assert [(g, d) for _, _, g, d in vm.armed()] == [(1, 7000)] and vm.arming_seq > seq
+    vm.insert_fact("location", ("r1", "home"))
+    assert vm.armed() == []
