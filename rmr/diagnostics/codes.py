@@ -387,6 +387,41 @@ CODES: dict[str, Code] = {c.code: c for c in [
         fits). Edit `[robots]` in the scenario, or drop `--robots`.
         """),
     # ------------------------------------------------------------ formation (E4xx, owner: rmr/formation)
+    _row("E400", "formation: no robot heard", """
+        A robot running `form_circle` heard no other robot's hello within the
+        active range (the smaller of the radio and sensing ranges) during the
+        network construction (Algorithm 1, 1.5 s). Either the robot is
+        isolated, which the thesis' connected-configuration assumption
+        (§4.2.1) rules out, or the radio lost every message. The action
+        fails at that robot.
+        """),
+    _row("E401", "formation: no agreement", """
+        The robots running `form_circle` did not agree on their common
+        knowledge (hull, bitmaps, leader) within `agree_timeout` (30 s): the
+        leader's echo waves never came back unanimous. Causes: a network
+        that is not connected within the active range, robots that started
+        the action more than about a second apart, or a radio that loses
+        most messages.
+        """),
+    _row("E402", "formation: no room on the circle", """
+        The agreed circle (Algorithm 4) has fewer robot positions than the
+        exact count n of robots: the estimate n-hat = min(FM, gamma * area)
+        fell below n. This is what the thesis' parameters (k = 4 bitmaps,
+        no margin) do about half the time; the defaults (k = 64, l = 32, a
+        3-sigma margin, the dilated hull) make it rare. Choose larger `k` or
+        `fm_margin` in the action's options.
+        """),
+    _row("E403", "formation: not formed in time", """
+        A formation action ran longer than its `max_time` (form_circle
+        600 s, form_shape and form_line 180 s) without every robot of the
+        group in place. The message says which phase it was in.
+        """),
+    _row("E404", "formation: invalid arguments", """
+        A formation action was started with arguments it cannot use: an
+        unknown shape (form_shape knows rectangle, triangle, rhombus and
+        line), a side or spacing smaller than a robot's diameter, or a value
+        that is not a number.
+        """),
 ]}
 
 

@@ -282,7 +282,7 @@ class FormShape:
                 self.latest[idx] = (d, here, everyone)
         if elapsed > self.o["max_time"]:
             self.body.stop(io)
-            io.reason = (f"{self.shape} formation not reached within {self.o['max_time']} s "
+            io.reason = (f"E403: {self.shape} formation not reached within {self.o['max_time']} s "
                          f"({len(self.roster)} robots in the group)")
             return FAILED
         if self.start is None:                     # 1. stand still and average the pose
@@ -347,7 +347,8 @@ class FormShape:
             return
         if not self.body.drive_to(io, self.slot, tol, speed=0.05):
             return
-        if self.face is not None and not self.body.turn_to(io, self.face, self.o["heading_tolerance"]):
+        if self.face is not None and not self.body.turn_to(io, self.face,
+                                                            self.o["heading_tolerance"]):
             return
         self.in_place = True
 
@@ -367,7 +368,7 @@ class Refused:
 def _numbers(name: str, args: tuple, env: NativeEnv, count: int, first_atom: bool = False):
     rest = _strip_robot(args, env)
     if len(rest) < count:
-        return None, f"{name}: expected {count} arguments after the robot, got {len(rest)}"
+        return None, f"E404: {name}: expected {count} arguments after the robot, got {len(rest)}"
     out = []
     for k, v in enumerate(rest[:count]):
         if first_atom and k == 0:
@@ -376,7 +377,7 @@ def _numbers(name: str, args: tuple, env: NativeEnv, count: int, first_atom: boo
         try:
             out.append(float(v))
         except (TypeError, ValueError):
-            return None, f"{name}: argument {k + 2} must be a number, not {v!r}"
+            return None, f"E404: {name}: argument {k + 2} must be a number, not {v!r}"
     return out, ""
 
 
@@ -387,10 +388,10 @@ def form_shape(args: tuple, env: NativeEnv):
         return Refused(why)
     shape, side = values
     if shape not in SHAPES:
-        return Refused(f"form_shape: unknown shape `{shape}` (expected one of "
+        return Refused(f"E404: form_shape: unknown shape `{shape}` (expected one of "
                        f"{', '.join(SHAPES)})")
     if side < 2 * env.radius:
-        return Refused(f"form_shape: side {side} m is less than a robot's diameter "
+        return Refused(f"E404: form_shape: side {side} m is less than a robot's diameter "
                        f"({2 * env.radius} m)")
     return FormShape("form_shape", shape, side, 0.0, None, args, env)
 
@@ -402,7 +403,7 @@ def form_line(args: tuple, env: NativeEnv):
         return Refused(why)
     theta, spacing = values
     if spacing < 2 * env.radius:
-        return Refused(f"form_line: spacing {spacing} m is less than a robot's diameter "
+        return Refused(f"E404: form_line: spacing {spacing} m is less than a robot's diameter "
                        f"({2 * env.radius} m)")
     return FormShape("form_line", "line", spacing, theta, theta, args, env)
 
@@ -574,7 +575,7 @@ class FormCircle:
     def _step(self, io: RobotIO, elapsed: float) -> str:
         o = self.o
         if elapsed > o["max_time"]:
-            return self._fail(io, f"uniform circle not formed within {o['max_time']} s "
+            return self._fail(io, f"E403: uniform circle not formed within {o['max_time']} s "
                                   f"(phase {self.phase})")
         if self.phase == "average":                 # stand still, average the pose
             self.body.stop(io)
@@ -592,7 +593,7 @@ class FormCircle:
                 return RUNNING
             self._start_gossip(io)
             if self.phase == "isolated":
-                return self._fail(io, f"heard no robot within the active range "
+                return self._fail(io, f"E400: heard no robot within the active range "
                                       f"({min(self.env.comm_range, self.env.sensing_range)} m) "
                                       f"in {o['hello_time']} s: an isolated robot, or the radio "
                                       "loses everything")
@@ -644,7 +645,8 @@ class FormCircle:
         a = self.agreement
         if a.go is None:
             if elapsed > o["agree_timeout"]:
-                return self._fail(io, f"no agreement on the circle within {o['agree_timeout']} s "
+                return self._fail(io, "E401: no agreement on the circle within "
+                                      f"{o['agree_timeout']} s "
                                       f"({len(self.neighbours)} Gabriel neighbours; radio loss "
                                       "or a disconnected network)")
             leader = self.gossip.knowledge.parts[2].robot
@@ -659,13 +661,14 @@ class FormCircle:
         # Algorithm 4: every robot holds the agreed knowledge, hence the same circle
         n, agreed = a.go
         if agreed != d:
-            return self._fail(io, "agreed knowledge differs from this robot's (internal error)")
+            return self._fail(io, "E401: agreed knowledge differs from this robot's "
+                                  "(internal error)")
         hull, bitmaps, _ = self.gossip.knowledge.parts
         self.n = n
         self.circle = agree_on_circle(hull.vertices, bitmaps, self.R, self.params)
         room = math.floor(self.circle.n_estimate + 1e-9)
         if room < n:
-            return self._fail(io, f"the agreed circle has {room} positions for {n} robots "
+            return self._fail(io, f"E402: the agreed circle has {room} positions for {n} robots "
                                   f"(n estimate {self.circle.n_estimate:.1f}: FM "
                                   f"{self.circle.fm_estimate:.1f}, area "
                                   f"{self.circle.area_estimate:.1f})")
@@ -715,7 +718,8 @@ class FormCircle:
                 self.progress_at = io.time
                 self.stuck_after = self.o["stuck_time"] * (1.0 + self.rng.random())
             self._virtual_step(io, self.mover)
-            if self.mover.settled and math.dist(self.body.xy, self.virtual) <= o["position_tolerance"]:
+            there = math.dist(self.body.xy, self.virtual) <= o["position_tolerance"]
+            if self.mover.settled and there:
                 self.settled = True
                 self.settled_mask |= 1 << self.me
                 self.settled_at = io.time

@@ -92,7 +92,7 @@ class MoveToCircle:
     shifts: int = 0
     in_lane: bool = False
     lane_used: bool = False
-    occupied_within: float | None = None   # a robot this close blocks a position (default: one slot)
+    occupied_within: float | None = None   # a robot this close blocks a position (default: a slot)
 
     @property
     def positions(self) -> int:

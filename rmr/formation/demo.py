@@ -99,7 +99,8 @@ def run_circle_demo(out_dir: Path, robots: int | None = None, seed: int | None =
     radius = load_scenario(world).body.radius
     q = judge(result, trace, radius)
     print(f"  robots {q['robots']}, formed in {q['time']:.1f} s (simulated)")
-    print(f"  circle radius {q['radius']:.3f} m, worst radial error {q['radial_error'] * 1000:.1f} mm")
+    print(f"  circle radius {q['radius']:.3f} m, "
+          f"worst radial error {q['radial_error'] * 1000:.1f} mm")
     print(f"  worst gap error {100 * q['worst_gap_error']:.2f} % of 2π/n (limit 5 %)")
     print(f"  min separation {q['closest']:.3f} m (2R = {2 * radius:.2f} m), "
           f"{q['contacts']} contacts")

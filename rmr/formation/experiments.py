@@ -161,7 +161,8 @@ def native_job(job: tuple[str, int, int]) -> list[dict]:
                and run.closest >= 0.14 and run.contacts == 0)
     n_hat = robots[0].circle.n_estimate if robots[0].circle is not None else math.nan
     return [dict(config=config, n=n, seed=seed, success=success, reason="; ".join(run.failures[:1]),
-                 seconds=round(run.time, 2), agreed_at=round(max(agreed), 2) if agreed else math.nan,
+                 seconds=round(run.time, 2),
+                 agreed_at=round(max(agreed), 2) if agreed else math.nan,
                  radius=q["radius"], radius_error=q["radial_error"] / 0.07,
                  worst_gap_error=q["worst_gap_error"], min_separation=run.closest / 0.07,
                  contacts=run.contacts, messages_per_robot=run.messages / n,

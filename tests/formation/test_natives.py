@@ -40,10 +40,10 @@ def test_the_three_natives_are_registered():
 
 
 @pytest.mark.parametrize("name, args, words", [
-    ("form_shape", ("r0", "hexagon", 0.4), "unknown shape `hexagon`"),
+    ("form_shape", ("r0", "hexagon", 0.4), "E404: form_shape: unknown shape `hexagon`"),
     ("form_shape", ("r0", "line", 0.05), "less than a robot's diameter"),
-    ("form_line", ("r0", 0.0), "expected 2 arguments"),
-    ("form_circle", ("r0", "wide"), "must be a number"),
+    ("form_line", ("r0", 0.0), "E404: form_line: expected 2 arguments"),
+    ("form_circle", ("r0", "wide"), "E404: form_circle: argument 2 must be a number"),
 ])
 def test_bad_arguments_fail_with_a_reason_not_an_exception(name, args, words):
     native = load_natives()[name](args, env())
@@ -212,7 +212,23 @@ def test_a_radio_that_loses_everything_fails_clearly():
     run = run_natives(sc, [("form_circle", (0.06,))], until=30)
     assert not run.finished
     assert len(run.failures) == 6
-    assert all("heard no robot within the active range" in f for f in run.failures)
+    assert all("E400: heard no robot within the active range" in f for f in run.failures)
+
+
+def test_no_agreement_in_time_fails_clearly():
+    run = run_natives(scenario_variant(CIRCLE, count=6, seed=1), [("form_circle", (0.06,))],
+                      until=30, options={"agree_timeout": 1.6})
+    assert not run.finished and len(run.failures) == 6
+    assert all("E401: no agreement on the circle within 1.6 s" in f for f in run.failures)
+
+
+def test_too_small_an_estimate_fails_clearly():
+    """The thesis' k = 4 under-estimates n about half the time: no room."""
+    run = run_natives(scenario_variant(CIRCLE, count=8, seed=2), [("form_circle", (0.06,))],
+                      until=30, options={"thesis": True})
+    assert not run.finished
+    assert all("E402: the agreed circle has" in f and "positions for 8 robots" in f
+               for f in run.failures)
 
 
 def test_shapes_fail_clearly_when_nobody_is_in_place_in_time():
@@ -220,7 +236,7 @@ def test_shapes_fail_clearly_when_nobody_is_in_place_in_time():
     run = run_natives(sc, [("form_shape", ("rectangle", 0.4))], until=10,
                       options={"max_time": 2.0})
     assert not run.finished
-    assert all("rectangle formation not reached within 2.0 s" in f for f in run.failures)
+    assert all("E403: rectangle formation not reached within 2.0 s" in f for f in run.failures)
 
 
 @pytest.mark.fuzz
