@@ -252,3 +252,15 @@ def test_uniform_circle_over_many_seeds(n):
         except AssertionError:
             pass
     assert ok >= 19
+
+
+@pytest.mark.fuzz
+def test_fig_3_13_over_many_seeds():
+    ok = 0
+    for seed in range(20):
+        run = run_natives(scenario_variant(SHAPES, seed=200 + seed), FIG_3_13, until=200)
+        good = run.finished and run.contacts == 0 and all(
+            shape_error(poses, shape, side) <= 0.03
+            for (_, (shape, side)), poses in zip(FIG_3_13, run.stage_poses.values()))
+        ok += good
+    assert ok >= 19
