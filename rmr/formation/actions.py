@@ -50,17 +50,22 @@ form_circle(R, Clearance) -- thesis chapter 4, per robot:
        with the knowledge digest; `go(n)` when unanimous;
     4. Algorithm 4: `consensus.agree_on_circle` on the agreed hull and
        bitmaps; the slot (chord reserved per robot) is 2R + Clearance;
-    5. Algorithm 5: `circle.MoveToCircle` every control tick, step
-       `step`, with a safety margin; settled robots drive precisely onto
-       their position;
+    5. Algorithm 5: `circle.MoveToCircle` on a virtual position that moves
+       exactly as the rule says, one Act of at most `step` at a time, which
+       the robot tracks; safety margin `margin`; settled robots drive
+       precisely onto their position; a robot with no Act for
+       `stuck_time` restarts Algorithm 5 from where it is;
     6. barrier: each robot broadcasts its status every 0.25 s with the set
        of robots it knows have settled (sets merge by union, multi-hop);
-       Algorithm 6 (`circle.UniformTransformation`) starts when all n have;
-    7. done: every robot's latest status (fresh) says it has been still and
-       in place for 1 s -- then no robot moves again -- or someone says
-       "all done"; linger, DONE.
-    Failures (FAILED with `io.reason`): no agreement within `agree_timeout`,
-    a circle with fewer positions than robots, `max_time` exceeded.
+       Algorithm 6 (`circle.UniformTransformation`, with `balance`) starts
+       when all n have;
+    7. done: every robot's latest status (fresh) says it has been in place
+       for 1 s (gaps ahead and behind within `done_tolerance`, corrections
+       within `creep` per second) -- then no gap opens again -- or someone
+       says "all done"; stop, linger, DONE.
+    Failures (FAILED with `io.reason`, a code first): E400 no robot heard,
+    E401 no agreement within `agree_timeout`, E402 a circle with fewer
+    positions than robots, E403 `max_time` exceeded, E404 bad arguments.
 """
 
 from __future__ import annotations
