@@ -168,9 +168,10 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
     count = robots if robots is not None else scenario.get("robots")
     if isinstance(count, list):
         count = len(count)
-    if count is not None:
-        if not isinstance(count, int) or count < 1:
-            raise RunError("E207", "a fleet has at least one robot")
+    if count is not None and (not isinstance(count, int) or count < 1):
+        raise RunError("E207", "a fleet has at least one robot")
+    if count is not None or seed is not None:      # --seed also draws a random placement anew
+        count = sc.count if count is None else count
         placed = with_count(sc, count, the_seed)
         if placed is None:
             if sc.placement[0] == "explicit":

@@ -575,9 +575,10 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
 def with_count(sc: Scenario, count: int, seed: int | None = None) -> Scenario | None:
     """The scenario with `count` robots placed the way its file places them
     (grid or random, same region); None when they do not fit. Explicit
-    placements cannot change their count (None unless it is the same)."""
+    placements cannot change their count (None unless it is the same).
+    A random placement with another `seed` than the file's is drawn anew."""
     import dataclasses
-    if count == sc.count:
+    if count == sc.count and (seed is None or seed == sc.seed or sc.placement[0] != "random"):
         return sc
     kind, region, area, spacing = sc.placement
     if kind == "explicit" or region is None:
