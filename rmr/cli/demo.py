@@ -1,7 +1,7 @@
-"""`make demo`: check the shipped samples, then run a thesis program.
-
-Stages that are not built yet are skipped with a note, so the demo always
-shows what the toolchain can do today."""
+"""`make demo`: check the shipped samples, run Fig. 3.4 on a logical fleet,
+then the corridor of Fig. 3.1/3.10 and the uniform circle of chapter 4 on
+the physical simulation, writing their replays into ./demo-out/.
+Exit status 1 if any step fails."""
 
 from __future__ import annotations
 
@@ -91,15 +91,14 @@ def run_corridor_sample(out_dir, seed: int = 3) -> bool:
 
 def main() -> int:
     import os
+    from pathlib import Path
 
     ok = check_samples()
     ok = run_thesis_sample() and ok
     out_dir = os.path.join(os.getcwd(), "demo-out")
     ok = run_corridor_sample(out_dir) and ok
-    # ---- lead: the uniform-circle demo step goes here, e.g.
-    #     from rmr.formation.demo import run_circle_demo
-    #     ok = run_circle_demo(out_dir) and ok
-    # ---- end of the demo steps
+    from rmr.formation.demo import run_circle_demo
+    ok = run_circle_demo(Path(out_dir)) and ok
     return 0 if ok else 1
 
 

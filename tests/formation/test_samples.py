@@ -32,6 +32,9 @@ def test_uniform_circle_sample_forms_the_circle(tmp_path, robots):
     assert q["robots"] == robots
     assert q["ok"], q
     assert q["worst_gap_error"] <= 0.05 and q["closest"] >= 2 * R and q["contacts"] == 0
+    # completion inserts what form_circle ensures, a constant argument included
+    assert [r["facts"] for r in result["robots"]] == \
+        [[f"in_formation(r{i}, circle)"] for i in range(1, robots + 1)]
 
 
 def test_shapes_sample_goes_through_the_four_shapes_of_fig_3_13(tmp_path):
