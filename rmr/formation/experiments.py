@@ -203,22 +203,8 @@ def plot_natives(rows: list[dict], out: Path) -> None:
               ("min_separation", "min separation (robot radii)"),
               ("messages_per_robot", "radio messages per robot"),
               ("bytes_per_robot", "radio bytes per robot")]
-    fig, axes = plt.subplots(2, 3, figsize=(13, 7))
-    for ax, (key, title) in zip(axes.ravel(), panels):
-        for config, style in (("default", "o-"), ("thesis", "s--")):
-            sel = sorted((r for r in summary if r["config"] == config), key=lambda r: r["n"])
-            if sel:
-                ax.plot([r["n"] for r in sel], [r[key] for r in sel], style, label=config)
-        if key == "min_separation":
-            ax.axhline(2.0, color="k", lw=0.8, ls=":")
-        if key == "worst_gap_error":
-            ax.axhline(0.05, color="k", lw=0.8, ls=":")
-        ax.set(title=title, xlabel="robots")
-        ax.legend(fontsize=8)
-    fig.suptitle("native form_circle on the pymunk world, 5 % radio loss, 5 mm pose noise")
-    fig.tight_layout()
-    fig.savefig(out / "natives.png", dpi=130)
-    plt.close(fig)
+    _plot_quality(plt, summary, panels, out / "natives.png",
+                  "native form_circle on the pymunk world, 5 % radio loss, 5 mm pose noise")
     write_csv(summary, out / "natives_summary.csv")
 
 
@@ -368,8 +354,15 @@ def plot_formation(rows: list[dict], out: Path) -> None:
               ("min_separation", "min separation (robot radii)"),
               ("distance_ratio", "distance / assignment bound"),
               ("messages_per_robot", "messages per robot")]
+    _plot_quality(plt, summary, panels, out / "formation.png")
+    write_csv(summary, out / "formation_summary.csv")
+
+
+def _plot_quality(plt, summary: list[dict], panels, path: Path, title: str | None = None) -> None:
+    """Six panels of a quality summary against the number of robots, the
+    default settings beside the thesis' ones, with the pass lines drawn."""
     fig, axes = plt.subplots(2, 3, figsize=(13, 7))
-    for ax, (key, title) in zip(axes.ravel(), panels):
+    for ax, (key, panel_title) in zip(axes.ravel(), panels):
         for config, style in (("default", "o-"), ("thesis", "s--")):
             sel = sorted((r for r in summary if r["config"] == config), key=lambda r: r["n"])
             if sel:
@@ -378,12 +371,13 @@ def plot_formation(rows: list[dict], out: Path) -> None:
             ax.axhline(2.0, color="k", lw=0.8, ls=":")
         if key == "worst_gap_error":
             ax.axhline(0.05, color="k", lw=0.8, ls=":")
-        ax.set(title=title, xlabel="robots")
+        ax.set(title=panel_title, xlabel="robots")
         ax.legend(fontsize=8)
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(out / "formation.png", dpi=130)
+    fig.savefig(path, dpi=130)
     plt.close(fig)
-    write_csv(summary, out / "formation_summary.csv")
 
 
 def plot_fm(rows: list[dict], out: Path) -> None:

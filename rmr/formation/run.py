@@ -31,6 +31,7 @@ from rmr.formation.consensus import (CircleParameters, CommonCircle, LeaderKnowl
                                      agree_on_circle, count_robots)
 from rmr.formation.hull import HullKnowledge, Joint, run_gossip
 from rmr.formation.network import build_network, is_connected
+from rmr.formation.shapes import hungarian
 
 Position = tuple[float, float]
 
@@ -118,43 +119,8 @@ def optimal_assignment_cost(start: np.ndarray, goal: np.ndarray) -> float:
 
 
 def hungarian_cost(cost: np.ndarray) -> float:
-    """Minimum-cost perfect matching of a square matrix (Kuhn-Munkres with
-    potentials, O(n^3))."""
-    n = cost.shape[0]
-    u = [0.0] * (n + 1)
-    v = [0.0] * (n + 1)
-    match = [0] * (n + 1)                # match[column] = row, 1-based
-    way = [0] * (n + 1)
-    for row in range(1, n + 1):
-        match[0] = row
-        col0 = 0
-        minv = [math.inf] * (n + 1)
-        used = [False] * (n + 1)
-        while True:
-            used[col0] = True
-            r0 = match[col0]
-            delta, col1 = math.inf, 0
-            for c in range(1, n + 1):
-                if not used[c]:
-                    cur = cost[r0 - 1, c - 1] - u[r0] - v[c]
-                    if cur < minv[c]:
-                        minv[c], way[c] = cur, col0
-                    if minv[c] < delta:
-                        delta, col1 = minv[c], c
-            for c in range(n + 1):
-                if used[c]:
-                    u[match[c]] += delta
-                    v[c] -= delta
-                else:
-                    minv[c] -= delta
-            col0 = col1
-            if match[col0] == 0:
-                break
-        while col0:
-            col1 = way[col0]
-            match[col0] = match[col1]
-            col0 = col1
-    return float(sum(cost[match[c] - 1, c - 1] for c in range(1, n + 1)))
+    """Cost of a minimum-cost perfect matching of a square matrix."""
+    return float(sum(cost[row, col] for row, col in enumerate(hungarian(cost))))
 
 
 @dataclass
