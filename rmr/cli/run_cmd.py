@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import sys
 import tomllib
@@ -191,16 +192,8 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
             raise RunError("E207", "--latency is a number of milliseconds, >= 0")
         radio = dataclasses.replace(radio, latency=latency / 1000)
     sc = dataclasses.replace(sc, radio=radio)
-    until_s = until if until is not None else scenario.get("until")
-    if until_s is not None and until_s < 0:
-        raise RunError("E207", "--until is a time in seconds, >= 0")
-    until_ms = None if until_s is None else round(until_s * 1000)
-    cap = capacity if capacity is not None else scenario.get("capacity")
-    if cap is None:
-        cap = profile_capacity(profile or scenario.get("profile") or sc.body.profile)
-    budget = work_budget if work_budget is not None else scenario.get("work_budget")
-    if (cap is not None and cap < 1) or (budget is not None and budget < 1):
-        raise RunError("E207", "--capacity and --work-budget are positive")
+    until_ms, cap, budget = _limits(scenario, until, capacity, work_budget,
+                                    profile or scenario.get("profile") or sc.body.profile)
 
     loaded = load_program(scenario["program"], renderer)
     names = tuple(f"r{i}" for i in range(1, sc.count + 1))
@@ -214,27 +207,18 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
     if view_path:
         from rmr.sim.replay import Recorder
         recorder = Recorder(sc, every=3)
-    trace_file = None
     progress = _Progress() if (not as_json and sys.stderr.isatty()) else None
     try:
-        if trace_path:
+        with _trace_to(trace_path) as trace:
             try:
-                trace_file = open(trace_path, "w", encoding="utf-8")
-            except OSError as e:
-                raise RunError("E207", f"cannot write trace {trace_path}: {e.strerror}") from None
-        trace = (lambda rec: trace_file.write(json.dumps(rec, ensure_ascii=False) + "\n")) \
-            if trace_file else None
-        try:
-            fleet = PhysicalFleet(loaded, config, trace, recorder,
-                                  progress.update if progress else None)
-            result = fleet.run()
-        except FleetError as e:
-            raise RunError(e.code, e.message) from None
+                fleet = PhysicalFleet(loaded, config, trace, recorder,
+                                      progress.update if progress else None)
+                result = fleet.run()
+            except FleetError as e:
+                raise RunError(e.code, e.message) from None
     finally:
         if progress:
             progress.close()
-        if trace_file:
-            trace_file.close()
     if view_path:
         from rmr.sim.replay import write_replay
         rec = recorder.recording(robots=sc.count, makespan=round(result.makespan, 2),
@@ -251,13 +235,7 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
     else:
         print_summary(result, loaded, until_ms)
         print_physical_summary(result, sc, view_path)
-    for fault in result.faults:
-        d = fault_diagnostic(fault)
-        if d is not None:
-            click.echo(renderer.render(d), err=True)
-        else:
-            click.echo(f"error[{fault.code}]: {fault}", err=True)
-    return 1 if result.faults else 0
+    return _report_faults(result, renderer)
 
 
 class _Progress:
@@ -434,42 +412,60 @@ def _run(program, robots, seed, until, loss, latency, duplication, world, profil
         raise RunError("E207", str(e)) from None
     names = robot_names(robots if robots is not None else scenario.get("robots", 3))
     the_seed = seed if seed is not None else scenario.get("seed", 0)
+    until_ms, cap, budget = _limits(scenario, until, capacity, work_budget,
+                                    profile or scenario.get("profile") or DEFAULT_PROFILE)
+
+    loaded = load_program(scenario["program"], renderer)
+    config = FleetConfig(robots=names, seed=int(the_seed), until_ms=until_ms, network=network,
+                         world=the_world, capacity=cap or DEFAULT_CAPACITY,
+                         work_budget=budget or DEFAULT_WORK_BUDGET)
+    with _trace_to(trace_path) as trace:
+        try:
+            result = Fleet(loaded, config, trace).run()
+        except FleetError as e:
+            raise RunError(e.code, e.message) from None
+
+    if as_json:
+        click.echo(json.dumps(result.as_json(), ensure_ascii=False))
+    else:
+        print_summary(result, loaded, until_ms)
+    return _report_faults(result, renderer)
+
+
+# ---------------------------------------------------------------- shared by both hosts
+
+def _limits(scenario: dict, until, capacity, work_budget, profile: str):
+    """Virtual-time bound (ms), fact-store capacity and work budget from the
+    options, else the scenario file, else the robot profile."""
     until_s = until if until is not None else scenario.get("until")
     if until_s is not None and until_s < 0:
         raise RunError("E207", "--until is a time in seconds, >= 0")
     until_ms = None if until_s is None else round(until_s * 1000)
     cap = capacity if capacity is not None else scenario.get("capacity")
     if cap is None:
-        cap = profile_capacity(profile or scenario.get("profile") or DEFAULT_PROFILE)
+        cap = profile_capacity(profile)
     budget = work_budget if work_budget is not None else scenario.get("work_budget")
     if (cap is not None and cap < 1) or (budget is not None and budget < 1):
         raise RunError("E207", "--capacity and --work-budget are positive")
+    return until_ms, cap, budget
 
-    loaded = load_program(scenario["program"], renderer)
-    config = FleetConfig(robots=names, seed=int(the_seed), until_ms=until_ms, network=network,
-                         world=the_world, capacity=cap or DEFAULT_CAPACITY,
-                         work_budget=budget or DEFAULT_WORK_BUDGET)
-    trace_file = None
+
+@contextlib.contextmanager
+def _trace_to(path):
+    """A trace callback writing one JSON line per event to `path` (None: no trace)."""
+    if not path:
+        yield None
+        return
     try:
-        if trace_path:
-            try:
-                trace_file = open(trace_path, "w", encoding="utf-8")
-            except OSError as e:
-                raise RunError("E207", f"cannot write trace {trace_path}: {e.strerror}") from None
-        trace = (lambda rec: trace_file.write(json.dumps(rec, ensure_ascii=False) + "\n")) \
-            if trace_file else None
-        try:
-            result = Fleet(loaded, config, trace).run()
-        except FleetError as e:
-            raise RunError(e.code, e.message) from None
-    finally:
-        if trace_file:
-            trace_file.close()
+        f = open(path, "w", encoding="utf-8")
+    except OSError as e:
+        raise RunError("E207", f"cannot write trace {path}: {e.strerror}") from None
+    with f:
+        yield lambda rec: f.write(json.dumps(rec, ensure_ascii=False) + "\n")
 
-    if as_json:
-        click.echo(json.dumps(result.as_json(), ensure_ascii=False))
-    else:
-        print_summary(result, loaded, until_ms)
+
+def _report_faults(result, renderer: Renderer) -> int:
+    """Print every robot's runtime error like a compile error; exit status."""
     for fault in result.faults:
         d = fault_diagnostic(fault)
         if d is not None:
