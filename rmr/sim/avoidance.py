@@ -74,7 +74,7 @@ class AvoidanceParams:
     max_detour: float = math.radians(90)   # detours turn at most this far from the goal ...
     waits_before_yield: int = 3            # ... until this many back-offs in a row:
     yield_time: float = 2.0                # then it gives way (heads for free space) this long
-    backoff: tuple[float, float] = (0.1, 0.6)   # s, random wait when no heading is free
+    backoff: tuple[float, float] = (0.05, 0.3)  # s, random wait when no heading is free
     backoff_speed: float = 0.3    # of max_speed, reversing while waiting (0: stand)
     min_progress: float = 0.01    # m: a heading making less counts as blocked
 

@@ -489,7 +489,8 @@ class PhysicalFleet(Fleet):
 
     def _busy(self) -> bool:
         return bool(self.moves or self.running or self.pool.pending or self._engaged
-                    or self.navigator.active.any() or self.world.wheel.any())
+                    or self.navigator.active.any() or self.navigator.parked_busy()
+                    or self.world.wheel.any())
 
     def _tick(self, k: int) -> None:
         w = self.world

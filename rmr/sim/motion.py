@@ -12,6 +12,7 @@ sensing and control at the profile's control rate.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -21,13 +22,36 @@ from rmr.sim.planning import (Grid, PathPlan, direct_or_plan, follower_plan, pla
 from rmr.sim.world import SensorReadings, World
 
 
+# states of a robot that has arrived (Navigator.park)
+NOT_PARKED, PARKED, ASIDE, HOLDING, RETURNING = 0, 1, 2, 3, 4
+
+
+@dataclass(frozen=True, slots=True)
+class GiveWay:
+    """A parked robot steps aside for a neighbour that is trying to get
+    past it, then returns to the point it parked at. All of it from the
+    parked robot's own sensing: a neighbour whose centre stays within
+    `close` of its own while moving (its distance changes by `agitation`
+    in all) for `press_time` seconds."""
+    enabled: bool = True
+    close_gap: float = 0.035      # m beyond 2R: "close" (goals are 2R + 4 cm apart)
+    press_time: float = 1.0       # s of a close neighbour before giving way
+    agitation: float = 0.02       # m the close neighbour's distance must change meanwhile
+    step: float = 0.22            # m, how far the parked robot steps aside at most
+    aside_time: float = 3.0       # s to get there at most
+    hold: float = 2.0             # s it waits aside at least ...
+    hold_max: float = 6.0         # ... and at most, before it returns even if home is taken
+    return_time: float = 10.0     # s to get home before it holds and tries again
+
+
 class Navigator:
     def __init__(self, world: World, grid: Grid | None, params: AvoidanceParams = AvoidanceParams(),
                  *, seed: int = 0, arrive_tol: float = 0.02, waypoint_tol: float = 0.05,
-                 replan_dist: float = 0.15, stall_time: float = 3.0):
+                 replan_dist: float = 0.15, stall_time: float = math.inf,
+                 give_way: GiveWay = GiveWay(), memory: float = 8.0):
         self.world = world
         self.grid = grid
-        n = world.n
+        n = self.n_robots = world.n
         self.avoidance = Avoidance(n, world.radius, world.max_speed, world.max_turn_rate,
                                    params, seed, world.scenario.body.control_rate)
         self.arrive_tol = arrive_tol
@@ -47,6 +71,21 @@ class Navigator:
         self.progress_at = np.zeros(n)          # when best_left last improved by 2 cm
         self.rng = np.random.default_rng(seed + 1)
         self.events: list[tuple[float, int, str]] = []   # (time, robot, "arrived" | "unreachable")
+        # replans within `memory` s of a stall replan keep planning around
+        # the neighbours the robot senses
+        self.memory = memory
+        self.around_until = np.full(n, -math.inf)
+        # giving way (GiveWay): the state of each robot that has arrived
+        self.gw = give_way
+        self.park = np.zeros(n, dtype=np.int8)
+        self.home = np.zeros((n, 2))            # where it parked
+        self.park_goal = np.zeros((n, 2))       # where it steps aside to
+        self.park_until = np.zeros(n)
+        self.hold_until = np.zeros(n)
+        self.press_t = np.zeros(n)
+        self.press_agit = np.zeros(n)
+        self.last_near = np.full(n, np.inf)
+        self.give_ways = 0
 
     def _start(self, i: int, plan: PathPlan) -> PathPlan:
         self.plans[i] = plan
@@ -60,6 +99,7 @@ class Navigator:
         self.target[i] = plan.waypoints[self.next_wp[i]]
         self.final[i] = plan.waypoints[-1]
         self.active[i] = True
+        self.park[i] = NOT_PARKED
         self.arrived_at[i] = math.nan
         self.best_left[i] = math.dist(plan.waypoints[0], plan.waypoints[-1])
         self.progress_at[i] = self.world.time
@@ -83,6 +123,11 @@ class Navigator:
 
     def stop(self, i: int) -> None:
         self.active[i] = False
+        self.park[i] = NOT_PARKED
+
+    def parked_busy(self) -> bool:
+        """Some parked robot is stepping aside, waiting aside or returning."""
+        return bool((self.park >= ASIDE).any())
 
     def control(self, r: SensorReadings, dt: float):
         pos = r.pose[:, :2]
@@ -100,6 +145,7 @@ class Navigator:
             self.active[i] = False
             self.arrived_at[i] = r.time
             self.events.append((r.time, int(i), "arrived"))
+            self._park(int(i), self.final[i])
         act = self.active
         # event: pushed off the path by detours -> replan from here
         if self.grid is not None and act.any():
@@ -109,6 +155,9 @@ class Navigator:
             t = np.clip(((pos - a) * ab).sum(axis=1) / l2, 0, 1)
             off = np.hypot(*(pos - (a + t[:, None] * ab)).T)
             for i in np.nonzero(act & (off > self.replan_dist))[0]:
+                if r.time < self.around_until[i]:
+                    self._replan_around(int(i), r)
+                    continue
                 self.replans += 1
                 self.goto(int(i), tuple(self.final[i]), start=tuple(pos[i]))
         # event: no progress for stall_time -> replan around the neighbours
@@ -120,7 +169,109 @@ class Navigator:
             for i in np.nonzero(act & (r.time - self.progress_at > self.stall_time))[0]:
                 self._replan_around(int(i), r)
         cap = np.maximum(0.02, 1.5 * dfinal)
-        return self.avoidance.control(r, self.target, self.active, cap, dt)
+        if not self.gw.enabled or not self.park.any():
+            return self.avoidance.control(r, self.target, self.active, cap, dt)
+        target, drive = self._give_way(r, dt)
+        if drive is None:
+            return self.avoidance.control(r, self.target, self.active, cap, dt)
+        cap[drive] = np.maximum(0.02, 1.5 * np.hypot(*(target[drive] - pos[drive]).T))
+        return self.avoidance.control(r, target, self.active | drive, cap, dt)
+
+    # ------------------------------------------------------------ giving way
+
+    def _park(self, i: int, at) -> None:
+        self.park[i] = PARKED
+        self.home[i] = at
+        self.press_t[i] = 0.0
+        self.press_agit[i] = 0.0
+        self.last_near[i] = np.inf
+
+    def _give_way(self, r: SensorReadings, dt: float):
+        """Parked robots: step aside for a neighbour pressing to get past,
+        wait, return. Returns (targets, robots driving) for the avoidance
+        controller; (None, None) when no parked robot drives."""
+        gw, R, now = self.gw, self.world.radius, r.time
+        n = self.n_robots
+        park = self.park
+        pos = r.pose[:, :2]
+        parked = park == PARKED
+        if parked.any():
+            near = np.full(n, np.inf)
+            if len(r.nb_robot):
+                np.minimum.at(near, r.nb_robot, np.hypot(r.nb_fwd, r.nb_left))
+            close = parked & (near < 2 * R + gw.close_gap)
+            both = np.isfinite(near) & np.isfinite(self.last_near)
+            moved = np.zeros(n)
+            moved[both] = np.minimum(np.abs(near[both] - self.last_near[both]), 0.05)
+            self.last_near = near
+            self.press_t[close] += dt
+            self.press_agit[close] += moved[close]
+            idle = parked & ~close
+            self.press_t[idle] = np.maximum(0.0, self.press_t[idle] - dt)
+            self.press_agit[idle & (self.press_t <= 0)] = 0.0
+            for i in np.nonzero(close & (self.press_t >= gw.press_time)
+                                & (self.press_agit >= gw.agitation))[0]:
+                self._step_aside(int(i), r)
+        # stepping aside: until there, or out of time
+        rows = np.nonzero(park == ASIDE)[0]
+        if len(rows):
+            there = np.hypot(*(self.park_goal[rows] - pos[rows]).T) < 0.03
+            for i in rows[there | (now >= self.park_until[rows])]:
+                park[i] = HOLDING
+                self.hold_until[i] = now + gw.hold
+                self.park_until[i] = now + gw.hold_max
+        # holding aside: return once home is clear (or after hold_max)
+        for i in np.nonzero((park == HOLDING) & (now >= self.hold_until))[0]:
+            hx, hy = self.home[i]
+            clear = all(math.hypot(x - hx, y - hy) > 2 * R + 0.01
+                        for _, x, y in r.neighbour_positions(int(i)))
+            if clear or now >= self.park_until[i]:
+                park[i] = RETURNING
+                self.park_goal[i] = self.home[i]
+                self.park_until[i] = now + gw.return_time
+        # returning: parked again at home; held up too long: wait and retry
+        rows = np.nonzero(park == RETURNING)[0]
+        if len(rows):
+            home = np.hypot(*(self.home[rows] - pos[rows]).T) < self.arrive_tol
+            for i in rows[home]:
+                self._park(int(i), self.home[i])
+            for i in rows[~home & (now >= self.park_until[rows])]:
+                park[i] = HOLDING
+                self.hold_until[i] = now + gw.hold
+                self.park_until[i] = now + gw.hold_max
+        drive = (park == ASIDE) | (park == RETURNING)
+        if not drive.any():
+            return None, None
+        target = self.target.copy()
+        target[drive] = self.park_goal[drive]
+        return target, drive
+
+    def _step_aside(self, i: int, r: SensorReadings) -> None:
+        """Robot i steps aside from the close neighbours pressing on it:
+        sideways rather than straight away (the one pressing most likely
+        wants to go where i stands), towards free space, right first."""
+        gw, R = self.gw, self.world.radius
+        sel = r.nb_robot == i
+        f, l = r.nb_fwd[sel], r.nb_left[sel]
+        d = np.hypot(f, l)
+        c = d < 2 * R + gw.close_gap + 0.02
+        away = math.atan2(-float((l[c] / d[c]).sum()), -float((f[c] / d[c]).sum()))
+        offs = np.radians(np.arange(-120.0, 121.0, 15.0))
+        rel = (away + offs)[None, :]
+        free = self.avoidance.free_distance(r, np.array([i]), rel, gw.step + 0.05)[0]
+        score = np.minimum(free, gw.step) * (0.4 + 0.6 * np.abs(np.sin(offs))) + 0.005 * (offs < 0)
+        k = int(np.argmax(score))
+        self.press_t[i] = 0.0
+        self.press_agit[i] = 0.0
+        dist = min(float(free[k]) - 0.01, gw.step)
+        if dist < 0.04:
+            return                          # nowhere to go: stay, try again later
+        x, y, th = r.pose[i]
+        a = th + float(rel[0, k])
+        self.park[i] = ASIDE
+        self.park_goal[i] = (x + dist * math.cos(a), y + dist * math.sin(a))
+        self.park_until[i] = r.time + gw.aside_time
+        self.give_ways += 1
 
     def _replan_around(self, i: int, r: SensorReadings) -> None:
         g = self.grid
@@ -142,6 +293,7 @@ class Navigator:
         blocked[ys, xs] = g.blocked[ys, xs]
         plan = plan_path(Grid(blocked, g.cell_w, g.cell_h), start, final)
         self.replans += 1
+        self.around_until[i] = r.time + self.memory
         if plan.found:
             self._start(i, plan)
         # either way, wait a while before the next stall replan
