@@ -14,6 +14,9 @@ import functools
 from importlib import resources
 
 from lark import Lark, Token, Transformer
+from lark.grammar import Rule
+from lark.parse_tree_builder import ExpandSingleChild
+from lark.parsers.lalr_analysis import Shift
 from lark.exceptions import UnexpectedInput
 
 from rmr.diagnostics import Diagnostic, Note
@@ -99,15 +102,23 @@ def parse_file(path: str, display: str | None = None) -> tuple[A.Program | None,
 
 
 def parse(text: str, file: str = "<input>") -> tuple[A.Program, list[Diagnostic]]:
+    return _parse(text, file, fast=True)
+
+
+def parse_reference(text: str, file: str = "<input>") -> tuple[A.Program, list[Diagnostic]]:
+    """`parse` without the fast path: every statement goes through lark's
+    interactive parser. The fast path's specification (tests compare them)."""
+    return _parse(text, file, fast=False)
+
+
+def _parse(text: str, file: str, fast: bool) -> tuple[A.Program, list[Diagnostic]]:
     lexed = lex(text, file)
     diags = list(lexed.diagnostics)
-    statements: list[A.Statement] = []
     lexical = sorted(d.span.start for d in lexed.diagnostics)
     token = _CTX.set(_Ctx(file, diags))
     try:
-        for stmt in _statements(lexed.tokens, file, diags, lexical):
-            if stmt is not None:
-                statements.append(stmt)
+        statements = [s for s in _statements(lexed.tokens, file, diags, lexical, fast)
+                      if s is not None]
     finally:
         _CTX.reset(token)
     statements = _attach_docs(statements, lexed.comments)
@@ -116,59 +127,204 @@ def parse(text: str, file: str = "<input>") -> tuple[A.Program, list[Diagnostic]
 
 # ------------------------------------------------------------------ driver
 
-def _statements(tokens: list[Token], file: str, diags: list[Diagnostic], lexical: list[int]):
-    """Yield one parse tree per well-formed statement, reporting the rest.
-    A syntax error in a statement that holds a lexical error is not
-    reported: the lexical error already explains it."""
+def _statements(tokens: list[Token], file: str, diags: list[Diagnostic], lexical: list[int],
+                fast: bool = True) -> list:
+    """One result per statement (None for a statement whose callbacks
+    rejected it), reporting the syntax errors. With `fast`, statements
+    that parse cleanly go through `_fast_run`; a statement that does not
+    is parsed again from its first token by `_reference_statement`."""
+    out: list = []
+    i, n = 0, len(tokens)
+    while i < n:
+        if fast:
+            i = _fast_run(tokens, i, n, diags, out)
+            if i >= n:
+                break
+        i = _reference_statement(tokens, i, file, diags, lexical, out)
+    return out
+
+
+def _reference_statement(tokens: list[Token], i: int, file: str, diags: list[Diagnostic],
+                         lexical: list[int], out: list) -> int:
+    """Parse the statement at tokens[i] with lark's interactive parser,
+    appending its result to `out` and reporting its syntax error; return
+    where the next statement starts. A syntax error in a statement that
+    holds a lexical error is not reported: the lexical error already
+    explains it."""
+    n = len(tokens)
+
     def explained(start: int, i: int) -> bool:
         lo = tokens[start].start_pos
         hi = tokens[i].start_pos if i < len(tokens) else len(tokens) and tokens[-1].end_pos
         k = bisect.bisect_left(lexical, lo)
         return k < len(lexical) and lexical[k] <= hi
 
-    parser = _lark()
-    i, n = 0, len(tokens)
+    ip = _lark().parse_interactive()
+    start = i
+    failed = False
     while i < n:
-        ip = parser.parse_interactive()
+        tok = tokens[i]
+        try:
+            ip.feed_token(tok)
+        except UnexpectedInput:
+            prev = tokens[i - 1] if i > start else None
+            choices = _expected(ip)
+            if (prev is not None and tok.line > prev.end_line and "DOT" in choices):
+                # A statement ended at a line end without its `.`.
+                diags.append(Diagnostic("E007", "expected `.` to end the statement",
+                                        _after(prev, file)))
+                tree = _reparse(tokens[start:i] + [_dot_after(prev)])
+                if tree is not None:
+                    out.append(tree)
+                return i          # restart at tok, which starts a statement
+            if not explained(start, i):
+                diags.append(_syntax_error(tokens, start, i, choices, file))
+            failed = True
+            break
+        i += 1
+        if tok.type == "DOT":
+            break
+    if failed:
+        while i < n and tokens[i].type != "DOT":
+            i += 1
+        return i + 1
+    if tokens[i - 1].type != "DOT":
+        if not explained(start, n):
+            diags.append(_syntax_error(tokens, start, n, _expected(ip), file))
+        return i
+    tree = _finish(ip)
+    if tree is not None:
+        out.append(tree)
+    return i
+
+
+# The fast path. lark's `ParserState.feed_token` is the reference LALR
+# driver; `_fast_run` is the same automaton (lark's own parse table and the
+# very callbacks lark built from `_Build`) without its per-token overhead.
+# A statement's run is deterministic, so where the reference would parse a
+# statement without error, `_fast_run` makes the same shifts and
+# reductions, calling the same callbacks with the same children, in the
+# same order. At the first statement that hits an error (or the end of the
+# tokens before its `.`), it undoes that statement's side effects (the
+# diagnostics its callbacks added) and hands it to `_reference_statement`,
+# so every syntax error is still found and worded by the reference path.
+
+class _Tables:
+    __slots__ = ("actions", "rules", "start", "end")
+
+    def __init__(self, actions, rules, start, end):
+        self.actions = actions     # state -> {terminal: code}; code >= 0 shifts to
+        self.rules = rules         # state code, code < 0 reduces rules[~code]
+        self.start = start
+        self.end = end
+
+
+@functools.lru_cache(maxsize=1)
+def _tables() -> _Tables:
+    """lark's parse table re-encoded for `_fast_run`: terminal names as
+    plain `str` keys, a reduction as (size, callback, goto by state).
+    A one-child `?rule` reduction, whose callback (`ExpandSingleChild`)
+    returns that child unchanged, has callback None: the driver only
+    changes the state."""
+    inner = _lark().parser.parser.parser       # lark's _Parser: the table and callbacks
+    table, callbacks = inner.parse_table, inner.callbacks
+    assert all(isinstance(r, Rule) for r in callbacks)    # no terminal callbacks
+    nstates = max(table.states) + 1
+    assert sorted(table.states) == list(range(nstates))
+    goto: dict[str, list] = {}
+    for state, row in table.states.items():
+        for sym, (action, arg) in row.items():
+            if not sym.isupper():
+                assert action is Shift
+                goto.setdefault(str(sym), [None] * nstates)[state] = arg
+    rules: list = []
+    index: dict = {}
+    actions: list = [None] * nstates
+    for state, row in table.states.items():
+        codes = {}
+        for sym, (action, arg) in row.items():
+            if not sym.isupper():
+                continue
+            if action is Shift:
+                assert sym != "$END"
+                codes[str(sym)] = arg
+            else:
+                if arg not in index:
+                    size = len(arg.expansion)
+                    cb = callbacks[arg]
+                    if size == 1 and type(cb) is ExpandSingleChild:
+                        cb = None
+                    index[arg] = len(rules)
+                    rules.append((size, cb, goto[str(arg.origin.name)]))
+                codes[str(sym)] = ~index[arg]
+        actions[state] = codes
+    return _Tables(actions, rules, table.start_states["start"], table.end_states["start"])
+
+
+def _fast_run(tokens: list[Token], i: int, n: int, diags: list[Diagnostic], out: list) -> int:
+    """Parse statements from tokens[i] while they parse cleanly, appending
+    their results to `out`; return the index of the first statement that
+    does not (its callbacks' diagnostics removed again), or n."""
+    tables = _tables()
+    actions, rules, start_state, end_state = tables.actions, tables.rules, tables.start, tables.end
+    while i < n:
         start = i
-        failed = False
+        mark = len(diags)
+        states = [start_state]
+        values: list = []
+        done = False
         while i < n:
             tok = tokens[i]
-            try:
-                ip.feed_token(tok)
-            except UnexpectedInput:
-                prev = tokens[i - 1] if i > start else None
-                choices = _expected(ip)
-                if (prev is not None and tok.line > prev.end_line and "DOT" in choices):
-                    # A statement ended at a line end without its `.`.
-                    diags.append(Diagnostic("E007", "expected `.` to end the statement",
-                                            _after(prev, file)))
-                    tree = _reparse(tokens[start:i] + [_dot_after(prev)])
-                    if tree is not None:
-                        yield tree
-                    failed = None     # restart at tok, which starts a statement
+            t = tok.type
+            i += 1
+            while True:
+                code = actions[states[-1]].get(t)
+                if code is None:
+                    del diags[mark:]
+                    return start
+                if code >= 0:
+                    states.append(code)
+                    values.append(tok)
                     break
-                if not explained(start, i):
-                    diags.append(_syntax_error(tokens, start, i, choices, file))
-                failed = True
+                size, cb, goto = rules[~code]
+                if cb is None:
+                    states[-1] = goto[states[-2]]
+                    continue
+                if size:
+                    children = values[-size:]
+                    del values[-size:]
+                    del states[-size:]
+                else:
+                    children = []
+                values.append(cb(children))
+                states.append(goto[states[-1]])
+            if t == "DOT":
+                done = True
                 break
-            i += 1
-            if tok.type == "DOT":
+        if not done:
+            del diags[mark:]
+            return start
+        while True:                            # feed the end of the statement
+            code = actions[states[-1]].get("$END")
+            if code is None or code >= 0:
+                del diags[mark:]
+                return start
+            size, cb, goto = rules[~code]
+            if cb is None:
+                states[-1] = goto[states[-2]]
+            else:
+                if size:
+                    children = values[-size:]
+                    del values[-size:]
+                    del states[-size:]
+                else:
+                    children = []
+                values.append(cb(children))
+                states.append(goto[states[-1]])
+            if states[-1] == end_state:
+                out.append(values[-1])
                 break
-        if failed is None:
-            continue
-        if failed:
-            while i < n and tokens[i].type != "DOT":
-                i += 1
-            i += 1
-            continue
-        if tokens[i - 1].type != "DOT":
-            if not explained(start, n):
-                diags.append(_syntax_error(tokens, start, n, _expected(ip), file))
-            continue
-        tree = _finish(ip)
-        if tree is not None:
-            yield tree
+    return i
 
 
 def _finish(ip):
