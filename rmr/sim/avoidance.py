@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rmr.sim import _kernels
 from rmr.sim.world import SensorReadings, wrap_angle
 
 DRIVE, WAIT = 0, 1
@@ -73,7 +74,7 @@ class AvoidanceParams:
     step_deg: float = 15.0        # spacing of candidate headings
     max_detour: float = math.radians(90)   # detours turn at most this far from the goal ...
     waits_before_yield: int = 3            # ... until this many back-offs in a row:
-    yield_time: float = 2.0                # then it gives way (heads for free space) this long
+    yield_time: float = 3.0                # then it gives way (heads for free space) this long
     backoff: tuple[float, float] = (0.05, 0.3)  # s, random wait when no heading is free
     backoff_speed: float = 0.3    # of max_speed, reversing while waiting (0: stand)
     min_progress: float = 0.01    # m: a heading making less counts as blocked
@@ -139,6 +140,7 @@ class Avoidance:
         self.offsets = _offsets(params.step_deg)
         self.rng = np.random.default_rng(seed)
         self.stops = 0                            # sector or guard stops
+        self._nocap = np.full(n, np.inf)
 
     # ------------------------------------------------------------ geometry
 
@@ -228,7 +230,32 @@ class Avoidance:
     def control(self, r: SensorReadings, goal: np.ndarray, active: np.ndarray,
                 speed_cap: np.ndarray | None = None, dt: float = 1 / 60):
         """Wheel command (v, w) for every robot steering to goal[i] (arena
-        frame) while active[i]; inactive robots stand still."""
+        frame) while active[i]; inactive robots stand still. Runs the
+        compiled kernel (_kernels.control: one loop over the robots, the
+        same law as `control_numpy`)."""
+        p = self.p
+        lo, hi = p.backoff
+        has_cap = speed_cap is not None
+        v, w, stops = _kernels.control(
+            float(r.time), r.pose, np.ascontiguousarray(goal, dtype=float),
+            np.ascontiguousarray(active, dtype=np.bool_),
+            speed_cap if has_cap else self._nocap, has_cap, self.rng.random(self.n),
+            r.nb_robot, r.nb_fwd, r.nb_left, r.ed_robot,
+            np.ascontiguousarray(r.ed_a[:, 0]), np.ascontiguousarray(r.ed_a[:, 1]),
+            np.ascontiguousarray(r.ed_b[:, 0]), np.ascontiguousarray(r.ed_b[:, 1]),
+            r.ob_robot, r.ob_fwd, r.ob_left,
+            self.mode, self.heading, self.wait_until, self.waits, self.yield_until, self.offsets,
+            self.R, self.margin, self.obstacle_margin, self.vmax, self.wmax,
+            p.fov.angle / 2, p.fov.depth, p.lookahead, p.slow_distance, p.turn_cost,
+            p.right_bonus, p.hysteresis, p.turn_gain, p.drive_cone, p.max_detour,
+            p.waits_before_yield, p.yield_time, lo, hi, p.backoff_speed, p.min_progress)
+        self.stops += int(stops)
+        return v, w
+
+    def control_numpy(self, r: SensorReadings, goal: np.ndarray, active: np.ndarray,
+                      speed_cap: np.ndarray | None = None, dt: float = 1 / 60):
+        """The same law as fleet-wide numpy operations (the reference the
+        kernel is tested against)."""
         n, p = self.n, self.p
         x, y, th = r.pose[:, 0], r.pose[:, 1], r.pose[:, 2]
         goal_heading = np.arctan2(goal[:, 1] - y, goal[:, 0] - x)

@@ -16,9 +16,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from rmr.sim import _kernels
 from rmr.sim.avoidance import Avoidance, AvoidanceParams
 from rmr.sim.planning import (Grid, PathPlan, direct_or_plan, follower_plan, plan_path,
-                              polyline_length)
+                              polyline_length, segment_free)
 from rmr.sim.world import SensorReadings, World
 
 
@@ -34,12 +35,12 @@ class GiveWay:
     `close` of its own while moving (its distance changes by `agitation`
     in all) for `press_time` seconds."""
     enabled: bool = True
-    close_gap: float = 0.035      # m beyond 2R: "close" (goals are 2R + 4 cm apart)
+    close_gap: float = 0.05       # m beyond 2R: "close"
     press_time: float = 1.0       # s of a close neighbour before giving way
     agitation: float = 0.02       # m the close neighbour's distance must change meanwhile
-    step: float = 0.22            # m, how far the parked robot steps aside at most
+    step: float = 0.30            # m, how far the parked robot steps aside at most
     aside_time: float = 3.0       # s to get there at most
-    hold: float = 2.0             # s it waits aside at least ...
+    hold: float = 3.0             # s it waits aside at least ...
     hold_max: float = 6.0         # ... and at most, before it returns even if home is taken
     return_time: float = 10.0     # s to get home before it holds and tries again
 
@@ -47,8 +48,9 @@ class GiveWay:
 class Navigator:
     def __init__(self, world: World, grid: Grid | None, params: AvoidanceParams = AvoidanceParams(),
                  *, seed: int = 0, arrive_tol: float = 0.02, waypoint_tol: float = 0.05,
-                 replan_dist: float = 0.15, stall_time: float = math.inf,
-                 give_way: GiveWay = GiveWay(), memory: float = 8.0):
+                 replan_dist: float = 0.15, stall_time: float = 3.0,
+                 give_way: GiveWay = GiveWay(), memory: float = 0.0,
+                 around_range: float = 0.3, detour_factor: float = math.inf):
         self.world = world
         self.grid = grid
         n = self.n_robots = world.n
@@ -74,6 +76,8 @@ class Navigator:
         # replans within `memory` s of a stall replan keep planning around
         # the neighbours the robot senses
         self.memory = memory
+        self.around_range = around_range
+        self.detour_factor = detour_factor
         self.around_until = np.full(n, -math.inf)
         # giving way (GiveWay): the state of each robot that has arrived
         self.gw = give_way
@@ -131,44 +135,38 @@ class Navigator:
 
     def control(self, r: SensorReadings, dt: float):
         pos = r.pose[:, :2]
-        act = self.active
-        # waypoint reached -> next one (few robots per tick: plain Python)
-        d = np.hypot(*(self.target - pos).T)
+        # the per-robot tests in one compiled pass (_kernels.navigate), then
+        # plain Python for the few robots with an event this tick
         last = self.next_wp >= self.n_wp - 1
-        for i in np.nonzero(act & ~last & (d < self.waypoint_tol))[0]:
+        code, cap = _kernels.navigate(pos, self.target, self.from_pt, self.final, self.active,
+                                      last, self.best_left, self.progress_at, float(r.time),
+                                      self.waypoint_tol, self.arrive_tol, self.replan_dist,
+                                      self.grid is not None)
+        events = np.nonzero(code)[0]
+        for i in events[code[events] == 1]:          # waypoint reached -> next one
             wps = self.plans[i].waypoints
             self.from_pt[i] = self.target[i]
             self.next_wp[i] += 1
             self.target[i] = wps[self.next_wp[i]]
-        dfinal = np.hypot(*(self.final - pos).T)
-        for i in np.nonzero(act & (dfinal < self.arrive_tol))[0]:
+        for i in events[code[events] == 2]:          # arrived: parked there
             self.active[i] = False
             self.arrived_at[i] = r.time
             self.events.append((r.time, int(i), "arrived"))
             self._park(int(i), self.final[i])
-        act = self.active
         # event: pushed off the path by detours -> replan from here
-        if self.grid is not None and act.any():
-            a, b = self.from_pt, self.target
-            ab = b - a
-            l2 = np.maximum((ab * ab).sum(axis=1), 1e-12)
-            t = np.clip(((pos - a) * ab).sum(axis=1) / l2, 0, 1)
-            off = np.hypot(*(pos - (a + t[:, None] * ab)).T)
-            for i in np.nonzero(act & (off > self.replan_dist))[0]:
-                if r.time < self.around_until[i]:
-                    self._replan_around(int(i), r)
-                    continue
-                self.replans += 1
-                self.goto(int(i), tuple(self.final[i]), start=tuple(pos[i]))
-        # event: no progress for stall_time -> replan around the neighbours
-        # the robot senses (a parked robot or a standoff on the path)
-        better = dfinal < self.best_left - 0.02
-        self.best_left[better] = dfinal[better]
-        self.progress_at[better] = r.time
-        if self.grid is not None:
-            for i in np.nonzero(act & (r.time - self.progress_at > self.stall_time))[0]:
+        for i in events[code[events] == 3]:
+            if r.time < self.around_until[i]:
                 self._replan_around(int(i), r)
-        cap = np.maximum(0.02, 1.5 * dfinal)
+                continue
+            self.replans += 1
+            self.goto(int(i), tuple(self.final[i]), start=tuple(pos[i]))
+        # event: no progress for stall_time -> replan around the neighbours
+        # the robot senses (off by default: see docs/simulation.md)
+        if self.grid is not None and math.isfinite(self.stall_time):
+            for i in np.nonzero(self.active & (r.time - self.progress_at > self.stall_time))[0]:
+                if self._waypoint_taken(int(i), r):
+                    self._skip_waypoint(int(i), r)
+                self.progress_at[i] = r.time
         if not self.gw.enabled or not self.park.any():
             return self.avoidance.control(r, self.target, self.active, cap, dt)
         target, drive = self._give_way(r, dt)
@@ -196,21 +194,10 @@ class Navigator:
         pos = r.pose[:, :2]
         parked = park == PARKED
         if parked.any():
-            near = np.full(n, np.inf)
-            if len(r.nb_robot):
-                np.minimum.at(near, r.nb_robot, np.hypot(r.nb_fwd, r.nb_left))
-            close = parked & (near < 2 * R + gw.close_gap)
-            both = np.isfinite(near) & np.isfinite(self.last_near)
-            moved = np.zeros(n)
-            moved[both] = np.minimum(np.abs(near[both] - self.last_near[both]), 0.05)
-            self.last_near = near
-            self.press_t[close] += dt
-            self.press_agit[close] += moved[close]
-            idle = parked & ~close
-            self.press_t[idle] = np.maximum(0.0, self.press_t[idle] - dt)
-            self.press_agit[idle & (self.press_t <= 0)] = 0.0
-            for i in np.nonzero(close & (self.press_t >= gw.press_time)
-                                & (self.press_agit >= gw.agitation))[0]:
+            trigger = _kernels.press(parked, r.nb_robot, r.nb_fwd, r.nb_left, self.last_near,
+                                     self.press_t, self.press_agit, dt, 2 * R + gw.close_gap,
+                                     gw.press_time, gw.agitation)
+            for i in np.nonzero(trigger)[0]:
                 self._step_aside(int(i), r)
         # stepping aside: until there, or out of time
         rows = np.nonzero(park == ASIDE)[0]
@@ -273,13 +260,38 @@ class Navigator:
         self.park_until[i] = r.time + gw.aside_time
         self.give_ways += 1
 
+    def _waypoint_taken(self, i: int, r: SensorReadings) -> bool:
+        """A sensed neighbour stands on the waypoint robot i steers to (a
+        robot parked or waiting there): the plan must go round it."""
+        if self.next_wp[i] >= self.n_wp[i] - 1:
+            return False                  # the goal itself: wait (or it gives way)
+        tx, ty = self.target[i]
+        keep = 2 * self.world.radius + 0.02
+        return any(math.hypot(x - tx, y - ty) < keep for _, x, y in r.neighbour_positions(i))
+
+    def _skip_waypoint(self, i: int, r: SensorReadings) -> None:
+        """Steer past a taken waypoint: straight to the next one when the way
+        there is free of obstacles, else plan around the neighbours."""
+        wps = self.plans[i].waypoints
+        nxt = wps[self.next_wp[i] + 1]
+        if segment_free(self.grid, tuple(r.pose[i, :2]), nxt):
+            self.from_pt[i] = r.pose[i, :2]
+            self.next_wp[i] += 1
+            self.target[i] = nxt
+            self.replans += 1
+        else:
+            self._replan_around(i, r)
+
     def _replan_around(self, i: int, r: SensorReadings) -> None:
         g = self.grid
         blocked = g.blocked.copy()
         keep_out = 2 * self.world.radius + 0.02
         cx = (np.arange(g.nx) + 0.5) * g.cell_w
         cy = (np.arange(g.ny) + 0.5) * g.cell_h
+        px, py = r.pose[i, 0], r.pose[i, 1]
         for _, x, y in r.neighbour_positions(i):
+            if math.hypot(x - px, y - py) > self.around_range:
+                continue                  # only the neighbours that hem it in
             near_x = np.abs(cx - x) < keep_out
             near_y = np.abs(cy - y) < keep_out
             if near_x.any() and near_y.any():
@@ -294,6 +306,8 @@ class Navigator:
         plan = plan_path(Grid(blocked, g.cell_w, g.cell_h), start, final)
         self.replans += 1
         self.around_until[i] = r.time + self.memory
+        if plan.found and plan.cost > self.detour_factor * self.remaining(i) + 0.3:
+            plan = PathPlan(False)        # a long way round: better wait for the way to clear
         if plan.found:
             self._start(i, plan)
         # either way, wait a while before the next stall replan

@@ -24,6 +24,7 @@ import pymunk
 import pymunk.autogeometry
 import pymunk.batch as batch
 
+from rmr.sim import _kernels
 from rmr.sim.scenario import Scenario
 
 PHYSICS_RATE = 60.0
@@ -296,14 +297,28 @@ class World:
             sensed[:, 2] = wrap_angle(sensed[:, 2] + self.rng.normal(0.0, noise.heading_noise, n))
         xy = pose[:, :2]
         c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-        i, j, d = self._pairs(xy, noise.range)
-        fwd = d[:, 0] * c[i] + d[:, 1] * s[i]
-        left = -d[:, 0] * s[i] + d[:, 1] * c[i]
+        x = np.ascontiguousarray(pose[:, 0])
+        y = np.ascontiguousarray(pose[:, 1])
+        ui, uj = self._verlet_pairs(x, y, noise.range)
+        i, j, fwd, left = _kernels.neighbours(x, y, c, s, ui, uj, noise.range)
         if noise.neighbor_noise > 0 and len(i):
             fwd = fwd + self.rng.normal(0.0, noise.neighbor_noise, len(i))
             left = left + self.rng.normal(0.0, noise.neighbor_noise, len(i))
-        oi, of, ol, ei, ea, eb = self._sense_obstacles(xy, c, s, noise.range)
+        oi, of, ol, ei, ea, eb = self._sense_obstacles(xy, c, s, noise.range, x, y)
         return SensorReadings(self.time, sensed, i, j, fwd, left, oi, of, ol, ei, ea, eb)
+
+    def _verlet_pairs(self, x, y, r):
+        """The Verlet list's unordered pairs (see `_pairs`), rebuilt when
+        needed."""
+        v = self._verlet
+        half = 0.5 * VERLET_SKIN
+        if v is None or v[3] != r or len(v[2]) != len(x) or \
+                _kernels.verlet_moved(x, y, v[4], v[5], half * half):
+            xy = np.column_stack([x, y])
+            ci, cj = pairs_within(xy, r + VERLET_SKIN)
+            m = len(ci) // 2
+            v = self._verlet = (ci[:m].copy(), cj[:m].copy(), xy, r, x.copy(), y.copy())
+        return v[0], v[1]
 
     def _pairs(self, xy, r):
         """Ordered pairs within r and their offsets, from a Verlet list: the
@@ -317,7 +332,8 @@ class World:
                 float(((xy - v[2]) ** 2).sum(axis=1).max(initial=0.0)) > half * half:
             ci, cj = pairs_within(xy, r + VERLET_SKIN)
             m = len(ci) // 2
-            v = self._verlet = (ci[:m].copy(), cj[:m].copy(), xy.copy(), r)
+            v = self._verlet = (ci[:m].copy(), cj[:m].copy(), xy.copy(), r,
+                                np.ascontiguousarray(xy[:, 0]), np.ascontiguousarray(xy[:, 1]))
         ui, uj = v[0], v[1]
         x = np.ascontiguousarray(xy[:, 0])
         y = np.ascontiguousarray(xy[:, 1])
@@ -330,13 +346,18 @@ class World:
         d[:m, 0], d[m:, 0], d[:m, 1], d[m:, 1] = dx, -dx, dy, -dy
         return np.concatenate([ki, kj]), np.concatenate([kj, ki]), d
 
-    def _sense_obstacles(self, xy, c, s, rng):
+    def _sense_obstacles(self, xy, c, s, rng, xc=None, yc=None):
         """Nearest point of each wall and obstacle within range, and every
         wall or obstacle edge that comes within range, in the body frame."""
         w, h = self.scenario.width, self.scenario.height
         R, F, L = [], [], []
         ER, EA, EB = [], [], []
         x, y = xy[:, 0], xy[:, 1]
+        if xc is not None:              # the walls in one compiled pass (same order)
+            wr, wf, wl, wa, wb = _kernels.walls(xc, yc, c, s, float(w), float(h), float(rng))
+            if not self._obstacle_edges:
+                return wr, wf, wl, wr.copy(), wa, wb
+            R, F, L, ER, EA, EB = [wr], [wf], [wl], [wr], [wa], [wb]
 
         def body(rows, px, py):
             dx, dy = px - x[rows], py - y[rows]
@@ -347,7 +368,7 @@ class World:
             EA.append(body(rows, a[0], a[1]))
             EB.append(body(rows, b[0], b[1]))
 
-        for near, nearest, a, b in (
+        for near, nearest, a, b in () if xc is not None else (
                 (x <= rng, lambda r: (np.zeros(len(r)), y[r]), (0.0, 0.0), (0.0, h)),
                 (w - x <= rng, lambda r: (np.full(len(r), w), y[r]), (w, 0.0), (w, h)),
                 (y <= rng, lambda r: (x[r], np.zeros(len(r))), (0.0, 0.0), (w, 0.0)),

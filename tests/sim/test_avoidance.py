@@ -151,3 +151,33 @@ def test_random_small_scenes_have_no_robot_contacts(seed):
             goals.append(g)
     world, nav = drive(sc, goals, seconds=15.0)
     assert world.contacts_robot == 0
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.integers(1, 8))
+def test_compiled_control_matches_the_numpy_law(seed, n):
+    """The compiled kernel (avoidance._kernels) and the fleet-wide numpy
+    version give the same commands and the same state, step after step."""
+    rng = np.random.default_rng(seed)
+    pose = np.column_stack([rng.uniform(0.2, 1.3, (n, 2)), rng.uniform(-3, 3, n)])
+    pairs = [(i, j) for i in range(n) for j in range(n) if i != j and rng.random() < 0.6]
+    nb = [[i, j, rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3)] for i, j in pairs]
+    E = int(rng.integers(0, 4))
+    edges = [[rng.integers(0, n), *rng.uniform(-0.4, 0.4, 4)] for _ in range(E)]
+    r = readings(pose, nb, edges)
+    r.ob_robot = np.array([int(e[0]) for e in edges], dtype=int)
+    r.ob_fwd, r.ob_left = rng.uniform(-0.2, 0.2, E), rng.uniform(-0.2, 0.2, E)
+    goal = rng.uniform(0.2, 1.3, (n, 2))
+    act = rng.random(n) < 0.8
+    p = AvoidanceParams(backoff=(0.2, 0.2))          # no randomness in the waits
+    a, b = Avoidance(n, 0.07, 0.2, 3.0, p, seed=1), Avoidance(n, 0.07, 0.2, 3.0, p, seed=1)
+    for step in range(4):
+        cap = rng.uniform(0.0, 0.3, n) if step == 1 else None
+        va, wa = a.control(r, goal, act, cap)
+        vb, wb = b.control_numpy(r, goal, act, cap)
+        assert np.allclose(va, vb) and np.allclose(wa, wb)
+        assert (a.mode == b.mode).all() and (a.waits == b.waits).all()
+        assert np.allclose(a.wait_until, b.wait_until) and np.allclose(a.yield_until, b.yield_until)
+        assert np.allclose(np.nan_to_num(a.heading), np.nan_to_num(b.heading))
+        assert a.stops == b.stops
+        r.time += 0.1

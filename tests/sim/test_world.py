@@ -104,3 +104,31 @@ def test_obstacle_sensing_gives_the_nearest_point_of_each_obstacle():
     assert (pytest.approx(0.2), pytest.approx(0.0, abs=1e-9)) in r.obstacles(0)
     assert (pytest.approx(0.2), pytest.approx(0.0, abs=1e-9)) in r.obstacles(1)
     assert all(math.hypot(f, l) <= sc.sensing.range + 1e-9 for f, l in r.obstacles(0))
+
+
+def test_compiled_sensing_matches_the_numpy_sweep():
+    """World.sense's compiled neighbour and wall passes give the readings
+    of the numpy reference (_pairs, _sense_obstacles), in the same order."""
+    from rmr.sim.scenario import load_scenario, shipped_scenario
+    import dataclasses
+    import random
+    from rmr.sim.scenario import _random_placement
+    base = load_scenario(shipped_scenario("testbed"))
+    for seed in (1, 2):
+        poses = _random_placement(base, 30, (0, 0, base.width, base.height), None,
+                                  random.Random(seed))
+        sc = dataclasses.replace(base, initial_poses=tuple(poses), seed=seed)
+        w = World(sc, seed=seed)
+        r = w.sense()
+        pose = w.true_poses()
+        xy = pose[:, :2]
+        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        i, j, d = w._pairs(xy, sc.sensing.range)
+        assert (r.nb_robot == i).all() and (r.nb_other == j).all()
+        assert np.allclose(r.nb_fwd, d[:, 0] * c[i] + d[:, 1] * s[i])
+        assert np.allclose(r.nb_left, -d[:, 0] * s[i] + d[:, 1] * c[i])
+        ref = w._sense_obstacles(xy, c, s, sc.sensing.range)
+        got = (r.ob_robot, r.ob_fwd, r.ob_left, r.ed_robot, r.ed_a, r.ed_b)
+        assert len(r.ed_robot) > 0
+        for a, b in zip(got, ref):
+            assert a.shape == b.shape and np.allclose(a, b)
