@@ -519,8 +519,17 @@ def _sp(x) -> Span:
 
 
 def _over(first, last) -> Span:
-    a, b = _sp(first), _sp(last)
-    return Span(a.file, a.line, a.col, b.end_line, b.end_col, a.start, b.end)
+    """The span from `first`'s start to `last`'s end: `_sp(first)` and
+    `_sp(last)` combined, without building either."""
+    if isinstance(first, Token):
+        file, line, col, start = _CTX.get().file, first.line, first.column, first.start_pos
+    else:
+        a = first.span
+        file, line, col, start = a.file, a.line, a.col, a.start
+    if isinstance(last, Token):
+        return Span(file, line, col, last.end_line, last.end_column, start, last.end_pos)
+    b = last.span
+    return Span(file, line, col, b.end_line, b.end_col, start, b.end)
 
 
 def _error(code, message, span, notes=()):
