@@ -64,7 +64,21 @@ def fleet(n: int, seed: int = 1, control_rate: float | None = None):
     return dataclasses.replace(sc, initial_poses=poses), rng
 
 
+def warm_up() -> None:
+    """Load (or compile, on the first run) the numba kernels of the control
+    step outside the measurements: a few control steps of a small fleet."""
+    sc, rng = fleet(10)
+    w = World(sc)
+    nav = Navigator(w, None)
+    for i in range(10):
+        nav.goto(i, (1.0, 1.0))
+    sim = Simulation(w, nav)
+    for _ in range(3):
+        sim.step()
+
+
 def measure(n: int, seconds: float, control_rate: float | None = None):
+    warm_up()
     steps = max(1, round(seconds * 60))
     out = {}
     sc, rng = fleet(n, control_rate=control_rate)

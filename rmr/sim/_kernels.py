@@ -462,3 +462,62 @@ def walls(x, y, c, s, w, h, rng):
             B[q, 1] = -dx * s[i] + dy * c[i]
             q += 1
     return R, F, L, A, B
+
+
+@njit(cache=True)
+def wheel_command(v, w, half, vmax, wheel):
+    """World.command: scale (v, w) down together until no wheel exceeds vmax."""
+    for i in range(len(v)):
+        peak = max(abs(v[i] - w[i] * half), abs(v[i] + w[i] * half))
+        scale = vmax / max(peak, 1e-12) if peak > vmax else 1.0
+        wheel[i, 0] = v[i] * scale
+        wheel[i, 1] = w[i] * scale
+
+
+@njit(cache=True)
+def body_velocities(vel, rows, robots, pose, wheel):
+    """The batch API's velocity records from the wheel commands."""
+    for k in range(len(rows)):
+        i = robots[k]
+        v = wheel[i, 0]
+        th = pose[i, 2]
+        vel[rows[k], 0] = v * math.cos(th)
+        vel[rows[k], 1] = v * math.sin(th)
+        vel[rows[k], 2] = wheel[i, 1]
+
+
+@njit(cache=True)
+def poses_from_records(rec, rows, robots, pose):
+    """Robot poses from the batch API's [angle, x, y] records."""
+    for k in range(len(rows)):
+        i = robots[k]
+        pose[i, 0] = rec[rows[k], 1]
+        pose[i, 1] = rec[rows[k], 2]
+        pose[i, 2] = rec[rows[k], 0]
+
+
+@njit(cache=True)
+def sense_poses(pose, noise_xy, noise_th):
+    """True positions, cos and sin of the true headings, and the sensed
+    poses (true pose plus the drawn noise; empty noise arrays: none)."""
+    n = pose.shape[0]
+    x = np.empty(n)
+    y = np.empty(n)
+    c = np.empty(n)
+    s = np.empty(n)
+    sensed = np.empty((n, 3))
+    for i in range(n):
+        th = _wrap(pose[i, 2])
+        x[i] = pose[i, 0]
+        y[i] = pose[i, 1]
+        c[i] = math.cos(th)
+        s[i] = math.sin(th)
+        sensed[i, 0] = x[i]
+        sensed[i, 1] = y[i]
+        sensed[i, 2] = th
+        if len(noise_xy):
+            sensed[i, 0] += noise_xy[i, 0]
+            sensed[i, 1] += noise_xy[i, 1]
+        if len(noise_th):
+            sensed[i, 2] = _wrap(th + noise_th[i])
+    return x, y, c, s, sensed

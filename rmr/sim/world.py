@@ -34,6 +34,9 @@ _ARB = (batch.ArbiterFields.BODY_A_ID | batch.ArbiterFields.BODY_B_ID
         | batch.ArbiterFields.IS_FIRST_CONTACT | batch.ArbiterFields.NORMAL)
 
 
+_NO_NOISE = np.empty(0)
+_NO_NOISE2 = np.empty((0, 2))
+
 VERLET_SKIN = 0.10      # m, of the neighbour list kept between rebuilds
 
 
@@ -201,25 +204,22 @@ class World:
     def command(self, v: np.ndarray, w: np.ndarray) -> None:
         """Set each robot's forward speed v (m/s) and turn rate w (rad/s),
         scaled down together so that no wheel exceeds max_speed."""
-        v = np.asarray(v, dtype=float)
-        w = np.asarray(w, dtype=float)
-        half = 0.5 * self.wheelbase
-        peak = np.maximum(np.abs(v - w * half), np.abs(v + w * half))
-        scale = np.where(peak > self.max_speed, self.max_speed / np.maximum(peak, 1e-12), 1.0)
-        self.wheel[:, 0] = v * scale
-        self.wheel[:, 1] = w * scale
+        v = np.ascontiguousarray(np.broadcast_to(np.asarray(v, dtype=float), (self.n,)))
+        w = np.ascontiguousarray(np.broadcast_to(np.asarray(w, dtype=float), (self.n,)))
+        _kernels.wheel_command(v, w, 0.5 * self.wheelbase, float(self.max_speed), self.wheel)
 
     def step(self) -> None:
         """One physics step."""
-        th = self.pose[:, 2]
-        v = self.wheel[:, 0]
-        vx, vy = v * np.cos(th), v * np.sin(th)
-        if self._touch is not None:
-            vx, vy = self._unpenetrating(vx, vy)
         rows, robots = self._rows, self._native
-        self._vel[rows, 0] = vx[robots]
-        self._vel[rows, 1] = vy[robots]
-        self._vel[rows, 2] = self.wheel[robots, 1]
+        if self._touch is not None:
+            th = self.pose[:, 2]
+            v = self.wheel[:, 0]
+            vx, vy = self._unpenetrating(v * np.cos(th), v * np.sin(th))
+            self._vel[rows, 0] = vx[robots]
+            self._vel[rows, 1] = vy[robots]
+            self._vel[rows, 2] = self.wheel[robots, 1]
+        else:
+            _kernels.body_velocities(self._vel, rows, robots, self.pose, self.wheel)
         batch.set_space_bodies(self.space, _VEL, self._vel_buf)
         self.space.step(self.dt)
         self.time += self.dt
@@ -253,11 +253,9 @@ class World:
         buf = self._pose_buf
         buf.clear()
         batch.get_space_bodies(self.space, _POSE, buf)
-        rec = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 3)[self._rows]
+        rec = np.frombuffer(buf.float_buf(), dtype=np.float64).reshape(-1, 3)
         # record: [angle, x, y]
-        self.pose[self._native, 0] = rec[:, 1]
-        self.pose[self._native, 1] = rec[:, 2]
-        self.pose[self._native, 2] = rec[:, 0]
+        _kernels.poses_from_records(rec, self._rows, self._native, self.pose)
 
     def _count_contacts(self) -> None:
         buf = self._arb_buf
@@ -289,16 +287,12 @@ class World:
         sc = self.scenario
         noise = sc.sensing
         n = self.n
-        pose = self.true_poses()
-        sensed = pose.copy()
-        if noise.position_noise > 0:
-            sensed[:, :2] += self.rng.normal(0.0, noise.position_noise, (n, 2))
-        if noise.heading_noise > 0:
-            sensed[:, 2] = wrap_angle(sensed[:, 2] + self.rng.normal(0.0, noise.heading_noise, n))
-        xy = pose[:, :2]
-        c, s = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-        x = np.ascontiguousarray(pose[:, 0])
-        y = np.ascontiguousarray(pose[:, 1])
+        # the same draws, in the same order, as ever: positions, then headings
+        nxy = (self.rng.normal(0.0, noise.position_noise, (n, 2)) if noise.position_noise > 0
+               else _NO_NOISE2)
+        nth = self.rng.normal(0.0, noise.heading_noise, n) if noise.heading_noise > 0 else _NO_NOISE
+        x, y, c, s, sensed = _kernels.sense_poses(self.pose, nxy, nth)
+        xy = np.column_stack([x, y])
         ui, uj = self._verlet_pairs(x, y, noise.range)
         i, j, fwd, left = _kernels.neighbours(x, y, c, s, ui, uj, noise.range)
         if noise.neighbor_noise > 0 and len(i):
