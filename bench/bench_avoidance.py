@@ -6,7 +6,10 @@ Scenes on the thesis' 1.5 m x 1.5 m test-bed: random starts and goals for
 the opposite point, through the crowded centre). Every robot plans with A*
 and drives with field-of-view avoidance in the pymunk world for at most
 60 s. Reported: robot-robot and robot-obstacle contacts (robot-robot must
-be 0), goals reached within 60 s (target >= 90 %), makespan.
+be 0), goals reached within 60 s (target >= 90 %; a goal counts when its
+robot first arrives), makespan (when all arrived), the last arrival, how
+many robots stand at their goals at the end (a parked robot that gave way
+returns) and how often parked robots gave way.
 
     .venv/bin/python bench/bench_avoidance.py [--seeds 5] [--replay DIR]
 """
@@ -76,11 +79,16 @@ def run_scene(sc, grid, goals, seed, recorder=None):
         nav.goto(i, g)
     sim = Simulation(world, nav, recorder)
     t0 = time.perf_counter()
-    sim.run(LIMIT, stop_when=lambda s: not s.navigator.active.any())
+    # until every robot has arrived and every parked robot that gave way is back
+    sim.run(LIMIT, stop_when=lambda s: not (s.navigator.active.any()
+                                            or s.navigator.parked_busy()))
     wall = time.perf_counter() - t0
     reached = int(np.isfinite(nav.arrived_at).sum())
     makespan = float(np.nanmax(nav.arrived_at)) if reached == len(goals) else math.nan
+    last = float(np.nanmax(nav.arrived_at)) if reached else math.nan
+    home = int((np.hypot(*(world.pose[:, :2] - np.array(goals)).T) < 0.05).sum())
     return dict(robots=len(goals), reached=reached, contacts=world.contacts_robot,
+                last=last, home=home, give_ways=nav.give_ways,
                 obstacle_contacts=world.contacts_obstacle, makespan=makespan,
                 sim_time=world.time, wall=wall, stops=nav.avoidance.stops, replans=nav.replans,
                 unreachable=sum(1 for p in nav.plans if p is not None and not p.found))
@@ -95,8 +103,10 @@ def main(argv=None):
               ("random-30", lambda s: random_scene(30, s)),
               ("antipodal-12", lambda s: antipodal_scene(12, s))]
     print(f"{'scene':14} {'seed':>4} {'reached':>9} {'contacts':>8} {'obst.':>5} "
-          f"{'makespan s':>10} {'stops':>6} {'replans':>7} {'wall s':>6}")
+          f"{'makespan s':>10} {'last s':>6} {'at goal':>7} {'give-way':>8} {'stops':>6} "
+          f"{'replans':>7} {'wall s':>6}")
     total = {"reached": 0, "robots": 0, "contacts": 0}
+    per = {}
     failed = False
     for name, make in scenes:
         for seed in range(1, args.seeds + 1):
@@ -112,11 +122,27 @@ def main(argv=None):
                 write_replay(args.replay / f"{name}-{seed}.html", recorder.recording())
             for k in total:
                 total[k] += res[k]
+            p = per.setdefault(name, {"reached": 0, "robots": 0, "contacts": 0,
+                                      "obstacle_contacts": 0, "makespans": []})
+            for k in ("reached", "robots", "contacts", "obstacle_contacts"):
+                p[k] += res[k]
+            if not math.isnan(res["makespan"]):
+                p["makespans"].append(res["makespan"])
             failed |= res["contacts"] > 0
             ms = f"{res['makespan']:.1f}" if not math.isnan(res["makespan"]) else "-"
+            last = f"{res['last']:.1f}" if not math.isnan(res["last"]) else "-"
             print(f"{name:14} {seed:>4} {res['reached']:>4}/{res['robots']:<4} "
-                  f"{res['contacts']:>8} {res['obstacle_contacts']:>5} {ms:>10} "
+                  f"{res['contacts']:>8} {res['obstacle_contacts']:>5} {ms:>10} {last:>6} "
+                  f"{res['home']:>7} {res['give_ways']:>8} "
                   f"{res['stops']:>6} {res['replans']:>7} {res['wall']:>6.1f}", flush=True)
+    print()
+    for name, p in per.items():
+        ms = p["makespans"]
+        span = (f"makespan {min(ms):.1f}-{max(ms):.1f} s (median {float(np.median(ms)):.1f}) "
+                f"in the {len(ms)} runs where all arrived" if ms else "no run where all arrived")
+        print(f"{name:14} {p['reached']}/{p['robots']} goals "
+              f"({100 * p['reached'] / p['robots']:.1f} %), contacts {p['contacts']} robot-robot, "
+              f"{p['obstacle_contacts']} robot-obstacle; {span}")
     rate = total["reached"] / total["robots"]
     print(f"\ntotal: {total['reached']}/{total['robots']} goals reached within {LIMIT:.0f} s "
           f"({100 * rate:.1f} %), robot-robot contacts {total['contacts']}")
