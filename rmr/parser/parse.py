@@ -210,13 +210,31 @@ def _reference_statement(tokens: list[Token], i: int, file: str, diags: list[Dia
 # so every syntax error is still found and worded by the reference path.
 
 class _Tables:
-    __slots__ = ("actions", "rules", "start", "end")
+    __slots__ = ("actions", "rules", "start", "end", "chains")
 
     def __init__(self, actions, rules, start, end):
         self.actions = actions     # state -> {terminal: code}; code >= 0 shifts to
         self.rules = rules         # state code, code < 0 reduces rules[~code]
         self.start = start
         self.end = end
+        # terminal -> {below * len(actions) + top: (top', code')}, filled as met:
+        # see `_unit_chain`.
+        self.chains = {t: {} for row in actions for t in row}
+
+
+def _unit_chain(tables: _Tables, below: int, top: int, t: str) -> tuple:
+    """Where a run of one-child `?rule` reductions ends. With `top` on the
+    stack above `below` and lookahead `t`, while the action is such a
+    reduction, it replaces `top` by the goto from `below` (which stays, as
+    the stack's height does); return the last `top` and the action that
+    ends the run. A function of (below, top, t) only, so `_fast_run`
+    remembers it."""
+    actions, rules = tables.actions, tables.rules
+    code = actions[top].get(t)
+    while code is not None and code < 0 and rules[~code][1] is None:
+        top = rules[~code][2][below]
+        code = actions[top].get(t)
+    return top, code
 
 
 @functools.lru_cache(maxsize=1)
@@ -267,6 +285,7 @@ def _fast_run(tokens: list[Token], i: int, n: int, diags: list[Diagnostic], out:
     does not (its callbacks' diagnostics removed again), or n."""
     tables = _tables()
     actions, rules, start_state, end_state = tables.actions, tables.rules, tables.start, tables.end
+    chains, nstates = tables.chains, len(actions)
     while i < n:
         start = i
         mark = len(diags)
@@ -277,8 +296,8 @@ def _fast_run(tokens: list[Token], i: int, n: int, diags: list[Diagnostic], out:
             tok = tokens[i]
             t = tok.type
             i += 1
+            code = actions[states[-1]].get(t)
             while True:
-                code = actions[states[-1]].get(t)
                 if code is None:
                     del diags[mark:]
                     return start
@@ -287,8 +306,12 @@ def _fast_run(tokens: list[Token], i: int, n: int, diags: list[Diagnostic], out:
                     values.append(tok)
                     break
                 size, cb, goto = rules[~code]
-                if cb is None:
-                    states[-1] = goto[states[-2]]
+                if cb is None:                 # a run of one-child `?rule` reductions
+                    key = states[-2] * nstates + states[-1]
+                    hit = chains[t].get(key)
+                    if hit is None:
+                        hit = chains[t][key] = _unit_chain(tables, states[-2], states[-1], t)
+                    states[-1], code = hit
                     continue
                 if size:
                     children = values[-size:]
@@ -298,6 +321,7 @@ def _fast_run(tokens: list[Token], i: int, n: int, diags: list[Diagnostic], out:
                     children = []
                 values.append(cb(children))
                 states.append(goto[states[-1]])
+                code = actions[states[-1]].get(t)
             if t == "DOT":
                 done = True
                 break
