@@ -127,6 +127,7 @@ class SlotBook:
         self.holder: dict[str, np.ndarray] = {}
         self.held: dict[int, tuple[str, int]] = {}
         self.lattice: dict[str, tuple] = {}     # area -> (x0, y0, spacing, {(i, j): slot})
+        self.ij: dict[str, np.ndarray] = {}     # area -> each slot's lattice (i, j)
 
     def _make(self, name: str) -> None:
         sc, R = self.sc, self.R
@@ -150,6 +151,7 @@ class SlotBook:
         self.preferred[name] = np.array(pref)
         self.holder[name] = np.full(len(pts), -1, dtype=np.int64)
         self.lattice[name] = (*lattice, {c: k for k, c in enumerate(ij)})
+        self.ij[name] = np.array(ij, dtype=np.int64).reshape(-1, 2)
 
     def _grid(self, a, cx, cy, sp):
         sc, R = self.sc, self.R
@@ -177,26 +179,21 @@ class SlotBook:
         return pts, pref, ij
 
     def _nearest_free(self, name: str, pos, rings: int = 12):
-        """The nearest free preferred slot within `rings` lattice steps, by
-        searching the lattice ring by ring (None: fall back to a scan)."""
+        """The nearest free preferred slot within `rings` lattice steps of
+        the slot nearest to pos (ties: the lowest slot number); None: fall
+        back to a scan."""
         ax, ay, sp, index = self.lattice[name]
         holder, pref, pts = self.holder[name], self.preferred[name], self.slots[name]
         x0, y0, x1, y1 = self.sc.areas[name].bounds()
         pos = (min(max(pos[0], x0), x1), min(max(pos[1], y0), y1))   # from outside: its edge
         ci, cj = round((pos[0] - ax) / sp), round((pos[1] - ay) / sp)
-        best, best_d = None, math.inf
-        for r in range(rings + 1):
-            if best is not None and (r - 1) * sp > best_d:
-                break
-            for i in range(ci - r, ci + r + 1):
-                for j in ((cj - r, cj + r) if abs(i - ci) != r else range(cj - r, cj + r + 1)):
-                    k = index.get((i, j))
-                    if k is None or holder[k] >= 0 or not pref[k]:
-                        continue
-                    d = math.hypot(pts[k, 0] - pos[0], pts[k, 1] - pos[1])
-                    if d < best_d or (d == best_d and k < best):
-                        best, best_d = k, d
-        return best
+        ij = self.ij[name]
+        ks = np.nonzero((holder < 0) & pref & (np.abs(ij[:, 0] - ci) <= rings)
+                        & (np.abs(ij[:, 1] - cj) <= rings))[0]
+        if len(ks) == 0:
+            return None
+        d = np.hypot(pts[ks, 0] - pos[0], pts[ks, 1] - pos[1])
+        return int(ks[np.argmin(d)])       # argmin: the first, i.e. lowest k, of equal ones
 
     def _reachable(self, pts, holder, order, free, origin, fallback) -> int:
         """The first free slot in `order` whose straight way from `origin`
