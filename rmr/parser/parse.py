@@ -537,8 +537,9 @@ class _ActionKw:
 
 
 def _sp(x) -> Span:
-    if isinstance(x, Token):
-        return _tok_span(x, _CTX.get().file)
+    if isinstance(x, Token):                   # _tok_span(x, file), inlined
+        return Span(_CTX.get().file, x.line, x.column, x.end_line, x.end_column,
+                    x.start_pos, x.end_pos)
     return x.span
 
 
