@@ -521,3 +521,21 @@ def sense_poses(pose, noise_xy, noise_th):
         if len(noise_th):
             sensed[i, 2] = _wrap(th + noise_th[i])
     return x, y, c, s, sensed
+
+
+@njit(cache=True)
+def nearest_slot(holder, pref, ij, pts, ci, cj, rings, px, py):
+    """The free preferred slot nearest to (px, py) among those within
+    `rings` lattice steps of (ci, cj); the lowest index of equal ones; -1:
+    none."""
+    best = -1
+    best_d = math.inf
+    for k in range(len(holder)):
+        if holder[k] >= 0 or not pref[k]:
+            continue
+        if abs(ij[k, 0] - ci) > rings or abs(ij[k, 1] - cj) > rings:
+            continue
+        d = math.hypot(pts[k, 0] - px, pts[k, 1] - py)
+        if d < best_d:
+            best, best_d = k, d
+    return best

@@ -63,6 +63,7 @@ import numpy as np
 from rmr.fleet.fleet import Fleet, FleetConfig, FleetError, RunResult
 from rmr.fleet.network import Network
 from rmr.fleet.wire import ACK_SIZE, message_size
+from rmr.sim import _kernels
 from rmr.sim.motion import Navigator
 from rmr.sim.natives import DONE, FAILED, NATIVES, NativeEnv, RobotIO, load_natives, native
 from rmr.sim.planning import (Grid, PathPlan, direct_or_plan, plan_path, polyline_length,
@@ -187,13 +188,9 @@ class SlotBook:
         x0, y0, x1, y1 = self.sc.areas[name].bounds()
         pos = (min(max(pos[0], x0), x1), min(max(pos[1], y0), y1))   # from outside: its edge
         ci, cj = round((pos[0] - ax) / sp), round((pos[1] - ay) / sp)
-        ij = self.ij[name]
-        ks = np.nonzero((holder < 0) & pref & (np.abs(ij[:, 0] - ci) <= rings)
-                        & (np.abs(ij[:, 1] - cj) <= rings))[0]
-        if len(ks) == 0:
-            return None
-        d = np.hypot(pts[ks, 0] - pos[0], pts[ks, 1] - pos[1])
-        return int(ks[np.argmin(d)])       # argmin: the first, i.e. lowest k, of equal ones
+        k = _kernels.nearest_slot(holder, pref, self.ij[name], pts, ci, cj, rings,
+                                  float(pos[0]), float(pos[1]))
+        return None if k < 0 else int(k)
 
     def _reachable(self, pts, holder, order, free, origin, fallback) -> int:
         """The first free slot in `order` whose straight way from `origin`
