@@ -75,6 +75,14 @@ def warm_up() -> None:
     sim = Simulation(w, nav)
     for _ in range(3):
         sim.step()
+    from rmr.cli.run_cmd import load_program
+    from rmr.diagnostics.render import Renderer
+    from rmr.sim.host import PhysicalConfig, PhysicalFleet
+    program = load_program(str(ROOT / "samples" / "s_to_t_moveto.rmr"), Renderer(color=False))
+    host = PhysicalFleet(program, PhysicalConfig(robots=tuple(f"r{i}" for i in range(1, 11)),
+                                                 seed=1, scenario=sc))
+    host.start()
+    host.advance(100)
 
 
 def measure(n: int, seconds: float, control_rate: float | None = None):
