@@ -192,7 +192,8 @@ class Navigator:
         n = self.n_robots
         park = self.park
         pos = r.pose[:, :2]
-        parked = park == PARKED
+        # parked, or holding aside: a neighbour pressing again moves it on
+        parked = (park == PARKED) | (park == HOLDING)
         if parked.any():
             trigger = _kernels.press(parked, r.nb_robot, r.nb_fwd, r.nb_left, self.last_near,
                                      self.press_t, self.press_agit, dt, 2 * R + gw.close_gap,

@@ -181,3 +181,26 @@ def test_compiled_control_matches_the_numpy_law(seed, n):
         assert np.allclose(np.nan_to_num(a.heading), np.nan_to_num(b.heading))
         assert a.stops == b.stops
         r.time += 0.1
+
+
+def test_a_parked_robot_in_the_only_gap_gives_way_and_returns():
+    """A robot parked in the only gap (between an obstacle and the wall,
+    too narrow to pass beside it) steps aside for the robot pressing to get
+    through, and returns to where it parked; without giving way the other
+    robot never gets through."""
+    from rmr.sim.motion import GiveWay
+    sc = scenario([(0.3, 0.3, 0.0), (0.75, 1.35, 0.0)],
+                  "[[obstacle]]\nrect = [0.6, 0.0, 0.9, 1.2]\n")
+    for give_way in (True, False):
+        world = World(sc)
+        nav = Navigator(world, scenario_grid(sc), give_way=GiveWay(enabled=give_way))
+        nav.goto(1, (0.75, 1.35))                  # already there: parks at once
+        nav.goto(0, (1.2, 0.3))                    # its only way is through the gap
+        Simulation(world, nav).run(60, stop_when=lambda s: not (
+            s.navigator.active.any() or s.navigator.parked_busy()))
+        assert world.contacts_robot == 0 and world.contacts_obstacle == 0
+        if give_way:
+            assert np.isfinite(nav.arrived_at[0]) and nav.give_ways >= 1
+            assert math.dist(world.pose[1, :2], (0.75, 1.35)) < 0.05   # back home
+        else:
+            assert not np.isfinite(nav.arrived_at[0])
