@@ -3,7 +3,10 @@
 `Navigator` holds each robot's planned path (planning.py), follows it
 waypoint by waypoint and turns the next waypoint into wheel commands
 through the avoidance controller (avoidance.py). It replans on events,
-not every tick: when a robot has been pushed off its path by detours.
+not every tick: when a robot has been pushed off its path by detours, and
+when it has stalled in front of a waypoint a neighbour stands on. A robot
+that has arrived stays parked, and gives way (`GiveWay`): it steps aside
+for a neighbour pressing to get past it, then returns.
 
 `Simulation` is the loop a host runs: physics at the world's rate (60 Hz),
 sensing and control at the profile's control rate.
