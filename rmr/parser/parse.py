@@ -11,6 +11,7 @@ from __future__ import annotations
 import bisect
 import contextvars
 import functools
+import gc
 from importlib import resources
 
 from lark import Lark, Token, Transformer
@@ -112,6 +113,19 @@ def parse_reference(text: str, file: str = "<input>") -> tuple[A.Program, list[D
 
 
 def _parse(text: str, file: str, fast: bool) -> tuple[A.Program, list[Diagnostic]]:
+    # The cyclic collector would re-scan the growing AST over and over (a
+    # third of the time on a large file); an AST has no cycles to collect, so
+    # it is paused while the tree is built and the previous setting restored.
+    paused = gc.isenabled()
+    gc.disable()
+    try:
+        return _parse_tree(text, file, fast)
+    finally:
+        if paused:
+            gc.enable()
+
+
+def _parse_tree(text: str, file: str, fast: bool) -> tuple[A.Program, list[Diagnostic]]:
     lexed = lex(text, file)
     diags = list(lexed.diagnostics)
     lexical = sorted(d.span.start for d in lexed.diagnostics)
