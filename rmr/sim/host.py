@@ -21,8 +21,8 @@ what it adds is the world:
   thesis' convention (radians clockwise from +y); neighbours as the set of
   robots within sensing range. Changes are computed as array differences;
   only robots whose facts changed are activated.
-* Actions run as natives (rmr/sim/natives.py). `moveto(R, A)` is this
-  module's: A's parking slot (a free point inside A, distinct per robot),
+* Actions. `moveto(R, A)` is this module's own, driven for the whole
+  fleet at once: A's parking slot (a free point inside A, distinct per robot),
   a path (A*, or the straight line when it is free), field-of-view
   avoidance (motion.Navigator). The formation natives come from
   `load_natives()`; they tick at the control rate with a `RobotIO`.
@@ -65,7 +65,7 @@ from rmr.fleet.network import Network
 from rmr.fleet.wire import ACK_SIZE, message_size
 from rmr.sim import _kernels
 from rmr.sim.motion import Navigator
-from rmr.sim.natives import DONE, FAILED, NATIVES, NativeEnv, RobotIO, load_natives, native
+from rmr.sim.natives import DONE, FAILED, NATIVES, NativeEnv, RobotIO, load_natives
 from rmr.sim.planning import (Grid, PathPlan, direct_or_plan, plan_path, polyline_length,
                               scenario_grid, segment_free)
 from rmr.sim.radio import MessagePool
@@ -264,30 +264,6 @@ direct_or_astar = direct_or_plan
 # ---------------------------------------------------------------- moveto
 
 
-@native("moveto")
-class Moveto:
-    """The native `moveto(R, A)`. On the physical host it is driven by the
-    host's vectorised motion layer (its slot, path, gate and state live in
-    the host's `_Move`), so `tick` is not called per control period; on a
-    host that only knows the native interface, `tick` steers to the area's
-    anchor given in `env.options["anchor"]` and is done within 2 cm."""
-
-    event_driven = True
-
-    def __init__(self, args: tuple, env: NativeEnv):
-        self.args = args
-        self.env = env
-        self.goal = env.options.get("anchor")
-
-    def tick(self, io: RobotIO) -> str:
-        if self.goal is None:
-            io.reason = f"no position known for area {self.args[1]}"
-            return FAILED
-        io.goal = self.goal
-        x, y, _ = io.pose
-        return DONE if math.hypot(self.goal[0] - x, self.goal[1] - y) < 0.02 else "running"
-
-
 @dataclass
 class _Move:
     pred: int
@@ -401,9 +377,11 @@ class PhysicalFleet(Fleet):
         self.readings = None
         self._net_lost = 0
         self._sensed = _Sensing(self)
+        # moveto is driven by this host's vectorised motion layer; the other
+        # shipped actions are natives ticked with a RobotIO
         self.hosted = {}
         for p, name in enumerate(program.names):
-            if program.is_action[p] and name in self.natives:
+            if program.is_action[p] and (name == "moveto" or name in self.natives):
                 self.hosted[p] = self._start_native
 
     # ------------------------------------------------------------ hooks of the base

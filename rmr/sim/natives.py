@@ -1,7 +1,8 @@
 """Native robot code for stdlib actions on the physical host.
 
 A native action is the firmware side of an action a program starts
-(`moveto`, `form_line`, `form_shape`, `form_circle`, ...). It runs on one
+(`form_line`, `form_shape`, `form_circle`, ...; the physical host drives
+`moveto` itself, for the whole fleet at once). It runs on one
 robot and sees only that robot's own sensing and radio, through `RobotIO`;
 never the world. The physical host (rmr/sim/host.py):
 
