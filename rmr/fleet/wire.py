@@ -12,22 +12,25 @@ program has no such constant. The reliable layer adds a 5-byte header
 from __future__ import annotations
 
 import struct
+import weakref
 
 HEADER = 5          # u8 kind (data/ack) + u32 sequence number
 ACK_SIZE = HEADER
 
-_tables: dict[int, dict[str, int]] = {}
+# program -> printed symbol -> constant index; weak, so a program's table
+# goes with it (an id() key could be reused by a later program)
+_tables: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 
 
 def _symbols(program) -> dict[str, int]:
-    table = _tables.get(id(program))
+    table = _tables.get(program)
     if table is None:
         ir = program.ir
         table = {}
         for k, c in enumerate(ir.constants):
             if c.type not in ("int", "float", "bool"):
                 table.setdefault(str(ir.constant_value(k)), k)
-        _tables[id(program)] = table
+        _tables[program] = table
     return table
 
 
