@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test fuzz bench clean
+.PHONY: setup demo test fuzz bench docs docs-all clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,13 @@ fuzz: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
+
+# measured blocks in README.md and docs/ (bench/docblocks.py): quick ones, or all
+docs: $(STAMP)
+	$(BIN)/python bench/docblocks.py
+
+docs-all: $(STAMP)
+	$(BIN)/python bench/docblocks.py --all
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis

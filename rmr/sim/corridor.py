@@ -6,9 +6,11 @@ scheduler (scheduler.py) over the radio (radio.py); the first robot through
 plans the path (A*), the others reuse it (§3.4.4); everyone drives with
 field-of-view avoidance in the pymunk world and ends in area `t`.
 
-This is the native side of the thesis' program: the RMR VM is not in this
-loop yet (the fleet host will run the sample program and call the same
-parts). `python -m rmr.sim.corridor --out replay.html` writes the replay.
+This is the corridor's reference run without a VM: each robot follows the
+thesis' plan directly. `rmr run samples/corridor.rmr --world corridor` runs
+the sample program's VMs on the physical host (rmr/sim/host.py), which
+uses the same parts. `python -m rmr.sim.corridor --out replay.html` writes
+this run's replay.
 """
 
 from __future__ import annotations
