@@ -31,6 +31,15 @@ def _write(path: str, data: bytes) -> bool:
         return False
 
 
+def _signature(key_path: str, code: bytes) -> bytes:
+    from rmr.net.auth import AuthError, read_key, sign_bytecode
+    try:
+        return sign_bytecode(code, read_key(key_path))
+    except AuthError as e:
+        _error(key_path, e.code, e.message)
+        sys.exit(1)
+
+
 @click.command("compile")
 @click.argument("source", type=click.Path(dir_okay=False))
 @click.option("-o", "--output", type=click.Path(dir_okay=False),
@@ -41,7 +50,10 @@ def _write(path: str, data: bytes) -> bool:
 @click.option("--emit", type=click.Choice(["bytecode", "ir"]), default="bytecode", show_default=True,
               help="`ir`: print the node IR (as the disassembler shows it) instead of writing a file.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only errors.")
-def compile_(source, output, target, no_debug, emit, quiet):
+@click.option("--sign", "sign_key", type=click.Path(dir_okay=False), default=None,
+              help="Sign the bytecode with this Ed25519 key (a fleet's owner.key): writes "
+                   "OUT.rmrb.sig beside it, which `rmr robot --trust` checks.")
+def compile_(source, output, target, no_debug, emit, quiet, sign_key):
     """Compile an RMR program to node-level bytecode (.rmrb).
 
     Exit status: 0 ok, 1 errors in the program or it does not fit the
@@ -80,8 +92,13 @@ def compile_(source, output, target, no_debug, emit, quiet):
     if not (fit.program_ok and fit.ram_ok):
         sys.exit(1)
     out = output or os.path.splitext(source)[0] + ".rmrb"
+    signature = _signature(sign_key, result.bytecode) if sign_key else None
     if not _write(out, result.bytecode):
         sys.exit(1)
+    if signature is not None:
+        from rmr.net.auth import signature_path
+        if not _write(str(signature_path(out)), signature):
+            sys.exit(1)
     if not quiet:
         p = result.program
         click.echo(f"{out}: {len(result.bytecode)} bytes, {len(p.rules)} rule{'s' if len(p.rules) != 1 else ''} "

@@ -11,6 +11,9 @@ COMMANDS: dict[str, str] = {
     "lsp": "rmr.cli.lsp_cmd:lsp",
     "run": "rmr.cli.run_cmd:run",
     "experiment": "rmr.cli.experiment_cmd:experiment",
+    "robot": "rmr.cli.net_cmd:robot",
+    "router": "rmr.cli.net_cmd:router",
+    "fleet": "rmr.cli.net_cmd:fleet",
 }
 
 

@@ -351,15 +351,23 @@ def print_summary(result, program, until) -> None:
               help="Write one JSON line per event to this file (physical runs: poses too).")
 @click.option("--view", "view_path", type=click.Path(dir_okay=False), default=None,
               help="Physical runs: write a self-contained HTML replay to this file.")
+@click.option("--transport", type=click.Choice(["logical", "zenoh"]), default="logical",
+              show_default=True,
+              help="zenoh: each robot its own process on Zenoh (rmr/net); --until is then "
+                   "the wall-clock limit.")
 def run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
-        work_budget, as_json, trace_path, view_path):
+        work_budget, as_json, trace_path, view_path, transport):
     """Run PROGRAM (.rmr, .rmrb, or a .toml scenario) on a logical fleet.
 
     Exit status: 0 when every robot ran without a runtime error, 1 otherwise."""
     renderer = Renderer(color=not as_json and sys.stderr.isatty())
     try:
-        code = _run(program, robots, seed, until, loss, latency, duplication, world, profile,
-                    capacity, work_budget, as_json, trace_path, renderer, view_path)
+        if transport == "zenoh":
+            from rmr.cli.net_run import run_on_zenoh
+            code = run_on_zenoh(program, robots, seed, until, loss, world, as_json, renderer)
+        else:
+            code = _run(program, robots, seed, until, loss, latency, duplication, world, profile,
+                        capacity, work_budget, as_json, trace_path, renderer, view_path)
     except RunError as e:
         if e.code:
             click.echo(f"error[{e.code}]: {e.message}", err=True)

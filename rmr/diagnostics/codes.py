@@ -295,6 +295,31 @@ CODES: dict[str, Code] = {c.code: c for c in [
         The compiler could not open an input file or write the output file
         (it does not exist, is a directory, or permission was denied).
         """),
+    # ------------------------------------------------------------ signed bytecode (owner: rmr/net/auth.py)
+    _row("E130", "bytecode is not signed", """
+        A robot of a closed fleet (`rmr robot --trust FLEET`) runs only
+        bytecode signed by the fleet's owner: compile it with
+        `rmrc compile PROGRAM -o OUT.rmrb --sign FLEET/owner.key`, which
+        writes the detached signature OUT.rmrb.sig beside it.
+        """),
+    _row("E131", "bytecode does not match its signature", """
+        The .rmrb file was changed after it was signed, or its .sig file is
+        not a bytecode signature. Compile and sign it again.
+        """),
+    _row("E132", "signed by a key the fleet does not trust", """
+        The bytecode (or a robot's key) is not the one the fleet's roster
+        names: bytecode must be signed by the fleet owner's key, and a robot
+        must run with the key the roster has for its id.
+        """),
+    _row("E133", "invalid fleet roster", """
+        The fleet directory's roster.json is missing, malformed, or its
+        signature does not verify under its owner key (it was altered).
+        Re-create it with `rmr fleet init` / `rmr fleet add`.
+        """),
+    _row("E134", "invalid key file", """
+        A key file is missing, unreadable, or not an Ed25519 private key
+        in PEM form (as `rmr fleet init` and `rmr fleet add` write them).
+        """),
     # ------------------------------------------------------------ runtime, fleet (E2xx, owner: rmr/vm, rmr/fleet)
     _row("E200", "arithmetic error at run time", """
         An integer result left the 32-bit range, a float result left the
@@ -335,6 +360,21 @@ CODES: dict[str, Code] = {c.code: c for c in [
         A run option or a field of the scenario or world file is invalid:
         for example `--loss 1` (a radio that loses everything delivers
         nothing), a negative latency, or an unreadable world file.
+        """),
+    _row("E250", "invalid transport configuration", """
+        A distributed run's option is invalid: a fleet or robot name with
+        characters other than letters, digits, `_` and `-`, a Zenoh
+        endpoint that is not `PROTO/ADDRESS` (e.g. `tcp/127.0.0.1:7447`),
+        or a Zenoh session that cannot be opened.
+        """),
+    _row("E251", "a robot process failed", """
+        A robot process of a distributed run exited early or did not answer;
+        the message shows the end of its log.
+        """),
+    _row("E252", "the distributed fleet did not become quiescent", """
+        The robot processes were still busy (events pending or messages in
+        flight) when the wall-clock limit (`--until`) passed; the result
+        shows their state at that moment.
         """),
     _row("W200", "action not implemented by the host", """
         The logical fleet simulates the stdlib's actions (`moveto`). Any

@@ -110,16 +110,20 @@ class Fleet:
         self.program = program
         self.config = config
         self.trace = trace
-        self.queue = EventQueue()
+        self.queue = self._make_queue()
         self._check_program()
         self.network = self._make_network()
-        self.vms: dict[str, VM] = {}
+        self.members = frozenset(config.robots)     # every robot of the fleet
+        self.vms: dict[str, VM] = {}                # the robots this host runs
+        local = self._local_robots()
         for index, rid in enumerate(config.robots):
+            if rid not in local:
+                continue
             self.vms[rid] = VM(program, rid, robot_seed(config.seed, index),
                                capacity=config.capacity, work_budget=config.work_budget,
                                observe=self._vm_observer(rid) if trace else None)
-        self.actions: dict[str, list[dict]] = {rid: [] for rid in config.robots}
-        self.area: dict[str, str | None] = {rid: None for rid in config.robots}
+        self.actions: dict[str, list[dict]] = {rid: [] for rid in self.vms}
+        self.area: dict[str, str | None] = {rid: None for rid in self.vms}
         self.warnings: list[str] = []
         self._warned: set[str] = set()
         self._timer_events: dict[str, object] = {}
@@ -128,6 +132,15 @@ class Fleet:
         self._location = program.pred_by_name.get("location")
         self._moveto = program.pred_by_name.get("moveto")
         self.hosted = {self._moveto: self._moveto_action} if self._moveto is not None else {}
+
+    def _make_queue(self):
+        """Virtual time (a robot process of rmr/net runs on the wall clock)."""
+        return EventQueue()
+
+    def _local_robots(self) -> frozenset[str]:
+        """The robots whose VMs run in this host (all of them here; one in a
+        robot process of rmr/net)."""
+        return frozenset(self.config.robots)
 
     def _make_network(self) -> Network:
         return Network(self.queue, random.Random(self.config.seed), self.config.network,
@@ -155,7 +168,7 @@ class Fleet:
     # ---------------------------------------------------------------- the run
 
     def run(self) -> RunResult:
-        for rid in self.config.robots:
+        for rid in self.vms:
             self.queue.schedule(0, self._start, rid)
         until = self.config.until_ms
         while True:
@@ -194,7 +207,7 @@ class Fleet:
                 self._start_action(rid, out.pred, out.args)
             elif out.to == rid:
                 self.queue.after(0, self._local, rid, out.pred, out.args)
-            elif out.to in self.vms:
+            elif out.to in self.members:
                 self.network.send(rid, out.to, (out.pred, out.args))
             else:
                 self._warn_once(f"send:{out.to}", f"robot {rid} sent "

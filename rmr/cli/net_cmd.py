@@ -1,0 +1,221 @@
+"""`rmr robot`, `rmr router` and `rmr fleet`: robots as processes on Zenoh
+(rmr/net), and the keys of a closed fleet."""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import click
+
+
+class NetCliError(click.ClickException):
+    """A coded error of the distributed commands; exit status 1."""
+    exit_code = 1
+
+    def __init__(self, code: str, message: str) -> None:
+        super().__init__(message)
+        self.code = code
+
+    def format_message(self) -> str:
+        return f"[{self.code}] {self.message}"
+
+    def show(self, file=None) -> None:
+        click.echo(f"error[{self.code}]: {self.message}", err=True)
+
+
+def _csv(value: str | None) -> tuple[str, ...]:
+    return tuple(x for x in (value or "").split(",") if x)
+
+
+def load_robot_program(path: str, trust: str | None):
+    """The program of one robot: verified bytecode; in a closed fleet only
+    bytecode signed by the fleet's owner."""
+    from rmr.cli.run_cmd import RunError, compile_source
+    from rmr.codegen.decode import decode
+    from rmr.codegen.verify import BytecodeError
+    from rmr.diagnostics.render import Renderer
+    from rmr.net.auth import AuthError, check_bytecode, load_roster
+    from rmr.vm.errors import LoadError
+    from rmr.vm.machine import LoadedProgram
+
+    roster = None
+    try:
+        if path.endswith(".rmrb"):
+            try:
+                data = Path(path).read_bytes()
+            except OSError as e:
+                raise NetCliError("E115", f"cannot read {path}: {e.strerror}") from None
+        else:
+            if trust:
+                raise NetCliError("E130", f"{path}: a closed fleet runs only signed bytecode; "
+                                  "compile it with `rmrc compile --sign owner.key`")
+            data = compile_source(path, Renderer(color=False))
+        if trust:
+            roster = load_roster(trust)
+            check_bytecode(data, path, roster)
+        program = LoadedProgram(decode(data))
+    except RunError as e:
+        raise NetCliError(e.code or "E201", e.message) from None
+    except AuthError as e:
+        raise NetCliError(e.code, e.message) from None
+    except BytecodeError as e:
+        raise NetCliError(e.code, f"{path}: invalid bytecode: {e}") from None
+    except LoadError as e:
+        raise NetCliError("E201", f"{path}: {e}") from None
+    return program, roster
+
+
+@click.command("robot")
+@click.argument("program", type=click.Path(dir_okay=False))
+@click.option("--id", "rid", required=True, help="This robot's id (e.g. r1).")
+@click.option("--fleet", "fleet", required=True, help="The fleet's name (Zenoh key prefix).")
+@click.option("--robots", default=None,
+              help="Every robot of the fleet, comma-separated [the roster's, else this one].")
+@click.option("--connect", multiple=True, help="Zenoh endpoint to connect to (a router or peer).")
+@click.option("--listen", multiple=True, help="Zenoh endpoint to listen on [tcp/127.0.0.1:0].")
+@click.option("--multicast", is_flag=True, help="Turn Zenoh multicast scouting on (off by default).")
+@click.option("--mode", type=click.Choice(["peer", "client"]), default="peer", show_default=True)
+@click.option("--seed", type=int, default=0, show_default=True, help="Seed of the robot's PRNG.")
+@click.option("--epoch", type=float, default=None,
+              help="Wall-clock time (Unix seconds) of the fleet's t = 0 [process start].")
+@click.option("--world", default=None, help="Logical world TOML (areas, travel times).")
+@click.option("--driver", type=click.Choice(["logical", "bridge"]), default="logical",
+              show_default=True, help="Actions: fixed delays, or published for real hardware.")
+@click.option("--trust", default=None,
+              help="Fleet directory of a closed fleet: only its roster's signed facts and "
+                   "signed bytecode are accepted.")
+@click.option("--key", "key_path", default=None, help="This robot's private key (closed fleet).")
+@click.option("--inject-loss", type=float, default=0.0,
+              help="Tests: drop this share of outgoing datagrams.")
+@click.option("--trace", "trace_path", default=None, help="Write one JSON line per event here.")
+def robot(program, rid, fleet, robots, connect, listen, multicast, mode, seed, epoch, world,
+          driver, trust, key_path, inject_loss, trace_path):
+    """Run one robot of a fleet as this process, until SIGINT/SIGTERM or the
+    fleet's stop command."""
+    from rmr.fleet.fleet import FleetConfig, FleetError
+    from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world
+    from rmr.net.auth import AuthError, public_hex, read_key
+    from rmr.net.keys import check_name
+    from rmr.net.robot import NodeOptions, RobotNode, new_incarnation, open_robot_session
+    from rmr.net.session import SessionError
+
+    try:
+        check_name("fleet", fleet)
+        check_name("robot", rid)
+    except ValueError as e:
+        raise NetCliError("E250", str(e)) from None
+    if not 0.0 <= inject_loss < 1.0:
+        raise NetCliError("E250", "--inject-loss is a probability, 0 <= P < 1")
+    loaded, roster = load_robot_program(program, trust)
+    key = None
+    if roster is not None:
+        if not key_path:
+            raise NetCliError("E134", "a robot of a closed fleet needs its --key")
+        try:
+            key = read_key(key_path)
+        except AuthError as e:
+            raise NetCliError(e.code, e.message) from None
+        if roster.robots.get(rid) != public_hex(key):
+            raise NetCliError("E132", f"{key_path} is not the key the roster has for {rid}")
+    members = _csv(robots) or (tuple(roster.robots) if roster else (rid,))
+    if rid not in members:
+        raise NetCliError("E250", f"robot {rid} is not in the fleet ({', '.join(members)})")
+    try:
+        the_world = load_world(world) if world else DEFAULT_WORLD
+    except WorldError as e:
+        raise NetCliError("E207", str(e)) from None
+    config = FleetConfig(robots=members, seed=seed, world=the_world)
+    options = NodeOptions(fleet, rid, new_incarnation(), epoch if epoch is not None else time.time(),
+                          roster, key, inject_loss, driver)
+    trace_file = open(trace_path, "w", encoding="utf-8") if trace_path else None
+    trace = (lambda rec: trace_file.write(json.dumps(rec, ensure_ascii=False) + "\n")) \
+        if trace_file else None
+    try:
+        session = open_robot_session(connect, listen, multicast, mode)
+    except SessionError as e:
+        raise NetCliError(e.code, e.message) from None
+    try:
+        try:
+            node = RobotNode(loaded, config, options, session, trace)
+        except FleetError as e:
+            raise NetCliError(e.code, e.message) from None
+        node.install_signal_handlers()
+        node.serve()
+    finally:
+        session.close()
+        if trace_file:
+            trace_file.close()
+
+
+@click.command("router")
+@click.option("--listen", multiple=True, required=True,
+              help="Endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable).")
+@click.option("--connect", multiple=True, help="Other routers to connect to.")
+def router(listen, connect):
+    """Run a Zenoh router, for fleets that span machines, until SIGINT/SIGTERM."""
+    import signal
+    import threading
+
+    from rmr.net.session import SessionError, config, open_session
+    try:
+        session = open_session(config("router", listen=listen, connect=connect))
+    except SessionError as e:
+        raise NetCliError(e.code, e.message) from None
+    stop = threading.Event()
+    signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    signal.signal(signal.SIGINT, lambda *_: stop.set())
+    click.echo(f"router listening on {', '.join(listen)}", err=True)
+    try:
+        while not stop.wait(0.5):
+            pass
+    finally:
+        session.close()
+
+
+@click.group("fleet")
+def fleet():
+    """Keys and roster of a closed fleet (Ed25519)."""
+
+
+@fleet.command("init")
+@click.argument("name")
+@click.option("--home", default=None, help="Where fleets live [$RMR_FLEET_HOME or ~/.rmr/fleets].")
+def fleet_init(name, home):
+    """Make fleet NAME: an owner key and an empty signed roster."""
+    from rmr.net.auth import AuthError, init_fleet
+    try:
+        d = init_fleet(name, home)
+    except (AuthError, ValueError) as e:
+        raise NetCliError(getattr(e, "code", "E250"), getattr(e, "message", str(e))) from None
+    click.echo(f"fleet {name}: {d} (owner key {d / 'owner.key'})")
+
+
+@fleet.command("add")
+@click.argument("name")
+@click.argument("robot_id")
+@click.option("--home", default=None, help="Where fleets live [$RMR_FLEET_HOME or ~/.rmr/fleets].")
+def fleet_add(name, robot_id, home):
+    """Make a key for robot ROBOT_ID and add it to fleet NAME's roster."""
+    from rmr.net.auth import AuthError, add_robot, fleet_home
+    try:
+        path = add_robot(name, robot_id, home)
+    except (AuthError, ValueError) as e:
+        raise NetCliError(getattr(e, "code", "E250"), getattr(e, "message", str(e))) from None
+    click.echo(f"robot {robot_id} of fleet {name}: key {path}")
+
+
+@fleet.command("show")
+@click.argument("name")
+@click.option("--home", default=None, help="Where fleets live [$RMR_FLEET_HOME or ~/.rmr/fleets].")
+def fleet_show(name, home):
+    """Print fleet NAME's verified roster."""
+    from rmr.net.auth import AuthError, fleet_home, load_roster
+    try:
+        roster = load_roster(fleet_home(home) / name)
+    except AuthError as e:
+        raise NetCliError(e.code, e.message) from None
+    click.echo(json.dumps({"fleet": roster.fleet, "owner": roster.owner,
+                           "robots": roster.robots}, indent=2))
