@@ -15,18 +15,22 @@ import click
 @click.option("--quick", is_flag=True, help="Smaller sizes and fewer seeds.")
 @click.option("--workers", type=int, default=2, show_default=True,
               help="Worker processes for the sweep.")
-def experiment(name: str, out: Path, quick: bool, workers: int):
+@click.option("--cluster", default=None, metavar="ADDRESS",
+              help="Run the sweep's independent runs on this dask.distributed scheduler "
+                   "(e.g. tcp://10.0.0.5:8786) instead of a local process pool.")
+def experiment(name: str, out: Path, quick: bool, workers: int, cluster: str | None):
     """Run an experiment of thesis chapter 4 and write NAME.csv and NAME.png.
 
     fig4.4: hull messages, Gabriel (DT) vs unit-disk (UDG) network, hull
     merging (CV) vs all-robots relay (AR). formation: the uniform circle
     pipeline over seeds and sizes. fm: Flajolet-Martin accuracy against
     Theorem 4.3.1. natives: the native form_circle on the physical world."""
-    from rmr.formation.experiments import EXPERIMENTS, MissingPlotting, run_experiment
+    from rmr.formation.experiments import (EXPERIMENTS, ClusterError, MissingPlotting,
+                                           run_experiment)
     names = EXPERIMENTS if name == "all" else (name,)
     for each in names:
         try:
-            figure = run_experiment(each, out, quick=quick, workers=workers)
-        except MissingPlotting as e:
+            figure = run_experiment(each, out, quick=quick, workers=workers, cluster=cluster)
+        except (MissingPlotting, ClusterError) as e:
             raise click.ClickException(str(e)) from None
         click.echo(f"{each}: {out / (each + '.csv')}, {figure}")

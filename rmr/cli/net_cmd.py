@@ -130,7 +130,7 @@ def robot(program, rid, fleet, robots, connect, listen, multicast, mode, seed, e
     config = FleetConfig(robots=members, seed=seed, world=the_world)
     options = NodeOptions(fleet, rid, new_incarnation(), epoch if epoch is not None else time.time(),
                           roster, key, inject_loss, driver)
-    trace_file = open(trace_path, "w", encoding="utf-8") if trace_path else None
+    trace_file = open(trace_path, "w", encoding="utf-8", buffering=1) if trace_path else None
     trace = (lambda rec: trace_file.write(json.dumps(rec, ensure_ascii=False) + "\n")) \
         if trace_file else None
     try:

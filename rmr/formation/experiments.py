@@ -236,24 +236,63 @@ def experiment_jobs(name: str, quick: bool) -> tuple[Callable, list]:
 
 # ---------------------------------------------------------------- running
 
-def run_jobs(function: Callable, jobs: list, workers: int, label: str) -> list[dict]:
+def run_jobs(function: Callable, jobs: list, workers: int, label: str,
+             cluster: str | None = None) -> list[dict]:
+    """Run every job; rows come back in job order wherever the jobs ran (one
+    process, a local pool of `workers`, or the dask.distributed scheduler at
+    `cluster`), so the same seeds give the same CSV."""
     from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                                TimeElapsedColumn, TimeRemainingColumn)
-    rows: list[dict] = []
+    results: list[list[dict] | None] = [None] * len(jobs)
     columns = (TextColumn(f"[bold]{label}"), BarColumn(), MofNCompleteColumn(),
                TimeElapsedColumn(), TimeRemainingColumn())
     with Progress(*columns) as progress:
         task = progress.add_task(label, total=len(jobs))
-        if workers <= 1:
-            for job in jobs:
-                rows.extend(function(job))
+        if cluster is not None:
+            for i, result in _on_cluster(function, jobs, cluster):
+                results[i] = result
+                progress.advance(task)
+        elif workers <= 1:
+            for i, job in enumerate(jobs):
+                results[i] = function(job)
                 progress.advance(task)
         else:
             with multiprocessing.get_context("spawn").Pool(workers) as pool:
-                for result in pool.imap_unordered(function, jobs):
-                    rows.extend(result)
+                for i, result in pool.imap_unordered(_indexed, [(function, i, j)
+                                                                for i, j in enumerate(jobs)]):
+                    results[i] = result
                     progress.advance(task)
-    return rows
+    return [row for rows in results for row in rows]
+
+
+def _indexed(item):
+    function, i, job = item
+    return i, function(job)
+
+
+class ClusterError(RuntimeError):
+    """The dask.distributed scheduler cannot be reached or a job failed there."""
+
+
+def _on_cluster(function: Callable, jobs: list, address: str):
+    """(index, rows) per job as they finish on a dask.distributed cluster."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ClusterError("--cluster needs dask.distributed: pip install 'rmr[cluster]'") from None
+    try:
+        client = Client(address, timeout="10s")
+    except (OSError, TimeoutError, ValueError) as e:
+        raise ClusterError(f"cannot reach the dask scheduler at {address}: {e}") from None
+    try:
+        futures = client.map(_indexed, [(function, i, j) for i, j in enumerate(jobs)], pure=False)
+        for future in as_completed(futures):
+            try:
+                yield future.result()
+            except Exception as e:  # noqa: BLE001 - a job's own failure, reported as such
+                raise ClusterError(f"a job failed on the cluster: {type(e).__name__}: {e}") from None
+    finally:
+        client.close()
 
 
 def write_csv(rows: list[dict], path: Path) -> None:
@@ -407,12 +446,14 @@ def plot_fm(rows: list[dict], out: Path) -> None:
 PLOTS = {"fig4.4": plot_fig44, "formation": plot_formation, "fm": plot_fm, "natives": plot_natives}
 
 
-def run_experiment(name: str, out: Path, *, quick: bool = False, workers: int = 2) -> Path:
-    """Run one experiment, write NAME.csv and NAME.png under `out`."""
+def run_experiment(name: str, out: Path, *, quick: bool = False, workers: int = 2,
+                   cluster: str | None = None) -> Path:
+    """Run one experiment, write NAME.csv and NAME.png under `out`; its runs
+    go to the dask.distributed scheduler at `cluster` when one is given."""
     _pyplot()
     out.mkdir(parents=True, exist_ok=True)
     function, jobs = experiment_jobs(name, quick)
-    rows = run_jobs(function, jobs, workers, name)
+    rows = run_jobs(function, jobs, workers, name, cluster)
     write_csv(rows, out / f"{name}.csv")
     PLOTS[name](rows, out)
     return out / f"{name}.png"

@@ -252,6 +252,14 @@ class _Checker:
                                    arg.span)
                 self._use(atom, dict(scope), "ensures")
 
+    def _sensed_by_stdlib(self, pred) -> bool:
+        """Declared by a stdlib module (e.g. fleet.rmr's alive/left): the
+        runtime inserts it, so reading it without deriving it is intended."""
+        if pred.decl is None:
+            return False
+        path = os.path.realpath(self.modules[pred.decl_module_index].path)
+        return path.startswith(os.path.realpath(stdlib_dir()) + os.sep)
+
     def _pred(self, name: str) -> _Pred:
         pred = self.preds.get(name)
         if pred is None:
@@ -717,7 +725,7 @@ class _Checker:
                                              "assertion reads it", derived[name]))
             if (name in read and name not in derived and name not in stated
                     and name not in ensured and pred.first_use is not None
-                    and _in(pred.first_use, main_file)):
+                    and _in(pred.first_use, main_file) and not self._sensed_by_stdlib(pred)):
                 self.diags.append(Diagnostic("W002", f"`{name}` is read but never derived: no "
                                              "initial fact, rule or action produces it",
                                              pred.first_use))
