@@ -281,7 +281,7 @@ def _on_cluster(function: Callable, jobs: list, address: str):
     except ImportError:
         raise ClusterError("--cluster needs dask.distributed: pip install 'rmr[cluster]'") from None
     try:
-        client = Client(address, timeout="10s")
+        client = Client(address, timeout="5s")
     except (OSError, TimeoutError, ValueError) as e:
         raise ClusterError(f"cannot reach the dask scheduler at {address}: {e}") from None
     try:

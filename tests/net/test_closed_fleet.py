@@ -1,0 +1,128 @@
+"""A closed fleet accepts only its roster's signed facts and its owner's
+signed bytecode: intruders are dropped and counted, never inserted."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+import zenoh
+
+from rmr.net import codec, keys
+from rmr.net.auth import (AuthError, add_robot, check_bytecode, init_fleet, load_roster, new_key,
+                          read_key, sign, sign_bytecode)
+from rmr.net.launcher import Watcher, ZenohFleet
+from rmr.net.session import config
+from tests.net.conftest import ROOT, compile_to
+
+PROGRAM = ROOT / "samples/token_ring.rmr"
+
+
+def rmr(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "rmr.cli.rmr", *args], capture_output=True,
+                          text=True, cwd=ROOT, timeout=60, **kw)
+
+
+@pytest.fixture
+def closed(tmp_path):
+    home = tmp_path / "fleets"
+    assert rmr("fleet", "init", "lab", "--home", str(home)).returncode == 0
+    for rid in ("r1", "r2", "r3", "r4"):
+        assert rmr("fleet", "add", "lab", rid, "--home", str(home)).returncode == 0
+    code = compile_to(PROGRAM, tmp_path / "ring.rmrb")
+    signed = subprocess.run([sys.executable, "-m", "rmr.cli.rmrc", "compile", str(PROGRAM), "-o",
+                             str(code), "-q", "--sign", str(home / "lab" / "owner.key")],
+                            capture_output=True, text=True, cwd=ROOT)
+    assert signed.returncode == 0, signed.stderr
+    return home / "lab", code
+
+
+def test_the_roster_is_signed_and_an_altered_roster_is_refused(closed):
+    fleet_dir, _ = closed
+    roster = load_roster(fleet_dir)
+    assert sorted(roster.robots) == ["r1", "r2", "r3", "r4"]
+    doc = json.loads((fleet_dir / "roster.json").read_text())
+    doc["robots"]["r9"] = doc["robots"]["r1"]
+    (fleet_dir / "roster.json").write_text(json.dumps(doc))
+    with pytest.raises(AuthError) as e:
+        load_roster(fleet_dir)
+    assert e.value.code == "E133"
+
+
+def test_unsigned_altered_and_foreign_bytecode_is_refused(closed, tmp_path):
+    fleet_dir, code = closed
+    data = code.read_bytes()
+    check_bytecode(data, code, load_roster(fleet_dir))           # the signed one runs
+    args = ["--id", "r1", "--fleet", "lab", "--trust", str(fleet_dir),
+            "--key", str(fleet_dir / "keys" / "r1.key")]
+    unsigned = tmp_path / "unsigned.rmrb"
+    unsigned.write_bytes(data)
+    altered = tmp_path / "altered.rmrb"
+    altered.write_bytes(data[:-1] + bytes([data[-1] ^ 1]))
+    (tmp_path / "altered.rmrb.sig").write_bytes((code.parent / "ring.rmrb.sig").read_bytes())
+    foreign = tmp_path / "foreign.rmrb"
+    foreign.write_bytes(data)
+    (tmp_path / "foreign.rmrb.sig").write_bytes(sign_bytecode(data, new_key()))
+    for path, expected in ((unsigned, "E130"), (altered, "E131"), (foreign, "E132"),
+                           (PROGRAM, "E130")):
+        proc = rmr("robot", str(path), *args)
+        assert proc.returncode == 1, proc.stderr
+        assert f"error[{expected}]" in proc.stderr, proc.stderr
+        assert "Traceback" not in proc.stderr
+
+
+def test_a_robot_must_hold_the_key_the_roster_names(closed):
+    fleet_dir, code = closed
+    proc = rmr("robot", str(code), "--id", "r1", "--fleet", "lab", "--trust", str(fleet_dir),
+               "--key", str(fleet_dir / "keys" / "r2.key"))
+    assert proc.returncode == 1 and "error[E132]" in proc.stderr
+
+
+def _datagram(src, dst, seq, fact, key=None, inc=1):
+    d = codec.Datagram("lab", src, inc, dst, 0, "data", seq, fact)
+    return replace(d, sig=sign(key, d.signed_bytes())) if key is not None else d
+
+
+def test_intruders_are_dropped_and_counted_never_inserted(closed, fleets):
+    fleet_dir, code = closed
+    robots = ("r1", "r2", "r3", "r4")
+    fleet = ZenohFleet(code, robots, fleet="lab", trust=str(fleet_dir))
+    fleets.append(fleet)
+    captured: list[bytes] = []
+    fleet.start()
+    watcher = Watcher(fleet)
+    spy = watcher.session.declare_subscriber(keys.inbox("lab", "r2"),
+                                             lambda s: captured.append(s.payload.to_bytes()))
+    try:
+        assert watcher.wait_quiescent(40.0)
+        before = watcher.state("r2")
+        assert before["robot"]["facts"] == ["!next(r2, r3)"]
+        forged = ("token", (("r2"), 7))
+        r3_key = read_key(fleet_dir / "keys" / "r3.key")
+        put = lambda d: watcher.session.put(keys.inbox("lab", "r2"), codec.encode(d))
+        put(_datagram("r1", "r2", 0, forged))                        # unsigned
+        put(_datagram("r1", "r2", 1, forged, key=new_key()))         # signed by a stranger
+        put(_datagram("r9", "r2", 0, forged, key=new_key()))         # not in the roster
+        put(_datagram("r1", "r2", 2, forged, key=r3_key))            # r3 speaks for r1
+        data = [c for c in captured if json.loads(c)["kind"] == "data"]
+        assert data, "no datagram for r2 was seen on the wire"
+        for raw in data:                                             # replayed as captured
+            watcher.session.put(keys.inbox("lab", "r2"), raw)
+        watcher.session.put(keys.inbox("lab", "r2"), b"\x00not json")
+        time.sleep(1.0)
+        after = watcher.state("r2")
+    finally:
+        spy.undeclare()
+        watcher.close()
+    assert after["robot"]["facts"] == before["robot"]["facts"]       # nothing inserted
+    assert after["robot"]["firings"] == before["robot"]["firings"]
+    rejected = after["rejected"]
+    assert rejected.get("bad signature") == 3
+    assert rejected.get("not in roster") == 1
+    assert rejected.get("replayed", 0) >= len(data)
+    assert rejected.get("malformed") == 1
