@@ -83,6 +83,16 @@ class WallClock:
         self._posted.append((action, args))
         self._wake.set()
 
+    def wait(self, max_wait_s: float) -> None:
+        """Sleep until the next event is due, something is posted, or max_wait_s."""
+        if self._posted:
+            return
+        t = self.next_time()
+        wait = max_wait_s if t is None else min(max_wait_s, max(0.0, (t - self.wall_ms()) / 1000))
+        if wait > 0:
+            self._wake.wait(wait)
+        self._wake.clear()
+
     def run_once(self, max_wait_s: float = 0.05) -> int:
         """Run posted calls and due events; wait at most max_wait_s for more.
         Returns how many ran."""
@@ -97,9 +107,6 @@ class WallClock:
             ran += 1
             if self._posted:
                 return ran
-        if not ran:
-            t = self.next_time()
-            wait = max_wait_s if t is None else min(max_wait_s, max(0.0, (t - self.wall_ms()) / 1000))
-            self._wake.wait(wait)
-            self._wake.clear()
+        if not ran and max_wait_s > 0:
+            self.wait(max_wait_s)
         return ran

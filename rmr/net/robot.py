@@ -18,8 +18,9 @@ is for another fleet or robot, comes from a robot not in the roster, has a
 bad signature, belongs to an earlier incarnation, names a predicate the
 program cannot send, or repeats a sequence number already delivered.
 
-Invariant: only the robot's thread touches the VM and the protocol state;
-Zenoh callbacks post to the clock (clock.py).
+Invariant: one thread at a time touches the VM and the protocol state: the
+robot's loop and Zenoh's datagram callbacks hold the node's lock; other
+callbacks post to the clock (clock.py).
 """
 
 from __future__ import annotations
@@ -129,6 +130,7 @@ class RobotNode(Fleet):
         self.incarnations: dict[str, int] = {}
         self.alive_peers: set[str] = set()
         self.stopping = threading.Event()
+        self.lock = threading.RLock()       # one thread at a time in the VM and protocol
         self._last_status = None
         self._last_status_ms = -STATUS_EVERY_MS
         super().__init__(program, config, trace)
@@ -221,6 +223,11 @@ class RobotNode(Fleet):
             self.rejected["replayed"] += 1      # acknowledged again, never inserted twice
         self.network._receive(d.src, o.me, ("data", d.seq, (pred, args)))
 
+    def _emit(self, record: dict) -> None:
+        if self.trace:      # the wall clock to the microsecond, beside the VM's ms
+            self.trace({"t": self.queue.now / 1000,
+                        "wall": round(time.time() - self.options.epoch, 6), **record})
+
     def _reject(self, reason: str) -> None:
         self.rejected[reason] += 1
         self._emit({"event": "rejected", "robot": self.options.me, "reason": reason})
@@ -302,8 +309,8 @@ class RobotNode(Fleet):
         clock: WallClock = self.queue
         subs = [
             s.declare_subscriber(keys.inbox(o.fleet, o.me),
-                                 lambda sample: clock.post(self.on_datagram,
-                                                           sample.payload.to_bytes())),
+                                 lambda sample: self.locked(self.on_datagram,
+                                                            sample.payload.to_bytes())),
             s.declare_subscriber(keys.control(o.fleet),
                                  lambda sample: self._control(sample.payload.to_bytes())),
             s.liveliness().declare_subscriber(
@@ -319,8 +326,10 @@ class RobotNode(Fleet):
         clock.post(self._start_robot)
         try:
             while not self.stopping.is_set():
-                clock.run_once(0.05)
-                self.publish_status()
+                with self.lock:
+                    clock.run_once(0.0)
+                    self.publish_status()
+                clock.wait(0.05)
         finally:
             self.publish_status(force=True)
             token.undeclare()
@@ -329,6 +338,15 @@ class RobotNode(Fleet):
                     sub.undeclare()
                 except Exception:  # noqa: BLE001 - closing anyway
                     pass
+
+    def locked(self, action, *args) -> None:
+        """From a Zenoh thread: run at once, holding the robot's lock (no
+        hand-off to the robot's thread, so a datagram costs no wake-up)."""
+        with self.lock:
+            self.queue.now = max(self.queue.now, self.queue.wall_ms())
+            action(*args)
+            self.publish_status()
+        self.queue._wake.set()          # the loop re-reads the next deadline
 
     def _start_robot(self) -> None:
         self._start(self.options.me)

@@ -102,6 +102,9 @@ def test_intruders_are_dropped_and_counted_never_inserted(closed, fleets):
         assert watcher.wait_quiescent(40.0)
         before = watcher.state("r2")
         assert before["robot"]["facts"] == ["!next(r2, r3)"]
+        # the legitimate datagrams r2 received, captured before any forgery
+        data = [c for c in captured if json.loads(c)["kind"] == "data"]
+        assert data, "no datagram for r2 was seen on the wire"
         forged = ("token", (("r2"), 7))
         r3_key = read_key(fleet_dir / "keys" / "r3.key")
         put = lambda d: watcher.session.put(keys.inbox("lab", "r2"), codec.encode(d))
@@ -109,8 +112,6 @@ def test_intruders_are_dropped_and_counted_never_inserted(closed, fleets):
         put(_datagram("r1", "r2", 1, forged, key=new_key()))         # signed by a stranger
         put(_datagram("r9", "r2", 0, forged, key=new_key()))         # not in the roster
         put(_datagram("r1", "r2", 2, forged, key=r3_key))            # r3 speaks for r1
-        data = [c for c in captured if json.loads(c)["kind"] == "data"]
-        assert data, "no datagram for r2 was seen on the wire"
         for raw in data:                                             # replayed as captured
             watcher.session.put(keys.inbox("lab", "r2"), raw)
         watcher.session.put(keys.inbox("lab", "r2"), b"\x00not json")
