@@ -91,8 +91,11 @@ def load_robot_program(path: str, trust: str | None):
 @click.option("--inject-loss", type=float, default=0.0,
               help="Tests: drop this share of outgoing datagrams.")
 @click.option("--trace", "trace_path", default=None, help="Write one JSON line per event here.")
+@click.option("--tls", "tls_dir", default=None,
+              help="Fleet directory whose tls/ certificates (rmr fleet certs) secure the links: "
+                   "mutual TLS on tls/ endpoints.")
 def robot(program, rid, fleet, robots, connect, listen, multicast, mode, seed, epoch, world,
-          driver, trust, key_path, inject_loss, trace_path):
+          driver, trust, key_path, inject_loss, trace_path, tls_dir):
     """Run one robot of a fleet as this process, until SIGINT/SIGTERM or the
     fleet's stop command."""
     from rmr.fleet.fleet import FleetConfig, FleetError
@@ -134,7 +137,7 @@ def robot(program, rid, fleet, robots, connect, listen, multicast, mode, seed, e
     trace = (lambda rec: trace_file.write(json.dumps(rec, ensure_ascii=False) + "\n")) \
         if trace_file else None
     try:
-        session = open_robot_session(connect, listen, multicast, mode)
+        session = open_robot_session(connect, listen, multicast, mode, tls=_tls(tls_dir, rid))
     except SessionError as e:
         raise NetCliError(e.code, e.message) from None
     try:
@@ -150,18 +153,31 @@ def robot(program, rid, fleet, robots, connect, listen, multicast, mode, seed, e
             trace_file.close()
 
 
+def _tls(tls_dir: str | None, node: str) -> dict | None:
+    if not tls_dir:
+        return None
+    from rmr.net.tls import tls_settings
+    try:
+        return tls_settings(tls_dir, node)
+    except FileNotFoundError as e:
+        raise NetCliError("E250", str(e)) from None
+
+
 @click.command("router")
 @click.option("--listen", multiple=True, required=True,
               help="Endpoint to listen on, e.g. tcp/0.0.0.0:7447 (repeatable).")
 @click.option("--connect", multiple=True, help="Other routers to connect to.")
-def router(listen, connect):
+@click.option("--tls", "tls_dir", default=None,
+              help="Fleet directory whose tls/ certificates secure the links (mutual TLS).")
+def router(listen, connect, tls_dir):
     """Run a Zenoh router, for fleets that span machines, until SIGINT/SIGTERM."""
     import signal
     import threading
 
     from rmr.net.session import SessionError, config, open_session
     try:
-        session = open_session(config("router", listen=listen, connect=connect))
+        session = open_session(config("router", listen=listen, connect=connect,
+                                      tls=_tls(tls_dir, "router")))
     except SessionError as e:
         raise NetCliError(e.code, e.message) from None
     stop = threading.Event()
@@ -219,3 +235,21 @@ def fleet_show(name, home):
         raise NetCliError(e.code, e.message) from None
     click.echo(json.dumps({"fleet": roster.fleet, "owner": roster.owner,
                            "robots": roster.robots}, indent=2))
+
+
+@fleet.command("certs")
+@click.argument("name")
+@click.option("--home", default=None, help="Where fleets live [$RMR_FLEET_HOME or ~/.rmr/fleets].")
+@click.option("--san", multiple=True, help="Another host name or address the certificates name.")
+def fleet_certs(name, home, san):
+    """Make fleet NAME's TLS CA and a certificate for its router and each robot."""
+    from rmr.net.auth import AuthError, fleet_home, load_roster
+    from rmr.net.tls import make_certs
+    d = fleet_home(home) / name
+    try:
+        roster = load_roster(d)
+    except AuthError as e:
+        raise NetCliError(e.code, e.message) from None
+    out = make_certs(d, sorted(roster.robots), list(san))
+    click.echo(f"fleet {name}: TLS CA and certificates for router, "
+               f"{', '.join(sorted(roster.robots))} in {out}")

@@ -64,6 +64,7 @@ class ZenohFleet:
     loss: float = 0.0
     world: str | None = None
     trust: str | None = None               # fleet directory of a closed fleet
+    tls: str | None = None                 # fleet directory with tls/ certificates
     epoch: float = field(default_factory=time.time)
     port: int = field(default_factory=free_port)
     router: subprocess.Popen | None = None
@@ -72,7 +73,7 @@ class ZenohFleet:
 
     @property
     def endpoint(self) -> str:
-        return f"tcp/127.0.0.1:{self.port}"
+        return f"{'tls' if self.tls else 'tcp'}/127.0.0.1:{self.port}"
 
     def _spawn(self, argv: list[str], log: str) -> subprocess.Popen:
         out = open(self.logs / log, "ab")
@@ -80,7 +81,10 @@ class ZenohFleet:
                                 start_new_session=True, env={**os.environ, "NO_COLOR": "1"})
 
     def start_router(self) -> None:
-        self.router = self._spawn([*_python(), "router", "--listen", self.endpoint], "router.log")
+        argv = [*_python(), "router", "--listen", self.endpoint]
+        if self.tls:
+            argv += ["--tls", self.tls]
+        self.router = self._spawn(argv, "router.log")
 
     def start_robot(self, rid: str) -> None:
         argv = [*_python(), "robot", str(self.program), "--id", rid, "--fleet", self.fleet,
@@ -92,6 +96,8 @@ class ZenohFleet:
             argv += ["--world", self.world]
         if self.trust:
             argv += ["--trust", self.trust, "--key", str(Path(self.trust) / "keys" / f"{rid}.key")]
+        if self.tls:
+            argv += ["--tls", self.tls]
         self.procs[rid] = self._spawn(argv, f"{rid}.log")
 
     def start(self) -> None:
@@ -126,12 +132,29 @@ class ZenohFleet:
         return p.read_text(errors="replace") if p.exists() else ""
 
 
+def _open_retrying(cfg, within_s: float = 10.0):
+    """A client session to a router that may still be starting."""
+    from rmr.net.session import SessionError
+    deadline = time.time() + within_s
+    while True:
+        try:
+            return open_session(cfg)
+        except SessionError:
+            if time.time() > deadline:
+                raise
+            time.sleep(0.2)
+
+
 class Watcher:
     """The launcher's own Zenoh session: robots' statuses, state queries."""
 
     def __init__(self, fleet: ZenohFleet) -> None:
         self.fleet = fleet
-        self.session = open_session(session_config("client", connect=[fleet.endpoint]))
+        tls = None
+        if fleet.tls:
+            from rmr.net.tls import tls_settings
+            tls = tls_settings(fleet.tls, "router")
+        self.session = _open_retrying(session_config("client", connect=[fleet.endpoint], tls=tls))
         self.statuses: dict[str, dict] = {}
         self.alive: set[str] = set()
         self._lock = threading.Lock()

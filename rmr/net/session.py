@@ -40,11 +40,12 @@ def config(mode: str = "peer", *, connect=(), listen=(), multicast: bool = False
     if listen:
         c.insert_json5("listen/endpoints", json.dumps([check_endpoint(e) for e in listen]))
     elif mode == "peer":
-        c.insert_json5("listen/endpoints", json.dumps(["tcp/127.0.0.1:0"]))
+        c.insert_json5("listen/endpoints",
+                       json.dumps(["tls/127.0.0.1:0" if tls else "tcp/127.0.0.1:0"]))
     if tls:
-        # mutual TLS: {"root_ca_certificate", "listen_certificate", "listen_private_key",
-        #              "connect_certificate", "connect_private_key"} file paths
-        c.insert_json5("transport/link/tls", json.dumps({**tls, "enable_mtls": True}))
+        # mutual TLS (rmr/net/tls.py): file paths of the fleet CA and the node's pair
+        for k, v in {**tls, "enable_mtls": True}.items():
+            c.insert_json5(f"transport/link/tls/{k}", json.dumps(v))
     return c
 
 

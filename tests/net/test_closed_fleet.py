@@ -127,3 +127,23 @@ def test_intruders_are_dropped_and_counted_never_inserted(closed, fleets):
     assert rejected.get("not in roster") == 1
     assert rejected.get("replayed", 0) >= len(data)
     assert rejected.get("malformed") == 1
+
+
+def test_a_fleet_over_mutual_tls_ends_as_the_logical_fleet(closed, fleets):
+    from tests.net.conftest import logical_facts
+    fleet_dir, code = closed
+    made = rmr("fleet", "certs", "lab", "--home", str(fleet_dir.parent))
+    assert made.returncode == 0, made.stderr
+    assert (fleet_dir / "tls" / "r3.pem").is_file() and (fleet_dir / "tls" / "ca.pem").is_file()
+    fleet = ZenohFleet(code, ("r1", "r2", "r3", "r4"), fleet="lab", trust=str(fleet_dir),
+                       tls=str(fleet_dir))
+    fleets.append(fleet)
+    assert fleet.endpoint.startswith("tls/")
+    fleet.start()
+    watcher = Watcher(fleet)
+    try:
+        assert watcher.wait_quiescent(40.0), fleet.log("r1")[-500:]
+        facts = {r: sorted(watcher.state(r)["robot"]["facts"]) for r in fleet.robots}
+    finally:
+        watcher.close()
+    assert facts == logical_facts(str(PROGRAM), 4)
