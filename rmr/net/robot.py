@@ -41,7 +41,8 @@ from rmr.net.auth import Roster, sign, verifies
 from rmr.net.clock import WallClock
 from rmr.net.session import config as session_config, open_session
 
-STATUS_EVERY_MS = 250
+STATUS_EVERY_MS = 250      # a robot's status goes out at least this often
+STATUS_MIN_MS = 20         # and, when it changed, at most this often (not per datagram)
 
 
 def sendable_predicates(program: ir.Program) -> frozenset[int]:
@@ -285,7 +286,8 @@ class RobotNode(Fleet):
     def publish_status(self, force: bool = False) -> None:
         now = self.queue.wall_ms()
         st = self.status()
-        if force or st != self._last_status or now - self._last_status_ms >= STATUS_EVERY_MS:
+        changed = st != self._last_status and now - self._last_status_ms >= STATUS_MIN_MS
+        if force or changed or now - self._last_status_ms >= STATUS_EVERY_MS:
             self._last_status, self._last_status_ms = st, now
             self.session.put(keys.status(self.options.fleet, self.options.me), json.dumps(st))
 
@@ -345,7 +347,6 @@ class RobotNode(Fleet):
         with self.lock:
             self.queue.now = max(self.queue.now, self.queue.wall_ms())
             action(*args)
-            self.publish_status()
         self.queue._wake.set()          # the loop re-reads the next deadline
 
     def _start_robot(self) -> None:
