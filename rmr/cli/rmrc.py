@@ -13,6 +13,7 @@ COMMANDS = {
     "check": "rmr.cli.check_cmd:check",
     "explain": "rmr.cli.check_cmd:explain",
     "fmt": "rmr.cli.fmt_cmd:fmt",
+    "verify": "rmr.cli.verify_cmd:verify",
 }
 
 

@@ -351,13 +351,19 @@ def print_summary(result, program, until) -> None:
               help="Write one JSON line per event to this file (physical runs: poses too).")
 @click.option("--view", "view_path", type=click.Path(dir_okay=False), default=None,
               help="Physical runs: write a self-contained HTML replay to this file.")
+@click.option("--replay-choices", "choices_path", type=click.Path(dir_okay=False), default=None,
+              help="Replay the run a choice file of `rmrc verify` records, step for step.")
 def run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
-        work_budget, as_json, trace_path, view_path):
+        work_budget, as_json, trace_path, view_path, choices_path=None):
     """Run PROGRAM (.rmr, .rmrb, or a .toml scenario) on a logical fleet.
 
     Exit status: 0 when every robot ran without a runtime error, 1 otherwise."""
     renderer = Renderer(color=not as_json and sys.stderr.isatty())
     try:
+        if choices_path:
+            from rmr.cli.verify_cmd import replay_cmd
+            sys.exit(replay_cmd(program, choices_path, robots, world, as_json, trace_path,
+                                view_path, renderer))
         code = _run(program, robots, seed, until, loss, latency, duplication, world, profile,
                     capacity, work_budget, as_json, trace_path, renderer, view_path)
     except RunError as e:

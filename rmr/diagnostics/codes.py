@@ -422,6 +422,68 @@ CODES: dict[str, Code] = {c.code: c for c in [
         line), a side or spacing smaller than a robot's diameter, or a value
         that is not a number.
         """),
+    # ------------------------------------------------------------ verification (E5xx, owner: rmr/verify)
+    _row("E500", "a run never reaches quiescence", """
+        `rmrc verify` found an infinite run: a cycle of states the fleet can
+        repeat forever (a livelock, such as two rules that undo each other,
+        or a message bounced between robots without end). The counterexample
+        is a lasso: the steps up to the cycle, then the cycle.
+        """),
+    _row("E501", "a runtime error is reachable", """
+        Some order of firings, deliveries and completions makes a robot stop
+        with a runtime error (E200 arithmetic, E202 fact store full). The
+        counterexample is the shortest such run; replay it with
+        `rmr run --replay-choices`.
+        """),
+    _row("E502", "deadlock: a robot waits for a message", """
+        A run ends (nothing can fire, nothing is in flight) with a robot
+        holding the temporary facts of a rule whose remaining body fact only
+        another robot or an action could give it. Nobody can still send it:
+        docs/verification.md gives the precise definition.
+        """),
+    _row("E503", "a time assertion can be violated", """
+        Some order of events lets the assertion's deadline pass before its
+        Finish fact is inserted. Action durations come from the world
+        (`moveto`) or `--action-time NAME=MIN..MAX`.
+        """),
+    _row("E504", "an --always property fails", """
+        A reachable state breaks the property given with `--always`. The
+        counterexample is a shortest run to such a state.
+        """),
+    _row("E505", "an --eventually property fails", """
+        Some maximal run (one that ends, or one that loops forever) never
+        reaches a state where the `--eventually` property holds.
+        """),
+    _row("E506", "invalid property", """
+        An `--always` or `--eventually` property is not a rule body in RMR
+        syntax: fact patterns and guards separated by commas, optionally
+        preceded by `not`, e.g. `--always 'not p(r1, X)'` or
+        `--eventually 'done(R)'`.
+        """),
+    _row("E507", "invalid verify option", """
+        An option of `rmrc verify` is out of range or malformed, such as
+        `--action-time moveto=5..2` (write NAME=MIN..MAX in seconds, MIN <=
+        MAX), a non-positive `--max-states`, or a fleet of no robots.
+        """),
+    _row("E508", "choice file does not fit", """
+        `rmr run --replay-choices FILE` could not replay the run: the file is
+        not a choice file `rmrc verify` wrote, or one of its steps is not
+        possible (the program, the fleet or the world differs from the one
+        it was checked with). The message names the first step that failed.
+        """),
+    _row("W500", "goal reached on no run", """
+        `rmrc verify` explored the runs (within its bounds) and none of them
+        reaches this goal at every robot it applies to.
+        """),
+    _row("W501", "exploration cut by the bounds", """
+        The checker stopped at `--max-states` or `--max-depth` before it had
+        seen every state, so a pass means only "no violation within the
+        bounds". Raise the bounds, or reduce the fleet.
+        """),
+    _row("W502", "goal reached on some runs only", """
+        Some maximal run reaches the goal and some other run ends (or loops)
+        without it. The counterexample shows a run that misses it.
+        """),
 ]}
 
 

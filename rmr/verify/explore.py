@@ -1,0 +1,351 @@
+"""Breadth-first exploration of the ensemble's state graph, with the
+reductions, and the verdicts read off the graph.
+
+BFS order makes every counterexample a shortest one (in transitions of
+the reduced graph). States are stored by canonical key; a state object is
+kept only until it is expanded (`clone="pickle"` or `"deepcopy"`: a
+successor copies only the VM that changed), or rebuilt from its path
+from the initial state when it is expanded (`clone="replay"`).
+
+Partial-order reduction (persistent sets): when some robot can fire, only
+its firings are explored. They are persistent: a transition outside them
+is a firing at another robot (commutes: it touches only that robot and
+appends to that robot's own outgoing links), or a delivery or completion at
+another robot (commutes likewise); nothing else can reach the firing robot
+until it is quiescent, and the clock cannot advance while it can fire.
+Otherwise, when some robot has a message to receive, only the deliveries
+and completions at that robot are explored (the same argument; the clock
+cannot advance while a message is in flight). Cycle proviso: when a reduced
+expansion leads back to a state already seen, the state is expanded fully.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+from rmr.verify.canon import Canon
+from rmr.verify.model import Model, State
+from rmr.verify.props import Property, Waiting, state_facts
+
+
+@dataclass(frozen=True)
+class Options:
+    max_states: int = 200_000
+    max_depth: int | None = None
+    symmetry: bool = True
+    por: bool = True
+    clone: str = "pickle"                # "pickle", "deepcopy" (copy a changed VM), "replay"
+
+
+@dataclass
+class Found:
+    """A violated property and the index of the state (or edge) that shows it."""
+    kind: str                 # "fault", "assertion", "deadlock", "always"
+    code: str
+    message: str
+    state: int                # the state reached by the violating edge / the bad state
+    parent: int | None = None  # with `edge`: the edge that violates
+    edge: tuple | None = None
+    detail: dict = field(default_factory=dict)
+
+
+@dataclass
+class Graph:
+    keys: list
+    parent: list
+    label: list
+    depth: list
+    succ: list                 # None: not expanded
+    terminal: set
+    frontier: set
+    faulted: set
+    goals_open: list           # per state: frozenset of (robot, goal id) still open
+    good: list                 # per state: tuple of bools, one per eventually-property
+    found: list
+    truncated: bool
+    transitions: int
+    pruned: int
+    folded: int
+    seconds: float
+    quiescent_facts: list      # per terminal state: per robot sorted facts
+
+
+def explore(model: Model, options: Options, always: list[Property] = (),
+            eventually: list[Property] = (), want_facts: bool = False) -> Graph:
+    t0 = time.perf_counter()
+    fixed = set()
+    for p in list(always) + list(eventually):
+        fixed |= p.robots_named
+    canon = Canon(model, options.symmetry, fixed)
+    por = options.por and not always and not eventually
+    waiting = Waiting(model.program)
+    init = model.initial()
+    g = Graph([], [], [], [], [], set(), set(), set(), [], [], [], False, 0, 0, 0, 0.0, [])
+    index: dict = {}
+    objects: dict[int, State] = {}
+    seen_faults: set = set()
+    seen_violations: set = set()
+
+    def add(state: State, parent: int | None, label, key) -> int:
+        i = len(g.keys)
+        index[key] = i
+        g.keys.append(key)
+        g.parent.append(parent)
+        g.label.append(label)
+        g.depth.append(0 if parent is None else g.depth[parent] + 1)
+        g.succ.append(None)
+        g.goals_open.append(frozenset((rid, gid) for rid, vm in state.vms.items()
+                                      for gid in vm.open_goals))
+        objects[i] = state
+        facts = None
+        if always or eventually:
+            facts = state_facts(state)
+        if eventually:
+            g.good.append(tuple(p.holds(facts, model.robots) for p in eventually))
+        for p in always:
+            if not p.holds(facts, model.robots) and ("always", p.text) not in seen_violations:
+                seen_violations.add(("always", p.text))
+                g.found.append(Found("always", "E504", f"--always '{p.text}' does not hold",
+                                     i, detail={"property": p.text}))
+        for f in state.faulted():
+            k = (f.code, f.where.name if f.where else "")
+            if k not in seen_faults:
+                seen_faults.add(k)
+                g.found.append(Found("fault", "E501", f"a run reaches a runtime error: {f}",
+                                     i, detail={"fault": f.code, "robot": f.robot,
+                                                "rule": f.where.name if f.where else None,
+                                                "line": f.where.line if f.where else None,
+                                                "message": f.message}))
+        return i
+
+    add(init, None, None, canon.key(init))
+    queue = deque([0])
+    while queue:
+        i = queue.popleft()
+        state = objects.pop(i, None)
+        if state is None:
+            state = _rebuild(model, g, i)
+        if state.faulted():
+            g.faulted.add(i)
+            g.succ[i] = []
+            continue
+        if options.max_depth is not None and g.depth[i] >= options.max_depth:
+            g.frontier.add(i)
+            continue
+        labels = model.labels(state)
+        if not labels:
+            g.terminal.add(i)
+            g.succ[i] = []
+            if want_facts:
+                g.quiescent_facts.append(tuple(tuple(sorted(state.vms[r].facts()))
+                                               for r in model.robots))
+            w = waiting.waiting(state)
+            if w and "deadlock" not in seen_violations:
+                seen_violations.add("deadlock")
+                rid, rule, pred = w[0]
+                g.found.append(Found("deadlock", "E502",
+                                     f"deadlock: robot {rid} waits for a {pred} fact ({rule}) "
+                                     "that no one can still send", i,
+                                     detail={"robot": rid, "rule": rule, "waits_for": pred}))
+            continue
+        chosen = _ample(model, state, labels) if por else labels
+        succ = model.successors(state, chosen)
+        keys = [canon.key(t) for _, t in succ]
+        if len(chosen) < len(labels) and any(k in index for k in keys):
+            chosen = labels                       # cycle proviso
+            succ = model.successors(state, chosen)
+            keys = [canon.key(t) for _, t in succ]
+        g.pruned += len(labels) - len(chosen)
+        out = []
+        for (label, nxt), key in zip(succ, keys):
+            g.transitions += 1
+            j = index.get(key)
+            if j is None:
+                if len(g.keys) >= options.max_states:
+                    g.truncated = True
+                    continue
+                j = add(nxt, i, label, key)
+                queue.append(j)
+                if options.clone == "replay":
+                    objects.pop(j, None)
+            if label[0] == "timer":
+                _violations(model, state, nxt, label, i, j, g, seen_violations)
+            out.append(j)
+        if g.truncated and len(out) < len(succ):
+            g.frontier.add(i)
+        g.succ[i] = out
+    g.folded = canon.folded
+    g.seconds = time.perf_counter() - t0
+    return g
+
+
+def _ample(model: Model, state: State, labels: list[tuple]) -> list[tuple]:
+    by_robot: dict[str, list] = {}
+    for lab in labels:
+        if lab[0] == "fire":
+            by_robot.setdefault(lab[1], []).append(lab)
+    if by_robot:
+        return min(by_robot.values(), key=len)
+    local: dict[str, list] = {}
+    delivering = set()
+    for lab in labels:
+        if lab[0] == "deliver":
+            local.setdefault(lab[2], []).append(lab)
+            delivering.add(lab[2])
+        elif lab[0] == "complete":
+            local.setdefault(lab[1], []).append(lab)
+    candidates = [v for r, v in local.items() if r in delivering or not model.timed]
+    if candidates:
+        return min(candidates, key=len)
+    return labels
+
+
+def _violations(model, state, nxt, label, i, j, g, seen) -> None:
+    rid = label[1]
+    before = state.vms[rid].assertion_counts
+    after = nxt.vms[rid].assertion_counts
+    for a in model.program.assertions:
+        if after[a.id].violated > before[a.id].violated and ("assertion", a.id) not in seen:
+            seen.add(("assertion", a.id))
+            w = a.where
+            g.found.append(Found("assertion", "E503",
+                                 f"{w.name} can be violated: {w.text or ''}".strip(), j,
+                                 parent=i, edge=label,
+                                 detail={"assertion": a.id, "robot": rid, "line": w.line}))
+
+
+def _rebuild(model: Model, g: Graph, i: int) -> State:
+    path = []
+    while g.parent[i] is not None:
+        path.append(g.label[i])
+        i = g.parent[i]
+    state = model.initial()
+    for label in reversed(path):
+        state = model.apply(state, label)
+    return state
+
+
+def path_to(g: Graph, i: int) -> list[int]:
+    out = [i]
+    while g.parent[out[-1]] is not None:
+        out.append(g.parent[out[-1]])
+    return out[::-1]
+
+
+# ------------------------------------------------------------------ graph analysis
+
+def sccs(g: Graph) -> list[list[int]]:
+    """Strongly connected components with a cycle (size > 1 or a self-loop)."""
+    n = len(g.keys)
+    index = [-1] * n
+    low = [0] * n
+    on = [False] * n
+    stack: list[int] = []
+    out = []
+    counter = 0
+    for root in range(n):
+        if index[root] != -1:
+            continue
+        work = [(root, 0)]
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on[root] = True
+        while work:
+            v, k = work[-1]
+            succ = g.succ[v] or []
+            if k < len(succ):
+                work[-1] = (v, k + 1)
+                w = succ[k]
+                if index[w] == -1:
+                    index[w] = low[w] = counter
+                    counter += 1
+                    stack.append(w)
+                    on[w] = True
+                    work.append((w, 0))
+                elif on[w]:
+                    low[v] = min(low[v], index[w])
+                continue
+            work.pop()
+            if work:
+                u = work[-1][0]
+                low[u] = min(low[u], low[v])
+            if low[v] == index[v]:
+                comp = []
+                while True:
+                    w = stack.pop()
+                    on[w] = False
+                    comp.append(w)
+                    if w == v:
+                        break
+                if len(comp) > 1 or v in (g.succ[v] or []):
+                    out.append(comp)
+    return out
+
+
+def cycle_from(g: Graph, start: int, members: set[int]) -> list[int]:
+    """A shortest cycle start -> ... -> start inside `members`."""
+    prev = {start: None}
+    q = deque([start])
+    while q:
+        v = q.popleft()
+        for w in g.succ[v] or []:
+            if w == start:
+                path = [v]
+                while prev[path[-1]] is not None:
+                    path.append(prev[path[-1]])
+                return path[::-1] + [start]
+            if w in members and w not in prev:
+                prev[w] = v
+                q.append(w)
+    return [start]
+
+
+def avoid(g: Graph, bad) -> tuple[str, list[int]]:
+    """Is there a maximal run that stays in states where `bad(i)` holds?
+    ("terminal"|"cycle", the run's states) or ("unknown", []) when only
+    unexplored states could tell, or ("none", [])."""
+    if not bad(0):
+        return "none", []
+    prev = {0: None}
+    order = [0]
+    q = deque([0])
+    unknown = False
+    while q:
+        v = q.popleft()
+        if v in g.terminal:
+            path = [v]
+            while prev[path[-1]] is not None:
+                path.append(prev[path[-1]])
+            return "terminal", path[::-1]
+        if g.succ[v] is None or v in g.frontier:
+            unknown = True
+        for w in g.succ[v] or []:
+            if bad(w) and w not in prev:
+                prev[w] = v
+                order.append(w)
+                q.append(w)
+    members = set(order)
+    sub = Graph(g.keys, g.parent, g.label, g.depth,
+                [[w for w in (g.succ[v] or []) if w in members] if v in members else []
+                 for v in range(len(g.keys))],
+                set(), set(), set(), [], [], [], False, 0, 0, 0, 0.0, [])
+    comps = sccs(sub)
+    if comps:
+        entry = min((v for c in comps for v in c), key=lambda v: _dist(prev, v))
+        comp = next(set(c) for c in comps if entry in c)
+        path = [entry]
+        while prev[path[-1]] is not None:
+            path.append(prev[path[-1]])
+        return "cycle", path[::-1] + cycle_from(sub, entry, comp)[1:]
+    return ("unknown", []) if unknown else ("none", [])
+
+
+def _dist(prev: dict, v: int) -> int:
+    d = 0
+    while prev[v] is not None:
+        v = prev[v]
+        d += 1
+    return d
