@@ -3,7 +3,7 @@ counterexample as a concrete, replayable run."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 from rmr.verify.canon import Canon
 from rmr.verify.explore import Found, Graph, Options, avoid, cycle_from, explore, path_to, sccs
@@ -120,8 +120,24 @@ def verify(program, config: ModelConfig, options: Options = Options(),
     complete = not g.truncated and not g.frontier
     verdicts: list[Verdict] = []
 
-    def concrete(states: list[int], loop_from: int | None = None, last_edge=None):
-        labels = _concretize(model, canon, g, states, last_edge)
+    # Partial-order reduction keeps every violation but may reach it later
+    # than the shortest run does: a breadth-first pass without it, no deeper
+    # than the deepest violation found, gives the shortest counterexamples.
+    short = g
+    if options.por and g.found:
+        depth = max(g.depth[f.state] for f in g.found)
+        short = explore(model, replace(options, por=False, max_depth=depth + 1),
+                        always, eventually)
+
+    def shortest(f: Found) -> tuple[Graph, Found]:
+        for h in short.found:
+            if _identity(h) == _identity(f):
+                return short, h
+        return g, f
+
+    def concrete(states: list[int], loop_from: int | None = None, last_edge=None,
+                 graph: Graph | None = None):
+        labels = _concretize(model, canon, graph or g, states, last_edge)
         steps, state = [], model.initial()
         for label in labels:
             steps.append(label_to_step(label, state, program))
@@ -150,18 +166,19 @@ def verify(program, config: ModelConfig, options: Options = Options(),
     faults = by_kind.get("fault", [])
     if faults:
         for f in faults:
+            fg, f = shortest(f)
             verdicts.append(Verdict(f"fault {f.detail['fault']}", False, f.code, f.message,
                                     line=f.detail.get("line"), detail=f.detail,
-                                    counterexample=concrete(path_to(g, f.state))))
+                                    counterexample=concrete(path_to(fg, f.state), graph=fg)))
     else:
         verdicts.append(Verdict("faults", True if complete else None,
                                 message="no run reaches a runtime error" + _within(complete)))
     # deadlock
     dl = by_kind.get("deadlock", [])
     if dl:
-        f = dl[0]
+        fg, f = shortest(dl[0])
         verdicts.append(Verdict("deadlock", False, f.code, f.message, detail=f.detail,
-                                counterexample=concrete(path_to(g, f.state))))
+                                counterexample=concrete(path_to(fg, f.state), graph=fg)))
     else:
         verdicts.append(Verdict("deadlock", True if complete else None,
                                 message="no run ends with a robot waiting for a message"
@@ -172,7 +189,8 @@ def verify(program, config: ModelConfig, options: Options = Options(),
         w = a.where
         f = violated.get(a.id)
         if f is not None:
-            cex = concrete(path_to(g, f.parent) + [f.state], last_edge=f.edge)
+            fg, f = shortest(f)
+            cex = concrete(path_to(fg, f.parent) + [f.state], last_edge=f.edge, graph=fg)
             verdicts.append(Verdict(f"{w.name}", False, "E503",
                                     f"{w.name} is violated on some run: {w.text}",
                                     line=w.line, file=w.file, col=w.col, detail=f.detail,
@@ -186,8 +204,9 @@ def verify(program, config: ModelConfig, options: Options = Options(),
     for p in always:
         f = bad_always.get(p.text)
         if f is not None:
+            fg, f = shortest(f)
             verdicts.append(Verdict(f"--always {p.text}", False, "E504", f.message,
-                                    counterexample=concrete(path_to(g, f.state))))
+                                    counterexample=concrete(path_to(fg, f.state), graph=fg)))
         else:
             verdicts.append(Verdict(f"--always {p.text}", True if complete else None,
                                     message="holds in every state" + _within(complete)))
@@ -231,6 +250,12 @@ def verify(program, config: ModelConfig, options: Options = Options(),
         goals.append(GoalVerdict(gid, text, verdict, complete, span.line if span else None,
                                  file, span.col if span else None, cex))
     return Report(config.robots, g, verdicts, goals, options, canon.movable)
+
+
+def _identity(f: Found) -> tuple:
+    """Which property a violation breaks (the same one in another graph)."""
+    d = f.detail
+    return (f.kind, d.get("fault"), d.get("rule"), d.get("assertion"), d.get("property"))
 
 
 def _within(complete: bool) -> str:
