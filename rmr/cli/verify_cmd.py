@@ -19,7 +19,7 @@ from rmr.source import Span
 def _action_times(specs) -> dict:
     out = {}
     for spec in specs:
-        m = re.fullmatch(r"\s*([a-z][A-Za-z0-9_]*)\s*=\s*([0-9.]+)\s*(?:\.\.\s*([0-9.]+))?\s*",
+        m = re.fullmatch(r"\s*([a-z][A-Za-z0-9_]*)\s*=\s*(\d+(?:\.\d+)?)\s*(?:\.\.\s*(\d+(?:\.\d+)?))?\s*",
                          spec)
         try:
             lo = float(m.group(2)) if m else None

@@ -297,7 +297,10 @@ class Model:
         for i, a in enumerate(state.actions):
             if (not self.timed or a.earliest <= state.now) and self.quiescent(state, a.robot):
                 out.append(("complete", a.robot, i))
-        if self.timed and not busy and not any(m for m in state.channels.values()):
+        # Timers run after every other event of their millisecond: an action
+        # that must end now (latest == now) completes before them.
+        if (self.timed and not busy and not any(m for m in state.channels.values())
+                and all(a.latest > state.now for a in state.actions)):
             due = False
             for rid in self.robots:
                 vm = state.vms[rid]
@@ -305,7 +308,7 @@ class Model:
                 if d is not None and d <= state.now:
                     out.append(("timer", rid))
                     due = True
-            if not due and all(a.latest > state.now for a in state.actions):
+            if not due:
                 t = self.next_time(state)
                 if t is not None:
                     out.append(("tick", t))
