@@ -183,9 +183,12 @@ def _print_report(report, path, program, config, renderer, first, saved) -> None
                    f"{'s' if goal.reached != 'every' else ''}{bound}"
                    + (f" (a run without it: {goal.counterexample.length} steps)"
                       if goal.counterexample else ""))
-        if goal.reached == "none":
+        if goal.reached in ("none", "some"):
             click.echo(renderer.render(Diagnostic(
-                "W500", f"goal {goal.text} is reached on no run",
+                "W500" if goal.reached == "none" else "W502",
+                f"goal {goal.text} is reached on "
+                + ("no run" if goal.reached == "none" else
+                   f"some runs only (one without it: {goal.counterexample.length} steps)"),
                 Span(goal.file or path, goal.line or 1, goal.col or 1, goal.line or 1,
                      (goal.col or 1) + 1))), err=True)
     if first is not None:

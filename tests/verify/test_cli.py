@@ -64,8 +64,23 @@ def test_properties_in_the_languages_syntax():
                     "--eventually", "done(R)", "--format", "json")
     assert r.exit_code == 1
     props = {p["property"]: p for p in json.loads(r.stdout)["properties"]}
+    assert props["--always not count(r1, 3)"]["code"] == "E504"
     assert props["--always not count(r1, 3)"]["counterexample"]["length"] == 7
     assert props["--eventually done(R)"]["holds"] is True
+    # a fact no run derives: the run that ends without it is the counterexample
+    r = rmrc_verify(SAMPLES / "countdown.rmr", "--robots", 2, "--eventually", "count(R, 20)",
+                    "--always", "not done(r1), count(r2, N), N > 5", "--format", "json")
+    props = {p["property"]: p for p in json.loads(r.stdout)["properties"]}
+    assert props["--eventually count(R, 20)"]["code"] == "E505"
+    assert props["--eventually count(R, 20)"]["counterexample"]["length"] == 22
+    # r1 counts down 10 times and records done while r2 has done at most 4 steps
+    assert props["--always not done(r1), count(r2, N), N > 5"]["counterexample"]["length"] == 11
+
+
+def test_a_goal_reached_on_some_runs_is_a_warning():
+    r = rmrc_verify(PROGRAMS / "race_goal.rmr", "--robots", 3)
+    assert r.exit_code == 0
+    assert "warning[W502]" in r.stderr and "one without it: 5 steps" in r.stderr
 
 
 def test_bounds_make_a_pass_a_pass_within_bounds():
