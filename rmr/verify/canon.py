@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import itertools
 import re
+import weakref
 
 from rmr.vm.values import format_value
 
@@ -47,20 +48,29 @@ class Canon:
                 re.escape(r) for r in sorted(self.movable, key=len, reverse=True))
                 + r')(?![A-Za-z0-9_(])')
         self.folded = 0                     # successors that matched only after a renaming
+        self._vm_parts: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
     # ---------------------------------------------------------------- parts
+
+    def _of_vm(self, vm) -> tuple:
+        """The VM's part of a robot's key (cached: a stored VM never changes)."""
+        got = self._vm_parts.get(vm)
+        if got is None:
+            facts = tuple(sorted(vm.facts(generated=True)))
+            goals = tuple(sorted(vm.open_goals))
+            armed = tuple(sorted(
+                (f"{aid}:{','.join('_' if v is None else format_value(v) for v in key)}:",
+                 deadline) for aid, key, _gen, deadline in vm.armed())) if self.model.timed \
+                else ()
+            got = self._vm_parts[vm] = (facts, goals, armed)
+        return got
 
     def local(self, state, rid: str) -> tuple:
         vm = state.vms[rid]
         program = self.model.program
-        facts = tuple(sorted(vm.facts(generated=True)))
-        goals = tuple(sorted(vm.open_goals))
-        if self.model.timed:
-            armed = tuple(sorted(
-                f"{aid}:{','.join('_' if v is None else format_value(v) for v in key)}:"
-                f"{deadline - state.now}" for aid, key, _gen, deadline in vm.armed()))
-        else:
-            armed = ()
+        facts, goals, armed = self._of_vm(vm)
+        if armed:
+            armed = tuple(sorted(f"{text}{deadline - state.now}" for text, deadline in armed))
         fired = tuple(sorted(
             f"{rule}:" + "|".join(program.fact_text(p, f) for p, f in matched)
             for rule, matched in state.fired[rid]))

@@ -35,6 +35,7 @@ import copy
 import io
 import pickle
 import re
+import weakref
 from dataclasses import dataclass, field
 
 from rmr.fleet.world import DEFAULT_WORLD, World
@@ -173,12 +174,19 @@ def _copier(program: LoadedProgram):
     _PROGRAMS[token] = program
     table = {LoadedProgram: lambda p: (_program_by_token, (id(p),))}
 
+    # a VM that is in a stored state is never mutated, so its pickle can be
+    # kept for its next copy (one dump, a load per successor)
+    dumps: "weakref.WeakKeyDictionary[VM, bytes]" = weakref.WeakKeyDictionary()
+
     def clone(vm: VM) -> VM:
-        buf = io.BytesIO()
-        pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
-        pickler.dispatch_table = table
-        pickler.dump(vm)
-        return pickle.loads(buf.getbuffer())
+        data = dumps.get(vm)
+        if data is None:
+            buf = io.BytesIO()
+            pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
+            pickler.dispatch_table = table
+            pickler.dump(vm)
+            data = dumps[vm] = buf.getvalue()
+        return pickle.loads(data)
     return clone
 
 

@@ -1,0 +1,232 @@
+"""`rmrc verify` against Maude's `search` and SPIN, on the same models in one run.
+
+    python bench/bench_verify.py            # token ring N = 3..8, s_to_t N = 2..6
+    python bench/bench_verify.py --quick    # N up to 4 (CI smoke run)
+
+Models (generated here, one per N):
+  token ring  `token(r1, 2N)` travels the ring `!next(ri, ri+1)`, one hop per
+              firing; each hop is a message (a firing, then a delivery);
+              `?holder(r1)`.
+  s_to_t      the thesis' `s_to_t.rmr` on N robots: goal priority makes
+              every robot go s -> middle -> t (rule 2 is never chosen while
+              the goal is open, and it is open exactly while the robot is at s).
+
+Each is checked by
+  rmr full    `rmrc verify` with symmetry and partial-order reduction off:
+              the state graph Maude explores, state for state;
+  rmr         `rmrc verify` with both reductions (the default);
+  maude       the same multiset rewrite theory (facts, messages as terms,
+              one rule per RMR rule plus a delivery rule), `search =>!`
+              (all states), Maude's own state count and cpu time;
+  spin        a Promela model (a process per robot, a channel per link for
+              the ring), `pan` with SPIN's default partial-order reduction;
+              states stored and pan's elapsed time.
+
+RMR time is the checker's wall time in process (compilation excluded); Maude
+time is the `in N ms cpu` it reports; SPIN time is pan's elapsed time
+(compilation of pan.c excluded). states/s = states / that time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from rmr.verify import ModelConfig, Options, load_source, verify  # noqa: E402
+
+# ------------------------------------------------------------------ RMR
+
+
+def token_ring_rmr(n: int) -> str:
+    nexts = " ".join(f"!next(r{i}, r{i % n + 1})." for i in range(1, n + 1))
+    return (f"{nexts}\ntoken(r1, {2 * n}).\n"
+            "token(A, K), !next(A, B), K > 0, J = K - 1 -o token(B, J).\n"
+            "token(A, 0) -o !holder(A).\n?holder(r1).\n")
+
+
+S_TO_T = (Path(__file__).resolve().parents[1] / "samples" / "s_to_t.rmr").read_text()
+
+
+def run_rmr(source: str, n: int, workdir: Path, reductions: bool) -> dict:
+    path = workdir / f"model{n}.rmr"
+    path.write_text(source)
+    program, diags = load_source(str(path))
+    assert program is not None, [d.message for d in diags]
+    config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
+    t0 = time.perf_counter()
+    report = verify(program, config, Options(symmetry=reductions, por=reductions))
+    seconds = time.perf_counter() - t0
+    assert report.complete and not report.failed
+    return {"states": len(report.graph.keys), "seconds": seconds}
+
+
+# ------------------------------------------------------------------ Maude
+
+def token_ring_maude(n: int) -> str:
+    robots = " ".join(f"r{i}" for i in range(1, n + 1))
+    nexts = " ".join(f"next(r{i}, r{i % n + 1})" for i in range(1, n + 1))
+    return f"""
+mod RING is
+  protecting NAT .
+  sorts Robot Conf .
+  subsort Robot < Conf .
+  ops {robots} : -> Robot [ctor] .
+  op none : -> Conf [ctor] .
+  op __ : Conf Conf -> Conf [ctor assoc comm id: none] .
+  op token : Robot Nat -> Conf [ctor] .
+  op msg : Robot Robot Nat -> Conf [ctor] .
+  op next : Robot Robot -> Conf [ctor] .
+  op holder : Robot -> Conf [ctor] .
+  op goal : Robot -> Conf [ctor] .
+  vars A B : Robot . var K : Nat .
+  rl [hop] : token(A, s K) next(A, B) => next(A, B) msg(A, B, K) .
+  rl [deliver] : msg(A, B, K) => token(B, K) .
+  rl [hold] : token(A, 0) => holder(A) .
+endm
+search in RING : {nexts} token(r1, {2 * n}) =>! C:Conf .
+quit
+"""
+
+
+def s_to_t_maude(n: int) -> str:
+    robots = " ".join(f"r{i}" for i in range(1, n + 1))
+    init = " ".join(f"loc(r{i}, s) open(r{i})" for i in range(1, n + 1))
+    return f"""
+mod STOT is
+  sorts Robot Area Conf .
+  ops {robots} : -> Robot [ctor] .
+  ops s middle t : -> Area [ctor] .
+  op none : -> Conf [ctor] .
+  op __ : Conf Conf -> Conf [ctor assoc comm id: none] .
+  op loc : Robot Area -> Conf [ctor] .
+  op open : Robot -> Conf [ctor] .
+  var R : Robot .
+  *** rule 1 derives the open goal: high priority, the only one chosen at s
+  rl [r1] : loc(R, s) open(R) => loc(R, middle) .
+  rl [r3] : loc(R, middle) => loc(R, t) .
+endm
+search in STOT : {init} =>! C:Conf .
+quit
+"""
+
+
+def run_maude(text: str, workdir: Path) -> dict | None:
+    if not shutil.which("maude"):
+        return None
+    path = workdir / "model.maude"
+    path.write_text(text)
+    out = subprocess.run(["maude", "-no-banner", "-no-advise", str(path)],
+                         capture_output=True, text=True, timeout=600).stdout
+    found = re.findall(r"states: (\d+)\s+rewrites: \d+ in (\d+)ms cpu", out)
+    if not found:
+        raise RuntimeError(f"unexpected maude output:\n{out}")
+    states, ms = found[-1]
+    return {"states": int(states), "seconds": int(ms) / 1000}
+
+
+# ------------------------------------------------------------------ SPIN
+
+def token_ring_promela(n: int) -> str:
+    return f"""
+#define N {n}
+chan link[N] = [1] of {{ byte }};
+bool holder[N];
+proctype robot(byte i) {{
+  byte k;
+  if
+  :: i == 0 -> k = {2 * n}; goto fire
+  :: else -> skip
+  fi;
+recv:
+  link[i]?k;
+fire:
+  if
+  :: k > 0 -> link[(i + 1) % N]!(k - 1); goto recv
+  :: else -> holder[i] = true
+  fi
+}}
+init {{ atomic {{ byte j = 0; do :: j < N -> run robot(j); j++ :: else -> break od }} }}
+"""
+
+
+def s_to_t_promela(n: int) -> str:
+    return f"""
+#define N {n}
+byte loc[N];   /* 0 s, 1 middle, 2 t */
+active [N] proctype robot() {{
+  atomic {{ loc[_pid] == 0 -> loc[_pid] = 1 }};
+  atomic {{ loc[_pid] == 1 -> loc[_pid] = 2 }}
+}}
+"""
+
+
+def run_spin(text: str, workdir: Path) -> dict | None:
+    if not (shutil.which("spin") and shutil.which("gcc")):
+        return None
+    d = Path(tempfile.mkdtemp(dir=workdir))
+    (d / "model.pml").write_text(text)
+    subprocess.run(["spin", "-a", "model.pml"], cwd=d, check=True, capture_output=True)
+    subprocess.run(["gcc", "-O2", "-DSAFETY", "-o", "pan", "pan.c"], cwd=d, check=True,
+                   capture_output=True)
+    out = subprocess.run(["./pan", "-m100000"], cwd=d, capture_output=True, text=True,
+                         timeout=600).stdout
+    states = re.search(r"(\d+) states, stored", out)
+    elapsed = re.search(r"elapsed time ([\d.e+-]+) seconds", out)
+    if not states:
+        raise RuntimeError(f"unexpected pan output:\n{out}")
+    return {"states": int(states.group(1)),
+            "seconds": float(elapsed.group(1)) if elapsed else 0.0}
+
+
+# ------------------------------------------------------------------ the table
+
+def rate(r: dict | None) -> str:
+    if r is None:
+        return "-"
+    return f"{r['states'] / r['seconds']:,.0f}" if r["seconds"] > 0 else ">1e6"
+
+
+def cell(r: dict | None) -> str:
+    return "-" if r is None else f"{r['states']}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="N up to 4")
+    args = ap.parse_args()
+    top = 4 if args.quick else None
+    models = [("token ring", range(3, (top or 8) + 1), token_ring_rmr, token_ring_maude,
+               token_ring_promela),
+              ("s_to_t", range(2, (top or 6) + 1), lambda n: S_TO_T, s_to_t_maude,
+               s_to_t_promela)]
+    print("| model | N | rmr full states | rmr states | maude states | spin states | "
+          "rmr full s | rmr s | maude s | spin s | rmr full states/s | maude states/s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    t_all = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        work = Path(tmp)
+        for name, sizes, rmr_src, maude_src, pml_src in models:
+            for n in sizes:
+                full = run_rmr(rmr_src(n), n, work, reductions=False)
+                reduced = run_rmr(rmr_src(n), n, work, reductions=True)
+                maude = run_maude(maude_src(n), work)
+                spin = run_spin(pml_src(n), work)
+
+                def secs(r):
+                    return "-" if r is None else f"{r['seconds']:.3f}"
+                print(f"| {name} | {n} | {cell(full)} | {cell(reduced)} | {cell(maude)} | "
+                      f"{cell(spin)} | {secs(full)} | {secs(reduced)} | {secs(maude)} | "
+                      f"{secs(spin)} | {rate(full)} | {rate(maude)} |", flush=True)
+    print(f"\ntotal wall time {time.perf_counter() - t_all:.1f} s")
+
+
+if __name__ == "__main__":
+    main()
