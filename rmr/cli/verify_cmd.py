@@ -179,10 +179,12 @@ def _print_report(report, path, program, config, renderer, first, saved) -> None
     for goal in report.goals:
         where = f"line {goal.line}: " if goal.line else ""
         bound = "" if goal.complete else " (within bounds)"
-        click.echo(f"  goal {goal.text}  {where}reached on {goal.reached} run"
-                   f"{'s' if goal.reached != 'every' else ''}{bound}"
+        how = {"every": "every run", "some": "some runs", "none": "no run"}[goal.reached]
+        click.echo(f"  goal {goal.text}  {where}reached on {how}{bound}"
                    + (f" (a run without it: {goal.counterexample.length} steps)"
                       if goal.counterexample else ""))
+        if len(set(goal.per_robot.values())) > 1:
+            click.echo("    per robot: " + ", ".join(f"{r} {v}" for r, v in goal.per_robot.items()))
         if goal.reached in ("none", "some"):
             click.echo(renderer.render(Diagnostic(
                 "W500" if goal.reached == "none" else "W502",

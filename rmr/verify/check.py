@@ -45,7 +45,8 @@ class GoalVerdict:
     line: int | None
     file: str | None
     col: int | None
-    counterexample: Counterexample | None = None   # a run not reaching it, or reaching it
+    counterexample: Counterexample | None = None   # a run that does not reach it
+    per_robot: dict = field(default_factory=dict)  # robot -> its own instance's verdict
 
 
 @dataclass
@@ -84,6 +85,7 @@ class Report:
             "properties": [_verdict_json(v) for v in self.verdicts],
             "goals": [{"goal": x.goal, "text": x.text, "reached": x.reached,
                        "complete": x.complete, "line": x.line, "file": x.file,
+                       "per_robot": x.per_robot,
                        **({"counterexample": _cex_json(x.counterexample)}
                           if x.counterexample else {})} for x in self.goals],
         }
@@ -238,17 +240,25 @@ def verify(program, config: ModelConfig, options: Options = Options(),
             open_ = g.goals_open[i]
             return not any((r, gid) in open_ for r in applies)
 
-        some = [i for i in range(len(g.keys)) if reached(i)]
-        how, states = avoid(g, lambda i: not reached(i))
-        if not some:
-            verdict, cex = "none", None
-        elif how in ("terminal", "cycle"):
-            verdict = "some"
+        def judge(reached):
+            if not any(reached(i) for i in range(len(g.keys))):
+                return "none", None
+            how, states = avoid(g, lambda i: not reached(i))
+            if how in ("terminal", "cycle"):
+                return "some", states, how
+            return "every", None
+
+        verdict, *rest = judge(reached)
+        cex = None
+        if verdict == "some":
+            states, how = rest
             cex = concrete(states, states.index(states[-1]) if how == "cycle" else None)
-        else:
-            verdict, cex = "every", None
+        per_robot = {}
+        if len(applies) > 1:
+            for r in applies:
+                per_robot[r] = judge(lambda i, r=r: (r, gid) not in g.goals_open[i])[0]
         goals.append(GoalVerdict(gid, text, verdict, complete, span.line if span else None,
-                                 file, span.col if span else None, cex))
+                                 file, span.col if span else None, cex, per_robot))
     return Report(config.robots, g, verdicts, goals, options, canon.movable)
 
 
