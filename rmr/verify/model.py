@@ -206,6 +206,7 @@ class Model:
         self._memo = {id(program): program}
         self.clone = clone
         self._pickle_copy = _copier(program)
+        self._choices: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
     # ---------------------------------------------------------------- start
 
@@ -256,6 +257,10 @@ class Model:
         if vm.fault is not None:
             state.choices[rid] = []
             return []
+        cached = self._choices.get(vm)         # a stored VM never changes: nor its choices
+        if cached is not None:
+            state.choices[rid] = cached
+            return cached
         saved = vm.prng
         out: list = []
         stack: list[tuple[int, ...]] = [()]
@@ -279,6 +284,8 @@ class Model:
         if isinstance(out, list):
             out.sort(key=lambda c: c[0])
         state.choices[rid] = out
+        if self.observe is None:
+            self._choices[vm] = out
         return out
 
     def quiescent(self, state: State, rid: str) -> bool:
