@@ -1,6 +1,6 @@
 """`rmrc verify` against Maude's `search` and SPIN, on the same models in one run.
 
-    python bench/bench_verify.py            # token ring N = 3..8, s_to_t N = 2..6
+    python bench/bench_verify.py            # token ring N = 3..8, s_to_t N = 2..6 (and 9)
     python bench/bench_verify.py --quick    # N up to 4 (CI smoke run)
 
 Models (generated here, one per N):
@@ -21,6 +21,8 @@ Each is checked by
   spin        a Promela model (a process per robot, a channel per link for
               the ring), `pan` with SPIN's default partial-order reduction;
               states stored and pan's elapsed time.
+
+A second table compares the ways a state is copied (--clone).
 
 RMR time is the checker's wall time in process (compilation excluded); Maude
 time is the `in N ms cpu` it reports; SPIN time is pan's elapsed time
@@ -207,6 +209,9 @@ def main() -> None:
                token_ring_promela),
               ("s_to_t", range(2, (top or 6) + 1), lambda n: S_TO_T, s_to_t_maude,
                s_to_t_promela)]
+    if not args.quick:          # one larger graph, so that every tool's rate is measurable
+        models.append(("s_to_t (throughput)", (9,), lambda n: S_TO_T, s_to_t_maude,
+                       s_to_t_promela))
     print("| model | N | rmr full states | rmr states | maude states | spin states | "
           "rmr full s | rmr s | maude s | spin s | rmr full states/s | maude states/s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -225,7 +230,30 @@ def main() -> None:
                 print(f"| {name} | {n} | {cell(full)} | {cell(reduced)} | {cell(maude)} | "
                       f"{cell(spin)} | {secs(full)} | {secs(reduced)} | {secs(maude)} | "
                       f"{secs(spin)} | {rate(full)} | {rate(maude)} |", flush=True)
+        clone_table(work, args.quick)
     print(f"\ntotal wall time {time.perf_counter() - t_all:.1f} s")
+
+
+def clone_table(work: Path, quick: bool) -> None:
+    """How a changed VM is copied: pickled without the program (the default),
+    deep-copied with the program in the memo, or the state rebuilt by
+    replaying its path. No reductions, so every state is expanded."""
+    root = Path(__file__).resolve().parents[1] / "samples"
+    cases = [("s_to_t", root / "s_to_t.rmr", 4 if quick else 6),
+             ("s_to_t_moveto", root / "s_to_t_moveto.rmr", 3 if quick else 4),
+             ("countdown", root / "countdown.rmr", 2)]
+    print("\n| model | N | states | pickle states/s | deepcopy states/s | replay states/s |")
+    print("|---|---|---|---|---|---|")
+    for name, path, n in cases:
+        program, _ = load_source(str(path))
+        config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
+        rates, states = [], 0
+        for clone in ("pickle", "deepcopy", "replay"):
+            t0 = time.perf_counter()
+            report = verify(program, config, Options(symmetry=False, por=False, clone=clone))
+            states = len(report.graph.keys)
+            rates.append(f"{states / (time.perf_counter() - t0):,.0f}")
+        print(f"| {name} | {n} | {states} | {' | '.join(rates)} |", flush=True)
 
 
 if __name__ == "__main__":
