@@ -219,10 +219,13 @@ def replay_cmd(program_path, choices_path, robots, world, as_json, trace_path, v
     except ChoiceFileError as e:
         raise RunError("E508", str(e)) from None
     loaded = load_program(program_path, renderer)
-    names = robot_names(robots) if robots is not None else tuple(map(str, data["robots"]))
-    if list(names) != [str(r) for r in data["robots"]]:
+    names = robot_names(robots) if robots is not None else tuple(data["robots"])
+    if list(names) != data["robots"]:
         raise RunError("E508", f"{choices_path} was checked with robots "
-                       f"{', '.join(map(str, data['robots']))}, not {', '.join(names)}")
+                       f"{', '.join(data['robots'])}, not {', '.join(names)}")
+    _fleet(loaded, len(names))
+    if list(names) != [f"r{i}" for i in range(1, len(names) + 1)]:
+        raise RunError("E508", f"{choices_path}: the fleet's robots are r1..rN")
     world = world or data.get("world")
     config = ModelConfig(robots=names, world=_world(world),
                          capacity=data.get("capacity") or profile_capacity(DEFAULT_PROFILE),

@@ -66,7 +66,7 @@ def step_to_label(step) -> tuple:
             return ("timer", str(step["timer"]))
         if "tick_ms" in step:
             return ("tick", int(step["tick_ms"]))
-    except (TypeError, ValueError, KeyError):
+    except (TypeError, ValueError, KeyError, OverflowError):
         raise ChoiceFileError(f"malformed step {step!r}") from None
     raise ChoiceFileError(f"unknown step {step!r}")
 
@@ -91,10 +91,19 @@ def read_choices(path: str) -> dict:
         raise ChoiceFileError(f"{path}: not an {FORMAT} choice file")
     if not isinstance(data.get("steps"), list) or not isinstance(data.get("robots"), list):
         raise ChoiceFileError(f"{path}: a choice file lists `robots` and `steps`")
+    if not all(isinstance(r, str) and r for r in data["robots"]) or not data["robots"]:
+        raise ChoiceFileError(f"{path}: `robots` is a list of robot names")
+    if data.get("world") is not None and not isinstance(data["world"], str):
+        raise ChoiceFileError(f"{path}: `world` is the path of a world file, or null")
+    cap = data.get("capacity")
+    if cap is not None and (not isinstance(cap, int) or isinstance(cap, bool) or cap < 1):
+        raise ChoiceFileError(f"{path}: `capacity` is a positive number of facts")
     at = data.get("action_time") or {}
     try:
         data["action_time"] = {str(k): (int(v[0]), int(v[1])) for k, v in at.items()}
-    except (TypeError, ValueError, IndexError, AttributeError):
+        if any(lo < 0 or hi < lo for lo, hi in data["action_time"].values()):
+            raise ValueError
+    except (TypeError, ValueError, IndexError, AttributeError, OverflowError):
         raise ChoiceFileError(f"{path}: `action_time` maps names to [min_ms, max_ms]") from None
     return data
 
