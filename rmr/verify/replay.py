@@ -121,6 +121,7 @@ def replay(program, config: ModelConfig, labels: list[tuple], trace=None) -> Rep
     records: list[dict] = []
     actions: dict[str, list[dict]] = {r: [] for r in config.robots}
     counts = {"sent": 0, "delivered": 0}
+    seqs: dict[tuple, int] = {}
     warned: list[str] = []
 
     def emit(record: dict) -> None:
@@ -141,7 +142,11 @@ def replay(program, config: ModelConfig, labels: list[tuple], trace=None) -> Rep
                 if msg not in warned:
                     warned.append(msg)
             return
-        counts["sent" if kind == "send" else "delivered"] += kind in ("send", "deliver")
+        if kind in ("send", "deliver"):
+            link = (record["robot"], record["to"], kind)
+            record = {**record, "seq": seqs.get(link, 0)}     # FIFO: the n-th sent, delivered
+            seqs[link] = record["seq"] + 1
+            counts["sent" if kind == "send" else "delivered"] += 1
         emit(record)
 
     def observe(rid: str):
