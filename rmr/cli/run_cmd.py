@@ -355,13 +355,19 @@ def print_summary(result, program, until) -> None:
               show_default=True,
               help="zenoh: each robot its own process on Zenoh (rmr/net); --until is then "
                    "the wall-clock limit.")
+@click.option("--replay-choices", "choices_path", type=click.Path(dir_okay=False), default=None,
+              help="Replay the run a choice file of `rmrc verify` records, step for step.")
 def run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
-        work_budget, as_json, trace_path, view_path, transport):
+        work_budget, as_json, trace_path, view_path, transport="logical", choices_path=None):
     """Run PROGRAM (.rmr, .rmrb, or a .toml scenario) on a logical fleet.
 
     Exit status: 0 when every robot ran without a runtime error, 1 otherwise."""
     renderer = Renderer(color=not as_json and sys.stderr.isatty())
     try:
+        if choices_path:
+            from rmr.cli.verify_cmd import replay_cmd
+            sys.exit(replay_cmd(program, choices_path, robots, world, as_json, trace_path,
+                                view_path, renderer))
         if transport == "zenoh":
             from rmr.cli.net_run import run_on_zenoh
             code = run_on_zenoh(program, robots, seed, until, loss, world, as_json, renderer)
