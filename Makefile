@@ -4,7 +4,8 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test fuzz bench clean
+.PHONY: setup demo test fuzz fuzz-props bench clean
+FUZZ_SECONDS ?= 3600
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,7 +21,13 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest
 
+# Every fuzzer under tests/fuzz for FUZZ_SECONDS each (findings are saved
+# under tests/fuzz/crashes/), then the long hypothesis profiles.
 fuzz: $(STAMP)
+	$(BIN)/python -m tests.fuzz --seconds $(FUZZ_SECONDS)
+	$(MAKE) fuzz-props
+
+fuzz-props: $(STAMP)
 	RMR_FUZZ=1 $(BIN)/python -m pytest -m fuzz -p no:cacheprovider
 
 bench: $(STAMP)

@@ -26,5 +26,5 @@ def pytest_collection_modifyitems(config, items):
         return
     skip = pytest.mark.skip(reason="long fuzz run: `make fuzz` (RMR_FUZZ=1)")
     for item in items:
-        if "fuzz" in item.keywords:
+        if item.get_closest_marker("fuzz") is not None:   # the marker, not the tests/fuzz package
             item.add_marker(skip)
