@@ -16,12 +16,50 @@ from rmr.parser.ast import Span
 
 
 class RunError(Exception):
-    """A user-facing error with a registered code; exit status 1."""
+    """A user-facing error with a registered code; exit status 1. When
+    `diagnostics` are given they are printed (located) before the message."""
 
-    def __init__(self, code: str, message: str) -> None:
+    def __init__(self, code: str, message: str, diagnostics=()) -> None:
         super().__init__(message)
         self.code = code
         self.message = message
+        self.diagnostics = list(diagnostics)
+
+
+class OptionError(click.UsageError):
+    """A command-line option value its field refuses: E207, exit status 1, as
+    for the same value in a scenario file (a malformed command line, such as
+    an unknown option, stays click's usage error, status 2)."""
+
+    exit_code = 1
+
+    def __init__(self, option: str, message: str) -> None:
+        super().__init__(f"{option} {message}")
+
+    def show(self, file=None) -> None:
+        click.echo(f"error[E207]: invalid option value: {self.message}", err=True)
+
+
+class FieldType(click.ParamType):
+    """A click option type checking its value with a field of rmr.fleet.schema
+    (the same field a scenario file's key is checked with)."""
+
+    def __init__(self, field, name: str) -> None:
+        self.field = field
+        self.name = name
+
+    def convert(self, value, param, ctx):
+        from rmr.fleet.schema import Invalid
+        if not isinstance(value, str):
+            return value
+        try:
+            return self.field.parse(value)
+        except Invalid as e:
+            raise OptionError(param.opts[0] if param is not None else self.name, str(e)) from None
+
+
+def _errors(n: int) -> str:
+    return f"{n} error{'s' if n != 1 else ''}"
 
 
 # ------------------------------------------------------------------ loading
@@ -51,6 +89,10 @@ def load_program(path: str, renderer: Renderer):
         raise RunError("E201", f"{path}: {e}") from None
 
 
+# warnings `rmr run` shows: those saying the run will do nothing (others are rmrc check's)
+RUN_WARNINGS = {"W006"}
+
+
 def compile_source(path: str, renderer: Renderer) -> bytes:
     from rmr.codegen.encode import EncodeError, encode
     from rmr.codegen.lower import LoweringError, lower
@@ -59,6 +101,9 @@ def compile_source(path: str, renderer: Renderer) -> bytes:
     if not Path(path).is_file():
         raise RunError("E207", f"no such program: {path}")
     checked = check_file(path)
+    for d in checked.diagnostics:
+        if d.code in RUN_WARNINGS:
+            click.echo(renderer.render(d), err=True)
     errors = [d for d in checked.diagnostics if d.is_error]
     if errors:
         for d in errors:
@@ -76,23 +121,20 @@ def compile_source(path: str, renderer: Renderer) -> bytes:
 
 # ------------------------------------------------------------------ scenarios
 
-SCENARIO_KEYS = {"program", "robots", "seed", "until", "world", "profile", "capacity",
-                 "work_budget", "network", "areas", "motion", "sensing"}
-
-
 def read_scenario(path: str) -> dict:
-    try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except OSError as e:
-        raise RunError("E207", f"cannot read scenario {path}: {e.strerror}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise RunError("E207", f"{path}: not a valid TOML scenario: {e}") from None
-    unknown = sorted(set(data) - SCENARIO_KEYS)
-    if unknown:
-        raise RunError("E207", f"{path}: unknown scenario key(s): {', '.join(unknown)} "
-                       f"(known: {', '.join(sorted(SCENARIO_KEYS))})")
-    if "program" not in data:
-        raise RunError("E207", f"{path}: a scenario names its `program`")
+    """A run scenario (`rmr run FILE.toml`): every key checked against
+    `schema.RUN`, each problem located at its line (E207); `program` and
+    `world` resolved relative to the file."""
+    from rmr.fleet.schema import RUN, check_file, read_text
+
+    text, problem = read_text(path)
+    if problem is not None:
+        raise RunError("", f"{path}: cannot be run", [problem])
+    checked = check_file(text, path, RUN)
+    if not checked.ok:
+        raise RunError("", f"{path}: {_errors(len(checked.diagnostics))}; nothing was run",
+                       checked.diagnostics)
+    data = checked.values
     base = Path(path).parent
     data["program"] = str(base / data["program"])
     if "world" in data:
@@ -101,13 +143,10 @@ def read_scenario(path: str) -> dict:
 
 
 def robot_names(robots) -> tuple[str, ...]:
-    if isinstance(robots, int) and not isinstance(robots, bool):
-        if robots < 1:
-            raise RunError("E207", "a fleet has at least one robot")
+    """The fleet's robot names from a checked `robots` value (count or names)."""
+    if isinstance(robots, int):
         return tuple(f"r{i}" for i in range(1, robots + 1))
-    if isinstance(robots, list) and robots and all(isinstance(r, str) for r in robots):
-        return tuple(robots)
-    raise RunError("E207", "`robots` is a count or a list of robot names")
+    return tuple(robots)
 
 
 DEFAULT_PROFILE = "pibot"           # the thesis' robot
@@ -148,10 +187,11 @@ def physical_scenario_path(world: str) -> str | None:
 
 
 def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency, profile,
-                     capacity, work_budget, as_json, trace_path, view_path, renderer) -> int:
+                     capacity, work_budget, as_json, trace_path, view_path, renderer,
+                     limits=None) -> int:
     import dataclasses
 
-    from rmr.fleet.fleet import FleetError
+    from rmr.fleet.fleet import FleetError, FleetLimits
     from rmr.fleet.network import NetworkConfig
     from rmr.sim.host import PhysicalConfig, PhysicalFleet
     from rmr.sim.scenario import ScenarioError, load_scenario, with_count
@@ -160,17 +200,12 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
     try:
         sc = load_scenario(scenario_path)
     except ScenarioError as e:
-        for d in e.diagnostics:
-            click.echo(renderer.render(d), err=True)
-        n = len(e.diagnostics)
-        raise RunError("", f"{scenario_path}: {n} error{'s' if n != 1 else ''}; "
-                       "nothing was run") from None
-    the_seed = int(seed if seed is not None else scenario.get("seed", sc.seed))
+        raise RunError("", f"{scenario_path}: {_errors(len(e.diagnostics))}; nothing was run",
+                       e.diagnostics) from None
+    the_seed = seed if seed is not None else scenario.get("seed", sc.seed)
     count = robots if robots is not None else scenario.get("robots")
     if isinstance(count, list):
         count = len(count)
-    if count is not None and (not isinstance(count, int) or count < 1):
-        raise RunError("E207", "a fleet has at least one robot")
     if count is not None or seed is not None:      # --seed also draws a random placement anew
         count = sc.count if count is None else count
         placed = with_count(sc, count, the_seed)
@@ -184,12 +219,8 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
         sc = placed
     radio = sc.radio
     if loss is not None:
-        if not 0.0 <= loss < 1.0:
-            raise RunError("E207", "--loss is a probability, 0 <= P < 1")
         radio = dataclasses.replace(radio, loss=loss)
     if latency is not None:
-        if latency < 0:
-            raise RunError("E207", "--latency is a number of milliseconds, >= 0")
         radio = dataclasses.replace(radio, latency=latency / 1000)
     sc = dataclasses.replace(sc, radio=radio)
     until_ms, cap, budget = _limits(scenario, until, capacity, work_budget,
@@ -202,6 +233,7 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
                             network=NetworkConfig(latency_ms=lat_ms, rto_ms=max(50, 4 * lat_ms)),
                             capacity=cap or DEFAULT_CAPACITY,
                             work_budget=budget or DEFAULT_WORK_BUDGET, scenario=sc,
+                            limits=limits or FleetLimits(),
                             pose_trace_s=0.1 if trace_path else 0.0)
     recorder = None
     if view_path:
@@ -331,36 +363,80 @@ def print_summary(result, program, until) -> None:
 
 # ------------------------------------------------------------------ the command
 
+def _opt(name: str, key: str, section: dict | None = None):
+    """A FieldType for option `name`, from the field `key` of schema.RUN (or of `section`)."""
+    from rmr.fleet import schema
+    return FieldType((section or schema.RUN)[key], name)
+
+
+def _options():
+    from rmr.fleet import schema as S
+    return [
+        click.option("--robots", "-n", type=_opt("--robots", "robots"), default=None,
+                     help="Fleet size; robots are r1..rN [3]."),
+        click.option("--seed", "-s", type=_opt("--seed", "seed"), default=None,
+                     help="Seed of every random choice [0]."),
+        click.option("--until", type=_opt("--until", "until"), default=None,
+                     help="Stop at this virtual time (seconds)."),
+        click.option("--loss", type=_opt("--loss", "loss", S.NETWORK), default=None,
+                     help="Datagram loss probability, 0 <= P < 1."),
+        click.option("--latency", type=_opt("--latency", "latency_ms", S.NETWORK), default=None,
+                     help="Mean radio latency in milliseconds [10]."),
+        click.option("--duplication", type=_opt("--duplication", "duplication", S.NETWORK),
+                     default=None, help="Datagram duplication probability, 0 <= P < 1."),
+        click.option("--world", type=_opt("--world", "world"), default=None,
+                     help="World TOML: a logical world, or a physical scenario (it has "
+                          "[arena]); also a shipped scenario name (corridor, testbed)."),
+        click.option("--profile", type=_opt("--profile", "profile"), default=None,
+                     help="Robot profile (robots/*.toml) giving the fact-store capacity "
+                          f"[{DEFAULT_PROFILE}]."),
+        click.option("--capacity", type=_opt("--capacity", "capacity"), default=None,
+                     help="Fact-store capacity per robot."),
+        click.option("--work-budget", type=_opt("--work-budget", "work_budget"), default=None,
+                     help="Matching/firing steps per event."),
+        click.option("--max-in-flight-link", "max_link",
+                     type=_opt("--max-in-flight-link", "in_flight_per_link", S.LIMITS),
+                     default=None, help="Fact messages unacknowledged on one link [1024]."),
+        click.option("--max-in-flight", "max_flight",
+                     type=_opt("--max-in-flight", "in_flight", S.LIMITS), default=None,
+                     help="Fact messages unacknowledged in the fleet [16384 + 64 per robot]."),
+        click.option("--max-firings-per-instant", "max_instant",
+                     type=_opt("--max-firings-per-instant", "firings_per_instant", S.LIMITS),
+                     default=None,
+                     help="Rule firings of the fleet at one virtual instant "
+                          "[100000 + 1000 per robot]."),
+        click.option("--wall-limit", "wall_limit",
+                     type=_opt("--wall-limit", "wall_seconds", S.LIMITS), default=None,
+                     help="Wall-clock seconds the run may take [600]."),
+        click.option("--json", "as_json", is_flag=True,
+                     help="Print one JSON object instead of tables."),
+        click.option("--trace", "trace_path", type=click.Path(dir_okay=False), default=None,
+                     help="Write one JSON line per event to this file (physical runs: poses "
+                          "too)."),
+        click.option("--view", "view_path", type=click.Path(dir_okay=False), default=None,
+                     help="Physical runs: write a self-contained HTML replay to this file."),
+    ]
+
+
+def _with_options(f):
+    for option in reversed(_options()):
+        f = option(f)
+    return f
+
+
 @click.command()
 @click.argument("program", type=click.Path(dir_okay=False))
-@click.option("--robots", "-n", type=int, default=None, help="Fleet size; robots are r1..rN [3].")
-@click.option("--seed", "-s", type=int, default=None, help="Seed of every random choice [0].")
-@click.option("--until", type=float, default=None, help="Stop at this virtual time (seconds).")
-@click.option("--loss", type=float, default=None, help="Datagram loss probability, 0 <= P < 1.")
-@click.option("--latency", type=int, default=None, help="Mean radio latency in milliseconds [10].")
-@click.option("--duplication", type=float, default=None, help="Datagram duplication probability.")
-@click.option("--world", default=None,
-              help="World TOML: a logical world, or a physical scenario (it has [arena]); "
-                   "also a shipped scenario name (corridor, testbed).")
-@click.option("--profile", default=None,
-              help=f"Robot profile (robots/*.toml) giving the fact-store capacity [{DEFAULT_PROFILE}].")
-@click.option("--capacity", type=int, default=None, help="Fact-store capacity per robot.")
-@click.option("--work-budget", type=int, default=None, help="Matching/firing steps per event.")
-@click.option("--json", "as_json", is_flag=True, help="Print one JSON object instead of tables.")
-@click.option("--trace", "trace_path", type=click.Path(dir_okay=False), default=None,
-              help="Write one JSON line per event to this file (physical runs: poses too).")
-@click.option("--view", "view_path", type=click.Path(dir_okay=False), default=None,
-              help="Physical runs: write a self-contained HTML replay to this file.")
-def run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
-        work_budget, as_json, trace_path, view_path):
+@_with_options
+def run(program, **options):
     """Run PROGRAM (.rmr, .rmrb, or a .toml scenario) on a logical fleet.
 
     Exit status: 0 when every robot ran without a runtime error, 1 otherwise."""
-    renderer = Renderer(color=not as_json and sys.stderr.isatty())
+    renderer = Renderer(color=not options["as_json"] and sys.stderr.isatty())
     try:
-        code = _run(program, robots, seed, until, loss, latency, duplication, world, profile,
-                    capacity, work_budget, as_json, trace_path, renderer, view_path)
+        code = _run(program, renderer, **options)
     except RunError as e:
+        for d in e.diagnostics:
+            click.echo(renderer.render(d), err=True)
         if e.code:
             click.echo(f"error[{e.code}]: {e.message}", err=True)
         else:
@@ -369,34 +445,28 @@ def run(program, robots, seed, until, loss, latency, duplication, world, profile
     sys.exit(code)
 
 
-def _run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
-         work_budget, as_json, trace_path, renderer, view_path=None) -> int:
+def _run(program, renderer, *, robots=None, seed=None, until=None, loss=None, latency=None,
+         duplication=None, world=None, profile=None, capacity=None, work_budget=None,
+         max_link=None, max_flight=None, max_instant=None, wall_limit=None, as_json=False,
+         trace_path=None, view_path=None) -> int:
     from rmr.fleet.fleet import Fleet, FleetConfig, FleetError
     from rmr.fleet.network import NetworkConfig
-    from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world, world_from_dict
+    from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world, world_from_values
     from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET
 
     scenario = read_scenario(program) if program.endswith(".toml") else {"program": program}
     net = dict(scenario.get("network") or {})
-    unknown = sorted(set(net) - {"latency_ms", "loss", "duplication", "rto_ms"})
-    if unknown:
-        raise RunError("E207", f"unknown [network] key(s): {', '.join(unknown)}")
-    if loss is not None:
-        net["loss"] = loss
-    if latency is not None:
-        net["latency_ms"] = latency
-    if duplication is not None:
-        net["duplication"] = duplication
-    try:
-        network = NetworkConfig(**net)
-    except (ValueError, TypeError) as e:
-        raise RunError("E207", f"network: {e}") from None
+    for key, value in (("loss", loss), ("latency_ms", latency), ("duplication", duplication)):
+        if value is not None:
+            net[key] = value
+    network = NetworkConfig(**net)
+    limits = _fleet_limits(scenario, max_link, max_flight, max_instant, wall_limit)
     world_path = world or scenario.get("world")
     physical = physical_scenario_path(world_path) if world_path else None
     if physical is not None:
         return run_physical_cmd(scenario, physical, robots, seed, until, loss, latency,
                                 profile, capacity, work_budget, as_json, trace_path, view_path,
-                                renderer)
+                                renderer, limits)
     if view_path:
         raise RunError("E207", "--view replays a physical run: give --world a scenario with "
                        "an [arena] (e.g. --world corridor)")
@@ -404,21 +474,21 @@ def _run(program, robots, seed, until, loss, latency, duplication, world, profil
         if world_path:
             the_world = load_world(world_path)
         elif any(k in scenario for k in ("areas", "motion", "sensing")):
-            the_world = world_from_dict({k: scenario[k] for k in ("areas", "motion", "sensing")
-                                         if k in scenario}, program)
+            the_world = world_from_values(scenario, program)
         else:
             the_world = DEFAULT_WORLD
     except WorldError as e:
-        raise RunError("E207", str(e)) from None
+        raise RunError("", f"{world_path or program}: {_errors(len(e.diagnostics))}; "
+                       "nothing was run", e.diagnostics) from None
     names = robot_names(robots if robots is not None else scenario.get("robots", 3))
     the_seed = seed if seed is not None else scenario.get("seed", 0)
     until_ms, cap, budget = _limits(scenario, until, capacity, work_budget,
                                     profile or scenario.get("profile") or DEFAULT_PROFILE)
 
     loaded = load_program(scenario["program"], renderer)
-    config = FleetConfig(robots=names, seed=int(the_seed), until_ms=until_ms, network=network,
+    config = FleetConfig(robots=names, seed=the_seed, until_ms=until_ms, network=network,
                          world=the_world, capacity=cap or DEFAULT_CAPACITY,
-                         work_budget=budget or DEFAULT_WORK_BUDGET)
+                         work_budget=budget or DEFAULT_WORK_BUDGET, limits=limits)
     with _trace_to(trace_path) as trace:
         try:
             result = Fleet(loaded, config, trace).run()
@@ -434,19 +504,26 @@ def _run(program, robots, seed, until, loss, latency, duplication, world, profil
 
 # ---------------------------------------------------------------- shared by both hosts
 
+def _fleet_limits(scenario: dict, max_link, max_flight, max_instant, wall_limit):
+    """The fleet's growth limits: the options, else the scenario's [limits], else defaults."""
+    from rmr.fleet.fleet import FleetLimits
+    given = dict(scenario.get("limits") or {})
+    for key, value in (("in_flight_per_link", max_link), ("in_flight", max_flight),
+                       ("firings_per_instant", max_instant), ("wall_seconds", wall_limit)):
+        if value is not None:
+            given[key] = value
+    return FleetLimits(**given)
+
+
 def _limits(scenario: dict, until, capacity, work_budget, profile: str):
     """Virtual-time bound (ms), fact-store capacity and work budget from the
-    options, else the scenario file, else the robot profile."""
+    options, else the scenario file, else the robot profile (all checked)."""
     until_s = until if until is not None else scenario.get("until")
-    if until_s is not None and until_s < 0:
-        raise RunError("E207", "--until is a time in seconds, >= 0")
     until_ms = None if until_s is None else round(until_s * 1000)
     cap = capacity if capacity is not None else scenario.get("capacity")
     if cap is None:
         cap = profile_capacity(profile)
     budget = work_budget if work_budget is not None else scenario.get("work_budget")
-    if (cap is not None and cap < 1) or (budget is not None and budget < 1):
-        raise RunError("E207", "--capacity and --work-budget are positive")
     return until_ms, cap, budget
 
 

@@ -336,6 +336,32 @@ CODES: dict[str, Code] = {c.code: c for c in [
         for example `--loss 1` (a radio that loses everything delivers
         nothing), a negative latency, or an unreadable world file.
         """),
+    _row("E208", "too many messages in flight on one link", """
+        More fact messages from one robot to another were sent and not yet
+        acknowledged than the per-link limit allows (`--max-in-flight-link`,
+        `[limits] in_flight_per_link`, default 1024). Usually rules that
+        send copies of a fact faster than they are consumed (equal values
+        never merged); the message names the busiest links and predicates.
+        """),
+    _row("E209", "too many messages in flight in the fleet", """
+        More fact messages were in flight in the whole fleet than the limit
+        allows (`--max-in-flight`, `[limits] in_flight`, default 16 384 +
+        64 per robot). Each robot's store may stay small while the messages
+        multiply; the message names the busiest links and predicates.
+        """),
+    _row("E210", "too many firings at one virtual instant", """
+        The fleet fired more rules at one virtual millisecond than the limit
+        allows (`--max-firings-per-instant`, `[limits] firings_per_instant`,
+        default 100 000 + 1 000 per robot). Growth at one instant (latency 0,
+        facts sent to oneself) is never bounded by `--until`; this is. The
+        message names the robots that fired most and the predicates they
+        produced.
+        """),
+    _row("E211", "wall-clock budget exceeded", """
+        The run took more wall-clock time than its budget (`--wall-limit`,
+        `[limits] wall_seconds`, default 600 s). The message gives the
+        virtual time reached and the robots that fired most.
+        """),
     _row("W200", "action not implemented by the host", """
         The logical fleet simulates the stdlib's actions (`moveto`). Any
         other action, such as the thesis' `broadcast(A)`, is recorded in the

@@ -9,7 +9,11 @@ no effect, and is warned about once per action name), facts for other robots
 go to the reliable network.
 
 The run ends when no event is pending (no message in flight, no action
-running, no armed timer) or at `until`. Everything random comes from the
+running, no armed timer) or at `until`. Growth the per-robot limits
+(capacity, work budget) cannot see is bounded fleet-wide (`FleetLimits`):
+messages in flight per link and in total, firings at one virtual instant,
+and wall-clock time; each ends the run with its own code and names where
+the growth was. Everything random comes from the
 seed: the network's `random.Random(seed)` and each robot's PRNG
 (`robot_seed(seed, index)`), so a run is reproducible bit for bit.
 """
@@ -17,6 +21,8 @@ seed: the network's `random.Random(seed)` and each robot's PRNG
 from __future__ import annotations
 
 import random
+import time
+from collections import Counter
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -39,6 +45,33 @@ class FleetError(ValueError):
         self.message = message
 
 
+class FleetLimitError(FleetError):
+    """A fleet-wide limit ended the run (E208-E211); the message says where
+    the growth was."""
+
+
+@dataclass(frozen=True)
+class FleetLimits:
+    """Fleet-wide bounds (docs/runtime.md, Limits). Defaults stay far from any
+    program the samples run; a program whose messages or firings multiply
+    meets them within seconds."""
+    in_flight_per_link: int = 1024       # unacknowledged fact messages on one link
+    in_flight: int | None = None         # ... in the whole fleet; None: 16 384 + 64 per robot
+    firings_per_instant: int | None = None   # None: 100 000 + 1 000 per robot
+    wall_seconds: float = 600.0          # wall-clock time of the whole run
+
+    def in_flight_cap(self, robots: int) -> int:
+        return self.in_flight if self.in_flight is not None else 16_384 + 64 * robots
+
+    def firings_cap(self, robots: int) -> int:
+        if self.firings_per_instant is not None:
+            return self.firings_per_instant
+        return 100_000 + 1_000 * robots
+
+
+WALL_CHECK_EVERY = 256                   # events between two looks at the wall clock
+
+
 @dataclass(frozen=True)
 class FleetConfig:
     robots: tuple[str, ...] = ("r1",)
@@ -48,6 +81,7 @@ class FleetConfig:
     world: World = DEFAULT_WORLD
     capacity: int = DEFAULT_CAPACITY
     work_budget: int = DEFAULT_WORK_BUDGET
+    limits: FleetLimits = field(default_factory=FleetLimits)
 
 
 @dataclass
@@ -128,6 +162,15 @@ class Fleet:
         self._location = program.pred_by_name.get("location")
         self._moveto = program.pred_by_name.get("moveto")
         self.hosted = {self._moveto: self._moveto_action} if self._moveto is not None else {}
+        limits = config.limits
+        self._firings_cap = limits.firings_cap(len(config.robots))
+        self._in_flight_cap = limits.in_flight_cap(len(config.robots))
+        self._instant = -1                          # the virtual ms being counted
+        self._instant_firings = 0
+        self._instant_by_robot: Counter = Counter()
+        self._instant_outputs: Counter = Counter()  # predicate -> outputs at this instant
+        self._wall_deadline = time.monotonic() + limits.wall_seconds
+        self._wall_tick = 0
 
     def _make_network(self) -> Network:
         return Network(self.queue, random.Random(self.config.seed), self.config.network,
@@ -164,6 +207,7 @@ class Fleet:
                 break
             self.queue.step()
             self.events += 1
+            self._check_wall()
         end = self.queue.now if until is None or self.queue.next_time() is None else until
         return self._result(end)
 
@@ -173,6 +217,7 @@ class Fleet:
         if vm.fault:
             return
         vm.now = self.queue.now
+        fired = vm.firings
         try:
             what(vm)
             vm.compute_predicate()
@@ -189,13 +234,16 @@ class Fleet:
                 self.queue.cancel(old)
             vm.take_outputs()
             return
-        for out in vm.take_outputs():
+        outputs = vm.take_outputs()
+        self._count_instant(rid, vm.firings - fired, outputs)
+        for out in outputs:
             if out.kind == "action":
                 self._start_action(rid, out.pred, out.args)
             elif out.to == rid:
                 self.queue.after(0, self._local, rid, out.pred, out.args)
             elif out.to in self.vms:
                 self.network.send(rid, out.to, (out.pred, out.args))
+                self._check_in_flight(rid, out.to)
             else:
                 self._warn_once(f"send:{out.to}", f"robot {rid} sent "
                                 f"{self.program.fact_text(out.pred, out.args)} to {out.to}, "
@@ -277,6 +325,76 @@ class Fleet:
         self._timer_events.pop(rid, None)
         now = self.queue.now
         self._activate(rid, lambda vm: vm.fire_timers(now))
+
+    # ---------------------------------------------------------------- fleet-wide limits
+
+    def _count_instant(self, rid: str, firings: int, outputs) -> None:
+        """Firings of the fleet at the current virtual instant (E210 beyond the cap)."""
+        now = self.queue.now
+        if now != self._instant:
+            self._instant = now
+            self._instant_firings = 0
+            self._instant_by_robot.clear()
+            self._instant_outputs.clear()
+        if not firings:
+            return
+        self._instant_firings += firings
+        self._instant_by_robot[rid] += firings
+        for out in outputs:
+            self._instant_outputs[out.pred] += 1
+        if self._instant_firings > self._firings_cap:
+            robots = ", ".join(f"{r} {n}" for r, n in self._instant_by_robot.most_common(3))
+            preds = ", ".join(f"{self.program.names[p]} {n}"
+                              for p, n in self._instant_outputs.most_common(3)) or "none"
+            top = self._instant_by_robot.most_common(1)[0][0]
+            raise FleetLimitError(
+                "E210", f"more than {self._firings_cap} rule firings at the virtual instant "
+                f"t={now / 1000:g}s (--max-firings-per-instant): most firings at {robots}; "
+                f"outputs by predicate: {preds}; facts held by {top}: "
+                f"{self._store_summary(top)}")
+
+    def _check_in_flight(self, src: str, dst: str) -> None:
+        """Messages sent and not yet acknowledged, per link (E208) and in all (E209)."""
+        limits = self.config.limits
+        net = self.network
+        on_link = net.in_flight_on(src, dst)
+        if on_link > limits.in_flight_per_link:
+            raise FleetLimitError(
+                "E208", f"more than {limits.in_flight_per_link} fact messages in flight on the "
+                f"link {src}->{dst} at t={self.queue.now / 1000:g}s (--max-in-flight-link): "
+                f"{self._flight_summary()}")
+        if net.in_flight() > self._in_flight_cap:
+            raise FleetLimitError(
+                "E209", f"more than {self._in_flight_cap} fact messages in flight in the fleet at "
+                f"t={self.queue.now / 1000:g}s (--max-in-flight): {self._flight_summary()}")
+
+    def _check_wall(self) -> None:
+        """The wall-clock budget of the run (E211), looked at every few events."""
+        self._wall_tick += 1
+        if self._wall_tick < WALL_CHECK_EVERY:
+            return
+        self._wall_tick = 0
+        if time.monotonic() > self._wall_deadline:
+            busiest = sorted(self.vms.items(), key=lambda kv: -kv[1].firings)[:3]
+            robots = ", ".join(f"{rid} {vm.firings}" for rid, vm in busiest)
+            raise FleetLimitError(
+                "E211", f"the run took more than {self.config.limits.wall_seconds:g} s of wall "
+                f"time (--wall-limit) and reached virtual time t={self.queue.now / 1000:g}s "
+                f"after {self.events} events; most firings: {robots}; "
+                f"{self.network.in_flight()} messages in flight")
+
+    def _flight_summary(self) -> str:
+        links = ", ".join(f"{s}->{d} {n}" for s, d, n in self.network.busiest_links())
+        preds = Counter(p[0] for p in self.network.unacked_payloads())
+        kinds = ", ".join(f"{self.program.names[p]} {n}" for p, n in preds.most_common(3))
+        return (f"{self.network.in_flight()} in flight; busiest links {links}; "
+                f"by predicate: {kinds}")
+
+    def _store_summary(self, rid: str) -> str:
+        counts: Counter = Counter()
+        for pred, _, copies in self.vms[rid].store.items():
+            counts[pred] += copies
+        return ", ".join(f"{self.program.names[p]} {n}" for p, n in counts.most_common(3)) or "none"
 
     # ---------------------------------------------------------------- reporting
 

@@ -43,9 +43,15 @@ class NetworkConfig:
             raise ValueError("duplication must be in [0, 1)")
         if self.latency_ms < 0:
             raise ValueError("latency must not be negative")
+        # a timeout of 0 would retransmit forever at one virtual instant
+        if self.rto_ms is not None and self.rto_ms < 1:
+            raise ValueError("the retransmission timeout rto_ms must be at least 1 ms")
+        if self.max_rto_ms < 1:
+            raise ValueError("max_rto_ms must be at least 1 ms")
 
     @property
     def initial_rto(self) -> int:
+        """Invariant: >= 1 ms, so a retransmission always lies in the future."""
         return self.rto_ms if self.rto_ms is not None else 3 * max(1, self.latency_ms) + 5
 
 
@@ -94,6 +100,7 @@ class Network:
         self.observe = observe or (lambda kind, **fields: None)
         self.stats = NetworkStats()
         self._links: dict[tuple[str, str], _Link] = {}
+        self._in_flight = 0                 # sum of len(link.unacked) over the links
 
     def _link(self, src: str, dst: str) -> _Link:
         key = (src, dst)
@@ -111,13 +118,30 @@ class Network:
         link.next_seq += 1
         out = _Outgoing(payload, self.config.initial_rto)
         link.unacked[seq] = out
+        self._in_flight += 1
         self.stats.sent += 1
         self.observe("send", src=src, dst=dst, seq=seq, payload=payload)
         self._transmit(src, dst, seq, out)
         return seq
 
     def in_flight(self) -> int:
-        return sum(len(link.unacked) for link in self._links.values())
+        """Fact messages sent and not yet acknowledged, over all links."""
+        return self._in_flight
+
+    def in_flight_on(self, src: str, dst: str) -> int:
+        link = self._links.get((src, dst))
+        return len(link.unacked) if link is not None else 0
+
+    def busiest_links(self, k: int = 3) -> list[tuple[str, str, int]]:
+        """The k links with the most unacknowledged messages: (src, dst, count)."""
+        top = sorted(((len(l.unacked), key) for key, l in self._links.items() if l.unacked),
+                     reverse=True)[:k]
+        return [(src, dst, n) for n, (src, dst) in top]
+
+    def unacked_payloads(self):
+        for link in self._links.values():
+            for out in link.unacked.values():
+                yield out.payload
 
     def _transmit(self, src: str, dst: str, seq: int, out: _Outgoing) -> None:
         self._datagram(src, dst, ("data", seq, out.payload))
@@ -139,8 +163,10 @@ class Network:
             # An ack travels dst->src; here `src` is the acknowledging receiver.
             link = self._link(dst, src)
             out = link.unacked.pop(seq, None)
-            if out is not None and out.timer is not None:
-                self.queue.cancel(out.timer)
+            if out is not None:
+                self._in_flight -= 1
+                if out.timer is not None:
+                    self.queue.cancel(out.timer)
             return
         link = self._link(src, dst)
         self.stats.acks += 1

@@ -21,13 +21,17 @@ Without a world file every area the program names exists and `moveto` takes
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 
 
 class WorldError(ValueError):
-    pass
+    """A world that cannot be used; `diagnostics` locate every problem."""
+
+    def __init__(self, diagnostics: list) -> None:
+        self.diagnostics = list(diagnostics)
+        super().__init__("\n".join(f"{d.span}: error[{d.code}]: {d.message}"
+                                   for d in self.diagnostics))
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,39 +66,34 @@ DEFAULT_WORLD = World()
 
 
 def load_world(path: str | Path) -> World:
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except OSError as e:
-        raise WorldError(f"cannot read world file {path}: {e.strerror}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
-        raise WorldError(f"{path}: not a valid TOML world file: {e}") from None
-    return world_from_dict(data, str(path))
+    """A world file, every field checked against `schema.WORLD` (E300-E305)."""
+    from rmr.fleet.schema import WORLD, check_file, read_text
+    text, problem = read_text(str(path))
+    if problem is not None:
+        raise WorldError([problem])
+    checked = check_file(text, str(path), WORLD)
+    if not checked.ok:
+        raise WorldError(checked.diagnostics)
+    return world_from_values(checked.values, str(path))
 
 
-def world_from_dict(data: dict, source: str) -> World:
-    unknown = set(data) - {"areas", "motion", "sensing"}
-    if unknown:
-        raise WorldError(f"{source}: unknown world section(s): {', '.join(sorted(unknown))}")
+def world_from_dict(data: dict, source: str, text: str = "") -> World:
+    """A world from already parsed TOML (`text`, when given, locates keys)."""
+    from rmr.fleet.schema import WORLD, Checked, KeyLines, check_table
+    out = Checked()
+    values = check_table(data, WORLD, KeyLines(text), source, out)
+    if not out.ok:
+        raise WorldError(out.diagnostics)
+    return world_from_values(values, source)
+
+
+def world_from_values(values: dict, source: str) -> World:
+    """A world from values that passed `schema.WORLD`."""
     areas: dict[str, Area] = {}
-    for name, spec in (data.get("areas") or {}).items():
-        if isinstance(spec, dict):
-            x, y = spec.get("x"), spec.get("y")
-            if (x is None) != (y is None) or not all(
-                    v is None or isinstance(v, (int, float)) for v in (x, y)):
-                raise WorldError(f"{source}: area {name}: give both x and y as numbers")
-            areas[name] = Area(name, None if x is None else float(x),
-                               None if y is None else float(y))
-        else:
-            areas[name] = Area(name)
-    motion = data.get("motion") or {}
-    sensing = data.get("sensing") or {}
-    speed = float(motion.get("speed", 0.5))
-    seconds = float(motion.get("moveto_seconds", 1.0))
-    if speed <= 0 or seconds < 0:
-        raise WorldError(f"{source}: motion.speed must be positive and moveto_seconds >= 0")
-    neighbors = sensing.get("neighbors", "none")
-    if neighbors not in ("none", "all"):
-        raise WorldError(f"{source}: sensing.neighbors is \"none\" or \"all\"")
-    return World(areas=areas, open_areas=not areas, speed=speed, moveto_seconds=seconds,
-                 neighbors=neighbors, source=source)
+    for name, spec in values.get("areas", {}).items():
+        areas[name] = Area(name, spec.get("x"), spec.get("y"))   # both or neither
+    motion = values.get("motion", {})
+    sensing = values.get("sensing", {})
+    return World(areas=areas, open_areas=not areas, speed=motion.get("speed", 0.5),
+                 moveto_seconds=motion.get("moveto_seconds", 1.0),
+                 neighbors=sensing.get("neighbors", "none"), source=source)

@@ -442,6 +442,7 @@ class PhysicalFleet(Fleet):
                         return True
                     q.step()
                     self.events += 1
+                    self._check_wall()
                     continue
                 if k > 0 and not self._busy():
                     if nt is None:
@@ -452,6 +453,7 @@ class PhysicalFleet(Fleet):
                     return True
                 q.now = t_phys
                 self._tick(k)
+                self._check_wall()
                 k += 1
                 if self.progress is not None and self.world.time - last_progress >= 0.5:
                     last_progress = self.world.time
@@ -484,7 +486,7 @@ class PhysicalFleet(Fleet):
 
     def _control(self, now: float) -> None:
         nav = self.navigator
-        need = (nav.active.any() or self.running or self.moves or self._sensed.used
+        need = (nav.active.any() or nav.parked_busy() or self.running or self.moves or self._sensed.used
                 or self.world.wheel.any())
         if not need:
             return
