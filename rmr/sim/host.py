@@ -80,6 +80,7 @@ HEADING_STEP = math.radians(15)
 HEADING_HYSTERESIS = math.radians(2)
 DEFAULT_LIMIT_S = 600.0         # a physical run without --until stops here
 FAR_DEADLINE_S = 300.0          # deadline of a gated moveto with no armed assertion
+SETTLE_S = 30.0                 # s parked robots may go on settling after everything else
 
 
 @dataclass(frozen=True)
@@ -367,6 +368,7 @@ class PhysicalFleet(Fleet):
             self.warnings.append(f"the shipped native actions could not be loaded "
                                  f"({type(e).__name__}: {e}); only moveto runs natively")
         self._nav_seen = 0
+        self._settling_since: float | None = None
         self._armed_seen: list[set] = [set() for _ in range(n)]
         self._timer_seq = [0] * n
         self.gate_entries: list[tuple[float, int, str]] = []
@@ -462,9 +464,23 @@ class PhysicalFleet(Fleet):
             self._k = k
 
     def _busy(self) -> bool:
-        return bool(self.moves or self.running or self.pool.pending or self._engaged
-                    or self.navigator.active.any() or self.navigator.parked_busy()
-                    or self.world.wheel.any())
+        """Something is left to do: an action, a message, a grant, a robot
+        driving; or parked robots still giving way or driving back home, for
+        at most SETTLE_S after the last of the rest (then the run ends, with
+        a warning), so that the run ends when the robots are done."""
+        if (self.moves or self.running or self.pool.pending or self._engaged
+                or self.navigator.active.any()):
+            self._settling_since = None
+            return True
+        if not (self.navigator.parked_busy() or self.world.wheel.any()):
+            return False
+        if self._settling_since is None:
+            self._settling_since = self.world.time
+        if self.world.time - self._settling_since <= SETTLE_S:
+            return True
+        self._warn_once("settle", f"parked robots were still giving way or driving back "
+                        f"{SETTLE_S:g} s after the last action; the run ended there")
+        return False
 
     def _tick(self, k: int) -> None:
         w = self.world
@@ -486,8 +502,10 @@ class PhysicalFleet(Fleet):
 
     def _control(self, now: float) -> None:
         nav = self.navigator
-        need = (nav.active.any() or nav.parked_busy() or self.running or self.moves or self._sensed.used
-                or self.world.wheel.any())
+        # parked robots giving way or driving back are controlled too (without
+        # them in `need` a robot stepping aside was never brought back)
+        need = (nav.active.any() or nav.parked_busy() or self.running or self.moves
+                or self._sensed.used or self.world.wheel.any())
         if not need:
             return
         r = self.readings = self.world.sense()
@@ -680,6 +698,7 @@ class PhysicalFleet(Fleet):
             self._fail(i, pred, args, f"area {area} is not in the scenario")
             return
         nav = self.navigator
+        nav.keep_in[i] = None
         pos = tuple(float(v) for v in self.world.pose[i, :2])
         a = sc.areas[area]
         gate = None
@@ -828,6 +847,7 @@ class PhysicalFleet(Fleet):
                 continue
             if what == "arrived":
                 del self.moves[i]
+                nav.keep_in[i] = self.scenario.areas[m.area].contains
                 if m.gate is not None:
                     self.agents[i].finish(self.world.time)
                 self._done(i, m.pred, m.args)

@@ -46,6 +46,7 @@ class GiveWay:
     hold: float = 3.0             # s it waits aside at least ...
     hold_max: float = 6.0         # ... and at most, before it returns even if home is taken
     return_time: float = 10.0     # s to get home before it holds and tries again
+    drift: float = 0.05           # m a parked robot may be pushed off home before it drives back
 
 
 class Navigator:
@@ -93,6 +94,9 @@ class Navigator:
         self.press_agit = np.zeros(n)
         self.last_near = np.full(n, np.inf)
         self.give_ways = 0
+        # where a parked robot must stay while giving way (the area its
+        # moveto went to; a map the robot has, not the world's state): None, anywhere
+        self.keep_in: list = [None] * n
 
     def _start(self, i: int, plan: PathPlan) -> PathPlan:
         self.plans[i] = plan
@@ -195,6 +199,15 @@ class Navigator:
         n = self.n_robots
         park = self.park
         pos = r.pose[:, :2]
+        # parked but pushed off its home (by contact): drive back, so a robot
+        # that arrived in an area stays in it (its location fact stays true)
+        rows = np.nonzero(park == PARKED)[0]
+        if len(rows):
+            off = np.hypot(*(self.home[rows] - pos[rows]).T) > gw.drift
+            for i in rows[off]:
+                park[i] = RETURNING
+                self.park_goal[i] = self.home[i]
+                self.park_until[i] = now + gw.return_time
         # parked, or holding aside: a neighbour pressing again moves it on
         parked = (park == PARKED) | (park == HOLDING)
         if parked.any():
@@ -251,13 +264,20 @@ class Navigator:
         rel = (away + offs)[None, :]
         free = self.avoidance.free_distance(r, np.array([i]), rel, gw.step + 0.05)[0]
         score = np.minimum(free, gw.step) * (0.4 + 0.6 * np.abs(np.sin(offs))) + 0.005 * (offs < 0)
+        dists = np.minimum(free - 0.01, gw.step)
+        x, y, th = r.pose[i]
+        inside = self.keep_in[i]
+        if inside is not None:               # never step out of the area it was sent to
+            for k in range(len(offs)):
+                a = th + float(rel[0, k])
+                if not inside(x + dists[k] * math.cos(a), y + dists[k] * math.sin(a)):
+                    score[k] = -np.inf
         k = int(np.argmax(score))
         self.press_t[i] = 0.0
         self.press_agit[i] = 0.0
-        dist = min(float(free[k]) - 0.01, gw.step)
-        if dist < 0.04:
+        dist = float(dists[k])
+        if dist < 0.04 or not np.isfinite(score[k]):
             return                          # nowhere to go: stay, try again later
-        x, y, th = r.pose[i]
         a = th + float(rel[0, k])
         self.park[i] = ASIDE
         self.park_goal[i] = (x + dist * math.cos(a), y + dist * math.sin(a))
