@@ -17,7 +17,11 @@ from rmr.typecheck import check_file
               show_default=True, help="`json`: one JSON object per diagnostic, per line.")
 @click.option("--werror", is_flag=True, help="Treat warnings as errors.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only diagnostics, no summary.")
-def check(files, fmt, werror, quiet):
+@click.option("--include-path", "-I", "include_paths", multiple=True,
+              type=click.Path(file_okay=False), metavar="DIR",
+              help="Also let `include` read files under DIR (repeatable). Without it, "
+                   "includes stay in the main file's directory tree and the stdlib.")
+def check(files, fmt, werror, quiet, include_paths):
     """Parse and type-check RMR programs, reporting every problem.
 
     Exit status: 0 without errors, 1 with errors, 2 on usage errors."""
@@ -25,7 +29,7 @@ def check(files, fmt, werror, quiet):
     failed = False
     total = []
     for path in files:
-        program = check_file(path)
+        program = check_file(path, include_paths=include_paths)
         diags = list(program.diagnostics)
         total.extend(diags)
         if any(d.is_error or werror for d in diags):

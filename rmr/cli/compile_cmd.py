@@ -41,7 +41,11 @@ def _write(path: str, data: bytes) -> bool:
 @click.option("--emit", type=click.Choice(["bytecode", "ir"]), default="bytecode", show_default=True,
               help="`ir`: print the node IR (as the disassembler shows it) instead of writing a file.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only errors.")
-def compile_(source, output, target, no_debug, emit, quiet):
+@click.option("--include-path", "-I", "include_paths", multiple=True,
+              type=click.Path(file_okay=False), metavar="DIR",
+              help="Also let `include` read files under DIR (repeatable). Without it, "
+                   "includes stay in the source's directory tree and the stdlib.")
+def compile_(source, output, target, no_debug, emit, quiet, include_paths):
     """Compile an RMR program to node-level bytecode (.rmrb).
 
     Exit status: 0 ok, 1 errors in the program or it does not fit the
@@ -55,7 +59,7 @@ def compile_(source, output, target, no_debug, emit, quiet):
     except profiles.ProfileError as e:
         _error(target, "E112", str(e))
         sys.exit(1)
-    result = compile_file(source, debug=not no_debug)
+    result = compile_file(source, debug=not no_debug, include_paths=include_paths)
     renderer = Renderer(color=sys.stderr.isatty())
     for d in result.diagnostics:
         if d.is_error or not quiet:

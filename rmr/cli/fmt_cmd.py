@@ -12,20 +12,15 @@ import sys
 import click
 
 from rmr.diagnostics import sort_key
+from rmr.diagnostics.render import Renderer
 from rmr.parser.formatter import FormatError, format_source
 from rmr.parser.parse import MAX_FILE_BYTES, decode_source
 
 
 def _render(diag, text: str | None) -> str:
-    s = diag.span
-    out = f"{s.file}:{s.line}:{s.col}: {diag.severity}[{diag.code}]: {diag.message}"
-    if text is not None:
-        lines = text.splitlines()
-        if 0 < s.line <= len(lines):
-            src = lines[s.line - 1]
-            width = max(1, (s.end_col - s.col) if s.end_line == s.line else 1)
-            out += f"\n  {src}\n  {' ' * (s.col - 1)}{'^' * width}"
-    return out
+    """The shared renderer (rmr.diagnostics.render): excerpts split lines as
+    the lexer does and print control characters escaped."""
+    return Renderer({diag.span.file: text} if text is not None else None).render(diag)
 
 
 @click.command("fmt")

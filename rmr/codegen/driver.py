@@ -42,9 +42,9 @@ def compile_checked(checked: CheckedProgram, debug: bool = True) -> Compiled:
     return Compiled(checked, program, data, diags)
 
 
-def compile_file(path: str, debug: bool = True) -> Compiled:
+def compile_file(path: str, debug: bool = True, include_paths=()) -> Compiled:
     from rmr.typecheck import check_file
-    return compile_checked(check_file(path), debug)
+    return compile_checked(check_file(path, include_paths=include_paths), debug)
 
 
 def compile_source(text: str, file: str = "<input>", debug: bool = True) -> Compiled:

@@ -207,7 +207,9 @@ def _encode_debug(d: ir.Debug, rows, blobs) -> None:
         return strings[s]
 
     def span(s: ir.SrcSpan) -> tuple:
-        return (s.file, s.line, s.col, s.end_col, s.end_line)
+        # columns are u16: past column 65535 (a 2 MB string literal on one
+        # line) the debug span says 65535, the program itself is unaffected
+        return (s.file, s.line, min(s.col, fmt.NONE16), min(s.end_col, fmt.NONE16), s.end_line)
 
     def item(x: ir.RuleDebug) -> tuple:
         name = sid(x.name)

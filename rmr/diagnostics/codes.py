@@ -72,6 +72,56 @@ CODES: dict[str, Code] = {c.code: c for c in [
         Integers are 32-bit signed (-2147483648 to 2147483647); floats are
         IEEE binary32 and must be finite.
         """),
+    # ------------------------------------------------------------ limits
+    # (docs/language.md, "Limits": the front end refuses what the bytecode
+    # cannot express, so whatever `rmrc check` accepts compiles)
+    _row("E011", "expression nested too deeply", """
+        An expression nests more than 200 operators deep, for example a sum
+        of hundreds of terms or hundreds of `not`. Such a statement is not
+        compiled. Compute the value in steps, binding each part to a variable
+        with a guard: `Y1 = X + 1 + 1, Y = Y1 + 1 + 1`.
+        """),
+    _row("E012", "expression too deep for the evaluation stack", """
+        The robots evaluate expressions on a stack of 48 values. A head fact
+        pushes its arguments one after the other, and an operator whose
+        right operand is itself a parenthesised expression keeps its left
+        operand on the stack meanwhile, so `(X + (X + (X + ...)))` needs one
+        value per level. Rewrite with left-nested operators
+        (`X + X + X + ...` needs two) or bind parts to variables in guards.
+        """),
+    _row("E013", "comprehensions nested too deeply", """
+        Comprehensions may nest 8 deep (a comprehension in the head of a
+        comprehension counts one more). Split the work over several rules
+        that derive intermediate facts.
+        """),
+    _row("E014", "too many arguments", """
+        A fact or action has at most 32 arguments, the owner robot included.
+        Group related values into several facts.
+        """),
+    _row("E015", "too many variables in a rule", """
+        A rule, assertion or fact pattern uses more variables than the robots
+        have registers (255, counting every comprehension's variables
+        separately). Split the rule into several rules deriving intermediate
+        facts.
+        """),
+    _row("E016", "include outside the project", """
+        An `include` may name only files of the program's project (the
+        directory of the file given on the command line, or the editor's
+        workspace folder, and everything below it) and of the stdlib. Other
+        directories must be named explicitly: `rmrc check --include-path DIR`
+        (also `rmrc compile` and `rmr run`). The file is not opened, so
+        nothing of it is shown.
+        """),
+    _row("E017", "included file is not RMR source", """
+        An included file is binary, not valid UTF-8, too large or not a
+        regular file. Diagnostics name the file and show none of its
+        contents.
+        """),
+    _row("E018", "program too large for the bytecode", """
+        The program needs more predicates, constants, strings or goals than
+        the bytecode can number (65,534 of each), or a deadline longer than
+        2^32 milliseconds. Split the program, or use fewer distinct values.
+        """),
     # ------------------------------------------------------------ files
     _row("E020", "include file not found", """
         An `include "file.rmr".` names a file that does not exist. Paths are
@@ -216,6 +266,11 @@ CODES: dict[str, Code] = {c.code: c for c in [
         """),
     _row("W006", "empty program", """
         The file contains no statements.
+        """),
+    _row("W007", "float literal rounds to zero", """
+        Floats are IEEE binary32, whose smallest positive value is about
+        1.4e-45. A nonzero literal smaller than that, such as `1e-50`,
+        becomes exactly 0.0. Write `0.0` if that is what you mean.
         """),
     # ------------------------------------------------------------ bytecode, targets (E1xx, owner: rmr/codegen)
     _row("E100", "not an RMR bytecode file", """

@@ -5,26 +5,54 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from typing import Callable, Iterable
 
 from rmr.diagnostics import Diagnostic
+from rmr.source import line_of
+
+MAX_EXCERPT_FILE = 16 * 1024 * 1024 + 1
+_UNSAFE = re.compile("[\x00-\x08\x0a-\x1f\x7f-\x9f\u2028\u2029\u202a-\u202e\u2066-\u2069]")
 
 SourceLookup = Callable[[str], "str | None"]
 
 
 def _read(path: str) -> str | None:
+    """The text of an RMR source file, or None: excerpts are shown only from
+    readable, regular, UTF-8 files without NUL bytes, so a diagnostic about
+    a binary or foreign file names it but never prints what is in it."""
     try:
+        if not os.path.isfile(path):
+            return None
         with open(path, "rb") as f:
-            return f.read().decode("utf-8", errors="replace")
-    except OSError:
+            data = f.read(MAX_EXCERPT_FILE + 1)
+    except (OSError, ValueError):
+        return None
+    if len(data) > MAX_EXCERPT_FILE or b"\0" in data:
+        return None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError:
         return None
 
 
 def _line(text: str | None, n: int) -> str | None:
-    if text is None:
-        return None
-    lines = text.splitlines()
-    return lines[n - 1] if 0 < n <= len(lines) else None
+    """Line n as the lexer counts lines (rmr.source.LINE_END)."""
+    return None if text is None else line_of(text, n)
+
+
+def visible(s: str) -> str:
+    """`s` safe for a terminal: control characters (but tab), C1 controls,
+    line and paragraph separators and bidirectional overrides are shown as
+    escapes (`\\x1b`, `\\u202e`), never raw."""
+    if _UNSAFE.search(s) is None:
+        return s
+    return _UNSAFE.sub(_escape, s)
+
+
+def _escape(m) -> str:
+    c = ord(m.group())
+    return f"\\x{c:02x}" if c < 0x100 else f"\\u{c:04x}"
 
 
 def _display(path: str) -> str:
@@ -55,11 +83,12 @@ class Renderer:
     def render(self, d: Diagnostic) -> str:
         sev = d.severity
         head = self._paint(f"{sev}[{d.code}]", "1;31" if sev == "error" else "1;33")
-        out = [f"{_display(d.span.file)}:{d.span.line}:{d.span.col}: {head}: {d.message}"]
+        out = [f"{visible(_display(d.span.file))}:{d.span.line}:{d.span.col}: {head}: "
+               f"{visible(d.message)}"]
         out.extend(self._excerpt(d.span))
         for note in d.notes:
-            out.append(f"  {_display(note.span.file)}:{note.span.line}:{note.span.col}: "
-                       f"{self._paint('note', '1;36')}: {note.message}")
+            out.append(f"  {visible(_display(note.span.file))}:{note.span.line}:{note.span.col}: "
+                       f"{self._paint('note', '1;36')}: {visible(note.message)}")
             out.extend(self._excerpt(note.span))
         return "\n".join(out)
 
@@ -70,9 +99,12 @@ class Renderer:
         gutter = f"{span.line:>4} | "
         width = (span.end_col - span.col) if span.end_line == span.line else len(src) - span.col + 1
         width = max(1, width)
-        lead = "".join("\t" if ch == "\t" else " " for ch in src[:span.col - 1])
+        # the caret sits under the character as printed: an escaped control
+        # character is as wide as its escape
+        lead = "".join("\t" if ch == "\t" else " " * len(visible(ch)) for ch in src[:span.col - 1])
+        width = len(visible(src[span.col - 1:span.col - 1 + width])) or width
         marks = "^" + "~" * (width - 1)
-        return [gutter + src,
+        return [gutter + visible(src),
                 " " * (len(gutter) - 2) + "| " + lead + self._paint(marks, "1;32")]
 
     def render_all(self, diags: Iterable[Diagnostic]) -> str:

@@ -55,7 +55,8 @@ class FormatError(Exception):
 
 def format_source(text: str, file: str = "<input>") -> str:
     """The canonical layout of `text`. Raises FormatError on syntax errors."""
-    text = text.replace("\r\n", "\n")          # the layout has `\n` line ends
+    # the layout has `\n` line ends; `\r\n` and a lone `\r` end lines too (rmr.source)
+    text = text.replace("\r\n", "\n").replace("\r", "\n")
     program, diags = parse(text, file)
     if diags:
         raise FormatError(diags)
@@ -79,25 +80,50 @@ class Printer:
         self.text = text
 
     def expr(self, e: A.Expr) -> str:
+        """Iterative (an explicit stack, no recursion), so any depth the
+        parser accepts prints."""
+        values: list[str] = []
+        todo: list[tuple[bool, A.Expr]] = [(False, e)]
+        while todo:
+            built, n = todo.pop()
+            if isinstance(n, A.UnOp):
+                if not built:
+                    todo += ((True, n), (False, n.operand))
+                    continue
+                inner = values.pop()
+                if _prec(n.operand) < (NOT_PREC if n.op == "not" else NEG_PREC):
+                    inner = f"({inner})"
+                if n.op == "not":
+                    values.append("not " + inner)
+                else:
+                    # `-o` would lex as the linear arrow; `- -` stays two minus signs.
+                    sep = " " if inner[:1] == "o" or inner[:1] == "-" else ""
+                    values.append("-" + sep + inner)
+            elif isinstance(n, A.BinOp):
+                if not built:
+                    todo += ((True, n), (False, n.right), (False, n.left))
+                    continue
+                right = values.pop()
+                left = values.pop()
+                p = PREC[n.op]
+                left_tight = p + 1 if p == COMPARISON else p      # comparisons do not chain
+                if _prec(n.left) < left_tight:
+                    left = f"({left})"
+                if _prec(n.right) <= p:
+                    right = f"({right})"
+                values.append(f"{left} {n.op} {right}")
+            else:
+                values.append(self.leaf(n))
+        return values[0]
+
+    def leaf(self, e: A.Expr) -> str:
         if isinstance(e, (A.Var, A.Const)):
             return e.name
         if isinstance(e, (A.Int, A.Float, A.Str)):
             return self.text[e.span.start:e.span.end]
         if isinstance(e, A.Bool):
             return "true" if e.value else "false"
-        if isinstance(e, A.UnOp):
-            if e.op == "not":
-                inner = self.wrap(e.operand, _prec(e.operand) < NOT_PREC)
-                return "not " + inner
-            inner = self.wrap(e.operand, _prec(e.operand) < NEG_PREC)
-            # `-o` would lex as the linear arrow; `- -` stays two minus signs.
-            sep = " " if inner[:1] == "o" or inner[:1] == "-" else ""
-            return "-" + sep + inner
-        p = PREC[e.op]
-        left_tight = p + 1 if p == COMPARISON else p      # comparisons do not chain
-        left = self.wrap(e.left, _prec(e.left) < left_tight)
-        right = self.wrap(e.right, _prec(e.right) <= p)
-        return f"{left} {e.op} {right}"
+        return "?"
 
     def wrap(self, e: A.Expr, needed: bool) -> str:
         s = self.expr(e)

@@ -5,6 +5,9 @@ one maximal-munch scanner that also keeps comments (for the formatter and
 the language server) and recovers from lexical errors: an invalid
 character, an unterminated string or block comment is reported and skipped,
 and lexing goes on.
+
+Lines end at `\n`, `\r\n` or a lone `\r` (rmr.source.LINE_END), as in every
+other stage; no token but whitespace and block comments spans a line end.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from lark import Token
 
 from rmr.diagnostics import Diagnostic
 from rmr.parser.ast import Comment, Span
+from rmr.source import LINE_END
 
 SKIP = {"WS"}
 COMMENTS = {"LINE_COMMENT", "BLOCK_COMMENT"}
@@ -65,8 +69,8 @@ class Lexer:
                 ch = text[pos]
                 col = pos - line_start + 1
                 if ch == '"':
-                    end = text.find("\n", pos)
-                    end = n if end < 0 else end
+                    eol = LINE_END.search(text, pos)
+                    end = n if eol is None else eol.start()
                     diags.append(Diagnostic(
                         "E002", "unterminated string: the line ends before the closing `\"`",
                         Span(file, line, col, line, col + (end - pos), pos, end)))
@@ -94,9 +98,13 @@ class Lexer:
             end = m.end()
             col = pos - line_start + 1
             newlines = value.count("\n")
+            last_end = value.rfind("\n") + 1           # offset in value after the last line end
+            if "\r" in value:                          # rare: count `\r\n` once, a lone `\r` too
+                ends = [m.end() for m in LINE_END.finditer(value)]
+                newlines, last_end = len(ends), ends[-1]
             if newlines:
                 end_line = line + newlines
-                end_col = end - (pos + value.rfind("\n") + 1) + 1
+                end_col = end - (pos + last_end) + 1
             else:
                 end_line = line
                 end_col = col + len(value)
@@ -110,6 +118,6 @@ class Lexer:
                 tokens.append(Token(kind, value, pos, line, col, end_line, end_col, end))
             if newlines:
                 line = end_line
-                line_start = pos + value.rfind("\n") + 1
+                line_start = pos + last_end
             pos = end
         return LexResult(tokens, comments, diags)

@@ -24,9 +24,15 @@ from rmr.diagnostics import Diagnostic, Note
 from rmr.parser import ast as A
 from rmr.parser.ast import Span
 from rmr.parser.lexer import Lexer
+from rmr.source import LINE_END_BYTES
 
 MAX_FILE_BYTES = 16 * 1024 * 1024
 INT_MIN, INT_MAX = -(2**31), 2**31 - 1
+# Nesting limits (docs/language.md, "Limits"). Every later stage walks the
+# AST recursively, so the parser refuses a statement nested deeper than
+# this (E011): each walk then stays far below Python's recursion limit.
+MAX_EXPR_NESTING = 200          # operators on the path from an argument to a leaf
+MAX_COMP_NESTING = 8            # comprehensions inside comprehensions (the bytecode's limit)
 
 # How each terminal reads in a message.
 HUMAN = {
@@ -86,8 +92,9 @@ def decode_source(data: bytes, file: str) -> tuple[str | None, list[Diagnostic]]
 
 
 def _byte_span(data: bytes, off: int, file: str) -> Span:
-    line = data.count(b"\n", 0, off) + 1
-    col = off - (data.rfind(b"\n", 0, off) + 1) + 1
+    ends = [m.end() for m in LINE_END_BYTES.finditer(data, 0, off)]
+    line = len(ends) + 1
+    col = off - (ends[-1] if ends else 0) + 1
     return Span(file, line, col, line, col + 1, off, off + 1)
 
 
@@ -174,6 +181,7 @@ def _reference_statement(tokens: list[Token], i: int, file: str, diags: list[Dia
         return k < len(lexical) and lexical[k] <= hi
 
     ip = _lark().parse_interactive()
+    _CTX.get().new_statement()
     start = i
     failed = False
     while i < n:
@@ -300,9 +308,11 @@ def _fast_run(tokens: list[Token], i: int, n: int, diags: list[Diagnostic], out:
     tables = _tables()
     actions, rules, start_state, end_state = tables.actions, tables.rules, tables.start, tables.end
     chains, nstates = tables.chains, len(actions)
+    ctx = _CTX.get()
     while i < n:
         start = i
         mark = len(diags)
+        ctx.new_statement()
         states = [start_state]
         values: list = []
         done = False
@@ -375,6 +385,7 @@ def _finish(ip):
 def _reparse(tokens: list[Token]):
     """Parse one statement's tokens afresh (after a recovered error)."""
     ip = _lark().parse_interactive()
+    _CTX.get().new_statement()
     try:
         for tok in tokens:
             ip.feed_token(tok)
@@ -502,11 +513,43 @@ _CTX: contextvars.ContextVar = contextvars.ContextVar("rmr_parse_ctx")
 
 
 class _Ctx:
-    __slots__ = ("file", "diags")
+    __slots__ = ("file", "diags", "depth", "too_deep")
 
     def __init__(self, file, diags):
         self.file = file
         self.diags = diags
+        self.depth: dict[int, tuple] = {}      # id(node) -> (node, nesting), this statement
+        self.too_deep = None                   # the first E011/E013 of this statement
+
+    def new_statement(self):
+        self.depth.clear()
+        self.too_deep = None
+
+
+def _nesting(node) -> int:
+    hit = _CTX.get().depth.get(id(node))
+    return hit[1] if hit is not None and hit[0] is node else 0
+
+
+def _nested(node, depth: int, limit: int, code: str, what: str):
+    """Record `node`'s nesting; the first node of a statement past `limit`
+    is reported, and the statement is dropped when it ends."""
+    ctx = _CTX.get()
+    ctx.depth[id(node)] = (node, depth)
+    if depth > limit and ctx.too_deep is None:
+        ctx.too_deep = Diagnostic(code, what, node.span)
+    return node
+
+
+def _statement(node):
+    """A finished statement, or None when it nests too deeply."""
+    ctx = _CTX.get()
+    if ctx.too_deep is not None:
+        ctx.diags.append(ctx.too_deep)
+        ctx.new_statement()
+        return None
+    ctx.new_statement()
+    return node
 
 
 class _Seq(tuple):
@@ -579,7 +622,7 @@ class _Build(Transformer):
     """LALR callbacks: one method per grammar rule (see grammar.lark)."""
 
     def start(self, c):
-        return c[0]
+        return _statement(c[0])
 
     def include_stmt(self, c):
         return A.Include(_unquote(c[1].value), _over(c[0], c[-1]), _sp(c[1]))
@@ -663,7 +706,10 @@ class _Build(Transformer):
         for item in body:
             if isinstance(item, A.BodyFact):
                 _check_pattern(item.atom)
-        return A.Comprehension(tuple(cvars), tuple(body), tuple(head), _over(c[0], c[-1]))
+        node = A.Comprehension(tuple(cvars), tuple(body), tuple(head), _over(c[0], c[-1]))
+        inner = max((_nesting(h) for h in head if isinstance(h, A.Comprehension)), default=0)
+        return _nested(node, 1 + inner, MAX_COMP_NESTING, "E013",
+                       f"comprehensions nested more than {MAX_COMP_NESTING} deep")
 
     def comp_vars(self, c):
         out = []
@@ -688,14 +734,20 @@ class _Build(Transformer):
     # -- expressions
     def binop(self, c):
         left, op, right = c
-        return A.BinOp(op.value, left, right, _over(left, right), _sp(op))
+        node = A.BinOp(op.value, left, right, _over(left, right), _sp(op))
+        return _nested(node, 1 + max(_nesting(left), _nesting(right)), MAX_EXPR_NESTING, "E011",
+                       f"expression nested more than {MAX_EXPR_NESTING} operators deep; "
+                       "bind parts of it to variables in guards (`Y1 = ...`)")
 
     def comp_op(self, c):
         return c[0]
 
     def unop(self, c):
         op, operand = c
-        return A.UnOp(op.value, operand, _over(op, operand))
+        node = A.UnOp(op.value, operand, _over(op, operand))
+        return _nested(node, 1 + _nesting(operand), MAX_EXPR_NESTING, "E011",
+                       f"expression nested more than {MAX_EXPR_NESTING} operators deep; "
+                       "bind parts of it to variables in guards (`Y1 = ...`)")
 
     def primary(self, c):                      # ( expr )
         return c[1]

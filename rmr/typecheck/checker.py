@@ -22,6 +22,8 @@ from rmr.diagnostics import Diagnostic, Note, sort_key
 from rmr.parser import ast as A
 from rmr.parser import parse, parse_file
 from rmr.parser.ast import Span
+from rmr.typecheck import limits
+from rmr.typecheck.includes import IncludePolicy, Refused
 from rmr.typecheck.program import TYPES, CheckedProgram, Module, PredicateInfo, Reference
 from rmr.typecheck.types import Unifier, describe
 
@@ -68,16 +70,26 @@ def stdlib_actions() -> dict[str, str]:
 
 # ------------------------------------------------------------------ entry points
 
-def check_file(path: str, *, read_file: ReadFile | None = None) -> CheckedProgram:
-    """Check the program whose main file is `path` (shown as given)."""
-    return _Checker(read_file).run_file(path)
+def check_file(path: str, *, read_file: ReadFile | None = None, include_paths=(),
+               project_root: str | None = None) -> CheckedProgram:
+    """Check the program whose main file is `path` (shown as given).
+    Includes stay in the project (`project_root`, default the file's
+    directory), `include_paths` and the stdlib (rmr.typecheck.includes)."""
+    policy = IncludePolicy.for_main_file(path, include_paths, project_root)
+    return _Checker(read_file, policy).run_file(path)
 
 
 def check_source(text: str, file: str = "<input>", *, read_file: ReadFile | None = None,
-                 base_dir: str | None = None) -> CheckedProgram:
+                 base_dir: str | None = None, include_paths=(),
+                 project_root: str | None = None) -> CheckedProgram:
     """Check unsaved text (an editor buffer) as if it were the file `file`.
-    Includes resolve relative to `base_dir` (default: the file's directory)."""
-    return _Checker(read_file).run_text(text, file, base_dir)
+    Includes resolve relative to `base_dir` (default: the file's directory)
+    and stay in `project_root` (default: `base_dir`), `include_paths` and
+    the stdlib."""
+    base = base_dir if base_dir is not None else os.path.dirname(file)
+    policy = IncludePolicy.for_main_file(os.path.join(base, "x"), include_paths,
+                                         project_root if project_root is not None else (base or "."))
+    return _Checker(read_file, policy).run_text(text, file, base_dir)
 
 
 # ------------------------------------------------------------------ the checker
@@ -98,8 +110,9 @@ class _Pred:
 
 
 class _Checker:
-    def __init__(self, read_file: ReadFile | None):
+    def __init__(self, read_file: ReadFile | None, policy: IncludePolicy):
         self.read_file = read_file
+        self.policy = policy
         self.diags: list[Diagnostic] = []
         self.modules: list[Module] = []
         self.u = Unifier()
@@ -109,6 +122,7 @@ class _Checker:
         self.var_nodes: dict[Span, dict[str, int]] = {}
         self.main: A.Program | None = None
         self.remote_reads: list[tuple[A.BodyFact, A.BodyFact]] = []   # (fact, home fact)
+        self.values: set = set()          # distinct constants the bytecode must number (E018)
 
     def error(self, code: str, message: str, span: Span, *notes: Note):
         self.diags.append(Diagnostic(code, message, span, tuple(notes)))
@@ -132,12 +146,17 @@ class _Checker:
             return program
         try:
             program, diags = parse_file(path)
-        except OSError as e:
-            reason = e.strerror or str(e)
+        except (OSError, ValueError) as e:
+            reason = getattr(e, "strerror", None) or str(e)
             if at is None:
                 self.error("E020", f"cannot read `{path}`: {reason}", Span(path, 1, 1, 1, 1))
             else:
                 self.error("E020", f"cannot read included file `{path}`: {reason}", at)
+            return None
+        if program is None and at is not None:
+            # not source (binary, not UTF-8, too large): one line at the include
+            reason = "; ".join(d.message for d in diags)
+            self.error("E017", f"included file `{path}` is not RMR source: {reason}", at)
             return None
         self.diags.extend(diags)
         return program
@@ -158,12 +177,18 @@ class _Checker:
         for s in program.statements:
             if not isinstance(s, A.Include):
                 continue
-            path = self._resolve(s.path, base)
-            if path is None:
-                self.error("E020", f"included file `{s.path}` not found (looked in "
-                           f"`{base or '.'}` and the stdlib)", s.path_span)
+            found = self.policy.resolve(s.path, base, self._exists)
+            if found is None:
+                dirs = ", ".join(f"`{d or '.'}`" for d in self.policy.search_dirs(base)[:-1])
+                self.error("E020", f"included file `{s.path}` not found (looked in {dirs} and the "
+                           "stdlib)", s.path_span)
                 continue
-            real = os.path.realpath(path)
+            if isinstance(found, Refused):
+                self.error("E016", f"`{s.path}` is outside the project (`{self.policy.project}`) "
+                           "and the stdlib, so it is not read; allow its directory with "
+                           "`--include-path DIR`", s.path_span)
+                continue
+            path, real = found.path, found.real
             if real in {os.path.realpath(c) for c in chain}:
                 cycle = " -> ".join(os.path.basename(c) for c in chain + [path])
                 self.error("E021", f"include cycle: {cycle}", s.path_span)
@@ -177,14 +202,10 @@ class _Checker:
             self._includes(sub, os.path.dirname(path), chain + [path], seen)
             self.modules.append(Module(path, sub))
 
-    def _resolve(self, name: str, base: str) -> str | None:
-        for d in (base, stdlib_dir()):
-            cand = os.path.join(d, name) if d else name
-            if self.read_file and self.read_file(cand) is not None:
-                return cand
-            if os.path.isfile(cand):
-                return cand
-        return None
+    def _exists(self, cand: str) -> bool:
+        if self.read_file and self.read_file(cand) is not None:
+            return True
+        return os.path.isfile(cand)
 
     def _all(self, kind):
         for i, m in enumerate(self.modules):
@@ -223,6 +244,7 @@ class _Checker:
             pred.is_action = d.is_action
             pred.from_prelude = m.is_prelude
             pred.arity, pred.arity_origin = len(d.params), d.name_span
+            self._arity_limit(d.name, len(d.params), d.name_span)
             pred.positions = [self.u.node(t, p.span) for t, p in zip(types, d.params)]
             if d.params and types[0] is not None and types[0] != "robot":
                 self.error("E042", f"the first parameter of `{d.name}` must be `robot` (the "
@@ -269,6 +291,7 @@ class _Checker:
         n = len(atom.args)
         if pred.arity is None:
             pred.arity, pred.arity_origin = n, atom.span
+            self._arity_limit(atom.name, n, atom.span)
             pred.positions = [self.u.node() for _ in range(n)]
             if n:
                 self.u.constrain(pred.positions[0], "robot", atom.span)
@@ -306,6 +329,11 @@ class _Checker:
                                              f"`{_text(arg)}` is {describe(mm.found)} because of this"))
         return pred
 
+    def _arity_limit(self, name: str, n: int, span: Span):
+        if n > limits.MAX_ARITY:
+            self.error("E014", f"`{name}` has {n} arguments; the limit is {limits.MAX_ARITY}, the "
+                       "owner robot included", span)
+
     def _expr(self, e: A.Expr, scope: dict[str, int]) -> int:
         """The type node of an expression (reporting E049 for operator misuse)."""
         u = self.u
@@ -323,14 +351,22 @@ class _Checker:
             if e.value > INT_MAX:
                 self.error("E010", f"integer {e.value} does not fit in 32 bits (the largest is "
                            f"{INT_MAX})", e.span)
+            self.values.add(e.value)
             return u.node("num", e.span)
         if isinstance(e, A.Float):
+            if limits.rounds_to_zero(e.value):
+                self.diags.append(Diagnostic("W007", f"`{_text(e)}` is smaller than the "
+                                             "smallest binary32 float and becomes 0.0", e.span))
+            self.values.add(("f", e.value))
             return u.node("float", e.span)
         if isinstance(e, A.Str):
+            self.values.add(("s", e.value))
             return u.node("string", e.span)
         if isinstance(e, A.Bool):
             return u.node("bool", e.span)
         if isinstance(e, A.UnOp):
+            if e.op == "-" and isinstance(e.operand, (A.Int, A.Float)):
+                self.values.add(("-", e.operand.value))
             if e.op == "-" and isinstance(e.operand, A.Int) and e.operand.value == INT_MAX + 1:
                 return u.node("num", e.span)
             inner = self._expr(e.operand, scope)
@@ -429,6 +465,7 @@ class _Checker:
         bound = {v.name for b in facts for v in A.atom_vars(b.atom)}
         self._bind_guards([b for b in r.body if isinstance(b, A.Guard)], bound)
         self._head(r.head, scope, bound, module_index)
+        self._rule_limits(r, facts)
         if not facts:
             self.error("E054", "this rule's body has no fact, so no robot runs it", r.span)
         else:
@@ -438,6 +475,51 @@ class _Checker:
                 self.remote_reads.extend((b, facts[0]) for b in facts[1:] if not b.persistent
                                          and _robot_key(b.atom.owner) != home)
         self._singletons(r)
+
+    def _rule_limits(self, r: A.Rule, facts: list[A.BodyFact]):
+        """The rule fits the bytecode: stack depth of every guard and head
+        fact, registers, and the arity of what a relay ships (E012, E014, E015)."""
+        guards = [b for b in r.body if isinstance(b, A.Guard)]
+        emits: list[A.Atom] = []
+        comp_vars = 0
+
+        def head(items):
+            nonlocal comp_vars
+            for item in items:
+                if isinstance(item, A.HeadFact):
+                    emits.append(item.atom)
+                else:
+                    comp_vars += len(item.vars)
+                    guards.extend(b for b in item.body if isinstance(b, A.Guard))
+                    head(item.head)
+        head(r.head)
+        for g in guards:
+            self._stack_limit(limits.stack_need(g.expr), g.span, "this guard")
+        for atom in emits:
+            self._stack_limit(limits.args_need(atom.args), atom.span, f"`{atom.name}(...)`")
+        names = {v.name for v in _rule_vars(r)}
+        if len(names) + comp_vars > limits.MAX_REGS:
+            self.error("E015", f"this rule needs {len(names) + comp_vars} registers (one per "
+                       "variable, and one per comprehension variable and comprehension); the "
+                       f"limit is {limits.MAX_REGS}", r.span)
+        if facts:
+            home = _robot_key(facts[0].atom.owner)
+            keys = {_robot_key(b.atom.owner) for b in facts} - {home}
+            shipped = {v.name for b in facts if _robot_key(b.atom.owner) != home
+                       or any(_robot_key(a) in keys for a in b.atom.args[1:])
+                       for v in A.atom_vars(b.atom) if not v.anonymous}
+            if keys and home is not None and home.startswith("V"):
+                shipped.discard(home[1:])
+            if keys and 1 + len(shipped) > limits.MAX_ARITY:
+                self.error("E014", f"this rule ships {len(shipped)} values from another robot to "
+                           f"its home robot; at most {limits.MAX_ARITY - 1} can be shipped (a "
+                           "generated fact of at most 32 arguments)", r.span)
+
+    def _stack_limit(self, need: int, span: Span, what: str):
+        if need > limits.MAX_STACK:
+            self.error("E012", f"{what} needs {need} values on the evaluation stack; the limit "
+                       f"is {limits.MAX_STACK}; write operators left-nested (`X + X + X`) or bind "
+                       "parts to variables in guards", span)
 
     def _body_fact(self, b: A.BodyFact, scope):
         pred = self._use(b.atom, scope, "body")
@@ -633,8 +715,15 @@ class _Checker:
         start_vars = {v.name for v in A.atom_vars(atoms["Start"])} if "Start" in atoms else set()
         d = a.deadline
         if isinstance(d, (A.Int, A.Float)):
+            ms = round(d.value * 1000) if d.value < 1e12 else limits.MAX_DEADLINE_MS + 1
             if d.value <= 0:
                 self.error("E051", "the deadline must be a positive number of seconds", d.span)
+            elif ms == 0:
+                self.error("E051", "the deadline rounds to 0 milliseconds; deadlines count whole "
+                           "milliseconds", d.span)
+            elif ms > limits.MAX_DEADLINE_MS:
+                self.error("E018", f"the deadline is longer than {limits.MAX_DEADLINE_MS} "
+                           "milliseconds (about 49 days), the longest the bytecode holds", d.span)
             self._expr(d, scope)
         elif isinstance(d, A.Var) and not d.anonymous:
             if d.name not in start_vars:
@@ -653,6 +742,7 @@ class _Checker:
                        "such as `broadcast(A)`", _span_of(v))
             return
         pred = self._use(atom, scope, "head")
+        self._stack_limit(limits.args_need(atom.args), atom.span, f"`{atom.name}(...)`")
         if not pred.is_action:
             self._derive(atom, isinstance(v, A.PersistentAtom), atom.span)
         elif isinstance(v, A.PersistentAtom):
@@ -676,7 +766,24 @@ class _Checker:
                        "read it without consuming", b.atom.span,
                        Note(home.atom.span, "the rule's home robot owns this fact"))
 
+    def _program_limits(self):
+        """Counts the bytecode numbers with 16 bits (E018). Conservative: a
+        constant is counted once per distinct spelling and value."""
+        if self.main is None:
+            return
+        strings = len(self.consts) + sum(1 for v in self.values if isinstance(v, tuple) and v[0] == "s") \
+            + len(self.preds)
+        goals = sum(1 for _, _, s in self._all(A.Fact) if s.kind == "goal")
+        for what, n in (("distinct constants and literals", len(self.values) + len(self.consts) + 2),
+                        ("strings (names and string literals)", strings),
+                        ("predicates", len(self.preds) + 2 * len(self.remote_reads)),
+                        ("goals", goals)):
+            if n > limits.MAX_INDEX16:
+                self.error("E018", f"the program has {n} {what}; the bytecode numbers at most "
+                           f"{limits.MAX_INDEX16}", Span(self.main.file, 1, 1, 1, 1))
+
     def _warnings(self):
+        self._program_limits()
         self._remote_consumption()
         derived: dict[str, Span] = {}
         stated: set[str] = set()

@@ -139,10 +139,10 @@ def test_guard_never_runs_before_its_source_position():
     assert kinds == ["Match", "Match", "Guard"]
 
 
-def test_E113_arity_beyond_the_format():
+def test_arity_beyond_the_format_is_refused_by_the_checker():
     args = ", ".join(["int"] * 33)
     c = compile_source(f"type wide(robot, {args}).\n")
-    assert not c.ok and [d.code for d in c.diagnostics if d.is_error] == ["E113"]
+    assert not c.ok and [d.code for d in c.diagnostics if d.is_error] == ["E014"]
 
 
 def test_E114_fact_two_links_away():
@@ -192,3 +192,12 @@ def test_an_ensures_constant_is_kept_and_seen_by_goal_analysis():
     assert p.constant_value(placed.params[1] & ~fmt.ENSURE_CONST) == "done"
     assert how.params == (0, 1)
     assert [r.goals for r in p.rules] == [(0,), ()]
+
+
+def test_E113_still_guards_what_the_checker_would_miss(monkeypatch):
+    """The lowering keeps its own check (E113) behind the checker's (E014)."""
+    from rmr.typecheck import limits
+    monkeypatch.setattr(limits, "MAX_ARITY", 64)
+    args = ", ".join(["int"] * 33)
+    c = compile_source(f"type wide(robot, {args}).\n")
+    assert not c.ok and [d.code for d in c.diagnostics if d.is_error] == ["E113"]
