@@ -6,6 +6,7 @@ import contextlib
 import json
 import sys
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
 import click
@@ -148,7 +149,7 @@ def physical_scenario_path(world: str) -> str | None:
 
 
 def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency, profile,
-                     capacity, work_budget, as_json, trace_path, view_path, renderer) -> int:
+                     capacity, work_budget, report, trace_path, view_path, renderer) -> int:
     import dataclasses
 
     from rmr.fleet.fleet import FleetError
@@ -207,7 +208,7 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
     if view_path:
         from rmr.sim.replay import Recorder
         recorder = Recorder(sc, every=3)
-    progress = _Progress() if (not as_json and sys.stderr.isatty()) else None
+    progress = _Progress() if (not report.as_json and sys.stderr.isatty()) else None
     try:
         with _trace_to(trace_path) as trace:
             try:
@@ -230,12 +231,10 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
             write_replay(view_path, rec)
         except OSError as e:
             raise RunError("E207", f"cannot write replay {view_path}: {e.strerror}") from None
-    if as_json:
-        click.echo(json.dumps(result.as_json(), ensure_ascii=False))
-    else:
-        print_summary(result, loaded, until_ms)
+    report_result(result, loaded, until_ms, report.as_json, report.show_all)
+    if not report.as_json:
         print_physical_summary(result, sc, view_path)
-    return _report_faults(result, renderer)
+    return report.status(result, until_ms, _report_faults(result, renderer))
 
 
 class _Progress:
@@ -292,26 +291,37 @@ def fault_diagnostic(fault) -> Diagnostic | None:
                       f"{fault.message}", span)
 
 
-def print_summary(result, program, until) -> None:
+SCREENFUL = 20          # robot rows shown before the rest are aggregated (--all: every robot)
+
+
+def print_summary(result, program, until, show_all: bool = False) -> None:
     from rich.console import Console
     from rich.table import Table
 
     console = Console(highlight=False, soft_wrap=True)
+    limit = " (stopped at the time limit)" if getattr(result, "hit_limit", False) else ""
     robots = Table(title=f"fleet of {len(result.robots)} robot(s), seed {result.seed}, "
-                         f"virtual time {result.time_ms / 1000:g} s"
-                         + (" (stopped at --until)" if until is not None
-                            and result.time_ms >= until else ""))
-    robots.add_column("robot")
-    robots.add_column("actions")
-    robots.add_column("final facts")
-    robots.add_column("firings", justify="right")
-    for r in result.robots:
+                         f"virtual time {result.time_ms / 1000:g} s{limit}")
+    for col in ("robot", "goals", "actions", "final facts", "firings"):
+        robots.add_column(col, justify="right" if col == "firings" else "left")
+    if show_all and len(result.robots) > SCREENFUL:
+        print_robot_lines(console, result)
+        shown = []
+    else:
+        shown = result.robots[:SCREENFUL]
+    for r in shown:
         actions = "\n".join(f"{a['t']:g}s {a['action']}" for a in r.actions) or "-"
         facts = "\n".join(r.facts) or "-"
         if r.fault:
             facts += f"\n[red]stopped: {r.fault.code} {r.fault.message}[/red]"
-        robots.add_row(r.id, actions, facts, str(r.firings))
-    console.print(robots)
+        robots.add_row(r.id, _goal_cell(r.goals), actions, facts, str(r.firings))
+    for row in aggregate_rows(result.robots[len(shown):] if not show_all else []):
+        robots.add_row(*row, style="italic")
+    if shown:
+        console.print(robots)
+    if not show_all and len(shown) < len(result.robots):
+        console.print(f"{len(result.robots) - len(shown)} more robots aggregated by what they "
+                      "ended with (R: the robot itself); --all lists every robot")
     if result.assertions:
         table = Table(title="time assertions")
         for col in ("assertion", "line", "met", "violated", "pending"):
@@ -327,6 +337,113 @@ def print_summary(result, program, until) -> None:
                   f"{n['duplicated']} duplicated, {n['duplicates_dropped']} duplicates dropped")
     for w in result.warnings:
         console.print(f"[yellow]warning[/yellow]: {w}")
+
+
+def print_robot_lines(console, result) -> None:
+    """--all on a large fleet: one plain line per robot (a rich table of
+    10,000 rows takes seconds to lay out)."""
+    lines = [f"robot | goals | actions | final facts | firings  "
+             f"({len(result.robots)} robots, seed {result.seed}, virtual time "
+             f"{result.time_ms / 1000:g} s)"]
+    for r in result.robots:
+        goals = "; ".join(("reached " if g["reached"] else "open ") + g["goal"] for g in r.goals)
+        actions = "; ".join(f"{a['t']:g}s {a['action']}" for a in r.actions)
+        facts = "; ".join(r.facts)
+        if r.fault:
+            facts += f"; stopped: {r.fault.code} {r.fault.message}"
+        lines.append(f"{r.id} | {goals or '-'} | {actions or '-'} | {facts or '-'} | {r.firings}")
+    console.file.write("\n".join(lines) + "\n")
+
+
+def _goal_cell(goals: list[dict]) -> str:
+    return "\n".join(("reached " if g["reached"] else "[red]open[/red] ") + g["goal"]
+                      for g in goals) or "-"
+
+
+def _as_pattern(text: str, rid: str) -> str:
+    """A robot's fact or action with its own name written R, so robots compare."""
+    import re
+    return re.sub(rf"(?<![\w']){re.escape(rid)}(?![\w'])", "R", text)
+
+
+def aggregate_rows(reports) -> list[tuple[str, ...]]:
+    """One row per group of robots that ended alike (goals, action names, final
+    facts, error code, with each robot's own name as R), largest group first."""
+    groups: dict[tuple, list] = {}
+    for r in reports:
+        key = (tuple((_as_pattern(g["goal"], r.id), g["reached"]) for g in r.goals),
+               tuple(_as_pattern(a["action"], r.id) for a in r.actions),
+               tuple(_as_pattern(f, r.id) for f in r.facts),
+               r.fault.code if r.fault else None)
+        groups.setdefault(key, []).append(r)
+    rows = []
+    for (goals, actions, facts, fault), members in sorted(groups.items(),
+                                                          key=lambda kv: -len(kv[1])):
+        firings = [m.firings for m in members]
+        ids = ", ".join(m.id for m in members[:3]) + (", ..." if len(members) > 3 else "")
+        lo, hi = min(firings), max(firings)
+        rows.append((f"{len(members)} robots ({ids})",
+                     _goal_cell([{"goal": g, "reached": ok} for g, ok in goals]),
+                     "\n".join(actions) or "-",
+                     "\n".join(facts) + (f"\n[red]stopped: {fault}[/red]" if fault else "")
+                     or "-",
+                     str(lo) if lo == hi else f"{lo}-{hi}"))
+    return rows
+
+
+def strict_failures(result, until_ms) -> list[str]:
+    """Why `--strict` fails this run (empty: it passes): open goals, violated
+    assertions, actions never completed (W200), the time limit reached."""
+    out = []
+    open_goals = [(r.id, g["goal"]) for r in result.robots for g in r.goals if not g["reached"]]
+    if open_goals:
+        listed = ", ".join(f"?{g} at {rid}" for rid, g in open_goals[:5])
+        more = f" and {len(open_goals) - 5} more" if len(open_goals) > 5 else ""
+        out.append(f"{len(open_goals)} goal(s) still open: {listed}{more}")
+    for a in result.assertions:
+        if a["violated"]:
+            out.append(f"assertion at line {a['line']} violated {a['violated']} time(s): "
+                       f"{a['text'] or a['assertion']}")
+    for name in result.unimplemented:
+        out.append(f"action {name} was never completed: the host does not implement it (W200)")
+    if result.hit_limit:
+        what = f"--until {until_ms / 1000:g} s" if until_ms is not None else \
+            f"the physical run's limit of {result.time_ms / 1000:g} s"
+        out.append(f"the run hit its time limit ({what}) with work still pending")
+    return out
+
+
+RUN_SCHEMA_VERSION = 1          # docs/run.schema.json; bump on an incompatible change
+
+
+def run_json(result, until_ms) -> dict:
+    """`rmr run --json`: the result, its schema version and the strict verdict."""
+    return {"schema_version": RUN_SCHEMA_VERSION, **result.as_json(),
+            "strict_failures": strict_failures(result, until_ms)}
+
+
+def report_result(result, loaded, until_ms, as_json, show_all) -> None:
+    if as_json:
+        click.echo(json.dumps(run_json(result, until_ms), ensure_ascii=False))
+    else:
+        print_summary(result, loaded, until_ms, show_all)
+
+
+@dataclass(frozen=True)
+class Report:
+    """How `rmr run` reports: JSON or tables (every robot, or a screenful),
+    and whether --strict turns an incomplete run into exit status 1."""
+    as_json: bool = False
+    strict: bool = False
+    show_all: bool = False
+
+    def status(self, result, until_ms, status: int) -> int:
+        if not self.strict:
+            return status
+        failures = strict_failures(result, until_ms)
+        for f in failures:
+            click.echo(f"strict: {f}", err=True)
+        return 1 if failures else status
 
 
 # ------------------------------------------------------------------ the command
@@ -351,15 +468,22 @@ def print_summary(result, program, until) -> None:
               help="Write one JSON line per event to this file (physical runs: poses too).")
 @click.option("--view", "view_path", type=click.Path(dir_okay=False), default=None,
               help="Physical runs: write a self-contained HTML replay to this file.")
+@click.option("--strict", is_flag=True,
+              help="Exit 1 also when a goal stays open, an assertion is violated, an action "
+                   "is never completed (W200) or the run hits its time limit.")
+@click.option("--all", "show_all", is_flag=True,
+              help=f"List every robot in the summary (default: {SCREENFUL}, then aggregated).")
 def run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
-        work_budget, as_json, trace_path, view_path):
+        work_budget, as_json, trace_path, view_path, strict, show_all):
     """Run PROGRAM (.rmr, .rmrb, or a .toml scenario) on a logical fleet.
 
-    Exit status: 0 when every robot ran without a runtime error, 1 otherwise."""
+    Exit status: 0 when every robot ran without a runtime error, 1 otherwise
+    (with --strict, also when the run did not do all it should)."""
     renderer = Renderer(color=not as_json and sys.stderr.isatty())
+    report = Report(as_json, strict, show_all)
     try:
         code = _run(program, robots, seed, until, loss, latency, duplication, world, profile,
-                    capacity, work_budget, as_json, trace_path, renderer, view_path)
+                    capacity, work_budget, report, trace_path, renderer, view_path)
     except RunError as e:
         if e.code:
             click.echo(f"error[{e.code}]: {e.message}", err=True)
@@ -370,7 +494,7 @@ def run(program, robots, seed, until, loss, latency, duplication, world, profile
 
 
 def _run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
-         work_budget, as_json, trace_path, renderer, view_path=None) -> int:
+         work_budget, report, trace_path, renderer, view_path=None) -> int:
     from rmr.fleet.fleet import Fleet, FleetConfig, FleetError
     from rmr.fleet.network import NetworkConfig
     from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world, world_from_dict
@@ -395,7 +519,7 @@ def _run(program, robots, seed, until, loss, latency, duplication, world, profil
     physical = physical_scenario_path(world_path) if world_path else None
     if physical is not None:
         return run_physical_cmd(scenario, physical, robots, seed, until, loss, latency,
-                                profile, capacity, work_budget, as_json, trace_path, view_path,
+                                profile, capacity, work_budget, report, trace_path, view_path,
                                 renderer)
     if view_path:
         raise RunError("E207", "--view replays a physical run: give --world a scenario with "
@@ -425,11 +549,8 @@ def _run(program, robots, seed, until, loss, latency, duplication, world, profil
         except FleetError as e:
             raise RunError(e.code, e.message) from None
 
-    if as_json:
-        click.echo(json.dumps(result.as_json(), ensure_ascii=False))
-    else:
-        print_summary(result, loaded, until_ms)
-    return _report_faults(result, renderer)
+    report_result(result, loaded, until_ms, report.as_json, report.show_all)
+    return report.status(result, until_ms, _report_faults(result, renderer))
 
 
 # ---------------------------------------------------------------- shared by both hosts

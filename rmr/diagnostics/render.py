@@ -36,13 +36,19 @@ def _display(path: str) -> str:
     return path
 
 
+def no_color() -> bool:
+    """The user asked for no colour (https://no-color.org: NO_COLOR set and not empty)."""
+    return bool(os.environ.get("NO_COLOR"))
+
+
 class Renderer:
     """Human-readable output. `sources` maps a file to its text (falls back
-    to reading the file), so unsaved text can be shown too."""
+    to reading the file), so unsaved text can be shown too. `color` is a
+    request: NO_COLOR in the environment always wins."""
 
     def __init__(self, sources: dict[str, str] | None = None, color: bool = False):
         self.sources = dict(sources or {})
-        self.color = color
+        self.color = color and not no_color()
 
     def text_of(self, path: str) -> str | None:
         if path not in self.sources:
@@ -79,12 +85,15 @@ class Renderer:
         return "\n".join(self.render(d) for d in diags)
 
 
+CHECK_SCHEMA_VERSION = 1        # docs/check.schema.json; bump on an incompatible change
+
+
 def to_json(d: Diagnostic) -> str:
     """One JSON object per diagnostic; ranges are 1-based, end exclusive."""
     def rng(s):
         return {"start": {"line": s.line, "col": s.col}, "end": {"line": s.end_line, "col": s.end_col}}
     return json.dumps({
-        "file": _display(d.span.file), "range": rng(d.span), "code": d.code,
+        "schema_version": CHECK_SCHEMA_VERSION, "file": _display(d.span.file), "range": rng(d.span), "code": d.code,
         "severity": d.severity, "message": d.message,
         "notes": [{"file": _display(n.span.file), "range": rng(n.span), "message": n.message}
                   for n in d.notes],

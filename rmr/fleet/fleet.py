@@ -57,6 +57,7 @@ class RobotReport:
     actions: list[dict]
     firings: int
     fault: VMFault | None = None
+    goals: list[dict] = field(default_factory=list)     # {"goal": text, "reached": bool}
 
 
 @dataclass
@@ -69,6 +70,8 @@ class RunResult:
     warnings: list[str]
     events: int
     faults: list[VMFault]
+    unimplemented: list[str] = field(default_factory=list)   # action names warned W200
+    hit_limit: bool = False          # stopped at the time limit with events still pending
 
     def robot(self, rid: str) -> RobotReport:
         return next(r for r in self.robots if r.id == rid)
@@ -78,12 +81,14 @@ class RunResult:
             "seed": self.seed,
             "time": self.time_ms / 1000,
             "robots": [{"id": r.id, "facts": r.facts, "actions": r.actions,
-                        "firings": r.firings,
+                        "firings": r.firings, "goals": r.goals,
                         **({"error": _fault_json(r.fault)} if r.fault else {})}
                        for r in self.robots],
             "assertions": self.assertions,
             "network": self.network,
             "warnings": self.warnings,
+            "unimplemented_actions": self.unimplemented,
+            "hit_limit": self.hit_limit,
         }
 
 
@@ -121,6 +126,7 @@ class Fleet:
         self.actions: dict[str, list[dict]] = {rid: [] for rid in config.robots}
         self.area: dict[str, str | None] = {rid: None for rid in config.robots}
         self.warnings: list[str] = []
+        self.unimplemented: list[str] = []
         self._warned: set[str] = set()
         self._timer_events: dict[str, object] = {}
         self.faults: list[VMFault] = []
@@ -164,8 +170,11 @@ class Fleet:
                 break
             self.queue.step()
             self.events += 1
-        end = self.queue.now if until is None or self.queue.next_time() is None else until
-        return self._result(end)
+        pending = self.queue.next_time() is not None
+        end = self.queue.now if until is None or not pending else until
+        result = self._result(end)
+        result.hit_limit = until is not None and pending
+        return result
 
     def _activate(self, rid: str, what: Callable[[VM], None]) -> None:
         """Let robot `rid` react to something, run it to quiescence, route its outputs."""
@@ -240,6 +249,8 @@ class Fleet:
         host = self.hosted.get(pred)
         if host is None:
             name = self.program.names[pred]
+            if name not in self._warned:
+                self.unimplemented.append(name)
             self._warn_once(name, f"W200: action {name} is not implemented by the "
                             f"{self.HOST_NAME}; it is recorded and completes at once with no "
                             "effect")
@@ -302,7 +313,8 @@ class Fleet:
         self._emit(record)
 
     def _result(self, end_ms: int) -> RunResult:
-        robots = [RobotReport(rid, vm.facts(), self.actions[rid], vm.firings, vm.fault)
+        robots = [RobotReport(rid, vm.facts(), self.actions[rid], vm.firings, vm.fault,
+                              self._goals(vm))
                   for rid, vm in self.vms.items()]
         assertions = []
         for a in self.program.assertions:
@@ -314,7 +326,16 @@ class Fleet:
                                "pending": pending})
         stats = self.network.stats.as_dict()
         return RunResult(self.config.seed, robots, assertions, stats, end_ms,
-                         self.warnings, self.events, self.faults)
+                         self.warnings, self.events, self.faults, list(self.unimplemented))
+
+    def _goals(self, vm: VM) -> list[dict]:
+        """This robot's goals in program order: reached once a matching fact was derived."""
+        out = []
+        for gid, pred, owner, args in self.program.goals:
+            if owner is None or owner == vm.robot:
+                out.append({"goal": self.program.fact_text(pred, (vm.robot, *args)),
+                            "reached": gid not in vm.open_goals})
+        return out
 
 
 def run_fleet(program: LoadedProgram, config: FleetConfig, trace: Trace | None = None) -> RunResult:

@@ -413,12 +413,14 @@ class PhysicalFleet(Fleet):
         self.start()
         stopped = self.advance(limit_ms) and until is None
         end = self.queue.now
+        hit_limit = stopped
         if until is not None and (self.queue.next_time() is not None or self._busy()):
             end = until
+            hit_limit = True
         if stopped:
             self.warnings.append(f"the run stopped at the time limit of {limit_ms / 1000:g} s "
                                  "with robots still busy (give --until to choose the limit)")
-        return self._physical_result(end, stopped)
+        return self._physical_result(end, stopped, hit_limit)
 
     def start(self) -> None:
         """Schedule every robot's VM start at t = 0 (once)."""
@@ -838,7 +840,8 @@ class PhysicalFleet(Fleet):
 
     # ------------------------------------------------------------ the result
 
-    def _physical_result(self, end_ms: int, stopped: bool) -> PhysicalRunResult:
+    def _physical_result(self, end_ms: int, stopped: bool,
+                         hit_limit: bool = False) -> PhysicalRunResult:
         base = self._result(end_ms)
         w = self.world
         poses = [tuple(p) for p in w.true_poses().tolist()]
@@ -846,7 +849,7 @@ class PhysicalFleet(Fleet):
         base.network["lost"] = self._net_lost
         return PhysicalRunResult(
             base.seed, base.robots, base.assertions, base.network, base.time_ms, base.warnings,
-            base.events, base.faults, poses=poses, contacts=w.contacts_robot,
+            base.events, base.faults, base.unimplemented, hit_limit, poses=poses, contacts=w.contacts_robot,
             obstacle_contacts=w.contacts_obstacle, makespan=self.makespan,
             radio={"messages": ps.sent, "bytes": ps.bytes, "delivered": ps.delivered,
                    "lost": ps.lost, "out_of_range": ps.out_of_range},

@@ -57,7 +57,8 @@ def test_json_lines(tmp_path):
     rows = [json.loads(line) for line in r.stdout.splitlines()]
     assert [(x["code"], x["range"]["start"]["line"], x["severity"]) for x in rows] == [
         ("E046", 1, "error"), ("E004", 2, "error")]
-    assert set(rows[0]) == {"file", "range", "code", "severity", "message", "notes"}
+    assert set(rows[0]) == {"schema_version", "file", "range", "code", "severity", "message",
+                            "notes"}
 
 
 def test_warnings_exit_zero_unless_werror(tmp_path):

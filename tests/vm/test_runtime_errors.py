@@ -117,7 +117,8 @@ def test_json_output_is_one_object_with_facts_in_rmr_syntax(tmp_path):
     assert data["robots"][0] == {
         "id": "r1", "facts": ["location(r1, t)"], "firings": 2,
         "actions": [{"t": 0.0, "action": "moveto(r1, middle)"},
-                    {"t": 1.0, "action": "moveto(r1, t)"}]}
+                    {"t": 1.0, "action": "moveto(r1, t)"}],
+        "goals": [{"goal": "location(r1, middle)", "reached": True}]}
     assert set(data) >= {"seed", "robots", "assertions", "network"}
     assert data["network"]["sent"] == 0
 
