@@ -29,6 +29,7 @@ BENCHES: dict[str, tuple[str, list[str], list[str]]] = {
     "throughput": ("bench_sim_throughput.py", [], ["--seconds", "1", "--sizes", "10,100,1000"]),
     "formation":  ("formation_experiments.py", ["all"], ["all", "--quick"]),
     "run_summary": ("bench_run_summary.py", [], ["--robots", "1000", "--repeat", "1"]),
+    "replay":     ("bench_replay.py", [], ["--robots", "200", "--seconds", "20", "--repeat", "1"]),
 }
 
 

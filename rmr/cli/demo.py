@@ -57,7 +57,7 @@ def run_corridor_sample(out_dir, seed: int = 3) -> bool:
 
     from rmr.cli.run_cmd import RunError, load_program, print_physical_summary
     from rmr.fleet.fleet import FleetError
-    from rmr.sim.host import PhysicalConfig, run_physical
+    from rmr.sim.host import PhysicalConfig, PhysicalFleet
     from rmr.sim.replay import Recorder, write_replay
     from rmr.sim.scenario import ScenarioError, load_scenario, shipped_scenario
 
@@ -73,8 +73,10 @@ def run_corridor_sample(out_dir, seed: int = 3) -> bool:
     recorder = Recorder(sc, every=3)
     names = tuple(f"r{i}" for i in range(1, sc.count + 1))
     try:
-        result = run_physical(program, PhysicalConfig(robots=names, seed=seed, scenario=sc),
-                              recorder=recorder)
+        fleet = PhysicalFleet(program, PhysicalConfig(robots=names, seed=seed, scenario=sc),
+                              recorder.tee(None), recorder)
+        recorder.follow(fleet)
+        result = fleet.run()
     except FleetError as e:
         print(f"  error[{e.code}]: {e.message}")
         return False

@@ -212,8 +212,10 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
     try:
         with _trace_to(trace_path) as trace:
             try:
-                fleet = PhysicalFleet(loaded, config, trace, recorder,
-                                      progress.update if progress else None)
+                fleet = PhysicalFleet(loaded, config, recorder.tee(trace) if recorder else trace,
+                                      recorder, progress.update if progress else None)
+                if recorder is not None:
+                    recorder.follow(fleet)
                 result = fleet.run()
             except FleetError as e:
                 raise RunError(e.code, e.message) from None

@@ -618,6 +618,13 @@ class FormCircle:
             return RUNNING
         return RUNNING
 
+    def overlay(self) -> dict:
+        """What the replay viewer draws for this robot (rmr/sim/replay.py): its
+        Gabriel neighbours (robot indices) and, once agreed, the target circle."""
+        c = self.circle
+        return {"links": sorted(self.neighbours),
+                "circle": None if c is None else [c.centre[0], c.centre[1], c.radius]}
+
     def _start_gossip(self, io: RobotIO) -> None:
         o = self.o
         active = min(self.env.comm_range, self.env.sensing_range)

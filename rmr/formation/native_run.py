@@ -90,6 +90,8 @@ def run_natives(scenario: Scenario, plan: Sequence[tuple[str, tuple]], *,
     if replay is not None:
         from rmr.sim.replay import Recorder
         recorder = Recorder(scenario, every=6)
+        recorder.rec.names = [f"r{i + 1}" for i in range(n)]
+        recorder.natives = lambda: ((i, c) for i, c in enumerate(current) if c is not None)
 
     def label(k: int) -> str:
         name, args = plan[k]
