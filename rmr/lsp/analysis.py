@@ -18,8 +18,9 @@ from lark import Token
 from rmr.diagnostics import Diagnostic
 from rmr.parser import ast as A
 from rmr.parser.parse import lex, parse
-from rmr.lsp.positions import LineIndex
-from rmr.typecheck import CheckedProgram, check_source
+from rmr.lsp.positions import UTF16, LineIndex
+from rmr.typecheck import CheckedProgram
+from rmr.typecheck.checker import check_program
 
 log = logging.getLogger(__name__)
 ReadFile = Callable[[str], "str | None"]
@@ -34,6 +35,8 @@ class Analysis:
     program: A.Program
     checked: CheckedProgram | None   # None only if the checker failed (a bug, logged)
     diagnostics: list[Diagnostic]    # of this file only
+    # whether a rename or fix may change a file (the server: inside the workspace, not the stdlib)
+    editable: Callable[[str], bool] = field(default=lambda path: True, repr=False)
     _indexes: dict[str, LineIndex] = field(default_factory=dict, repr=False)
     _tokens: list[Token] | None = field(default=None, repr=False)
     _token_starts: list[int] = field(default_factory=list, repr=False)
@@ -61,7 +64,7 @@ class Analysis:
         if file not in self._indexes:
             for m in self.checked.modules if self.checked else ():
                 if m.path == file:
-                    self._indexes[file] = LineIndex(m.program.text)
+                    self._indexes[file] = LineIndex(m.program.text, self.index.encoding)
                     break
             else:
                 return None
@@ -106,10 +109,13 @@ class Analysis:
         return None
 
 
-def analyze(text: str, path: str, uri: str, read_file: ReadFile | None = None) -> Analysis:
+def analyze(text: str, path: str, uri: str, read_file: ReadFile | None = None,
+            encoding: str = UTF16, resolve=None) -> Analysis:
+    """The full analysis of a text (the incremental one must agree with it)."""
     checked: CheckedProgram | None
     try:
-        checked = check_source(text, path, read_file=read_file)
+        program, diags = parse(text, path)
+        checked = check_program(program, diags, read_file=read_file, resolve=resolve)
         program = checked.main
         diags = list(checked.diagnostics)
     except Exception:            # noqa: BLE001 - the editor must keep working
@@ -119,4 +125,4 @@ def analyze(text: str, path: str, uri: str, read_file: ReadFile | None = None) -
     if program is None:
         program, _ = parse(text, path)
     own = [d for d in diags if d.span.file == path]
-    return Analysis(uri, path, text, LineIndex(text), program, checked, own)
+    return Analysis(uri, path, text, LineIndex(text, encoding), program, checked, own)

@@ -20,7 +20,7 @@ from rmr.parser import ast as A
 from rmr.parser.formatter import FormatError, Printer, format_source
 from rmr.parser.parse import grammar_text
 from rmr.lsp.analysis import Analysis
-from rmr.lsp.positions import LineIndex, utf16_len
+from rmr.lsp.positions import LineIndex
 from rmr.typecheck import TYPES, PredicateInfo
 from rmr.typecheck.checker import stdlib_actions
 
@@ -49,6 +49,33 @@ def lsp_diagnostic(an: Analysis, d: Diagnostic) -> T.Diagnostic:
         severity=T.DiagnosticSeverity.Warning if d.severity == "warning" else T.DiagnosticSeverity.Error,
         related_information=related or None,
         tags=[T.DiagnosticTag.Unnecessary] if d.code == "W005" else None)
+
+
+def diagnostic_dict(index, d: Diagnostic, path: str, uri: str, related) -> dict:
+    """`lsp_diagnostic` as the JSON the server publishes (built directly: a
+    large file's thousands of diagnostics are not worth attrs objects).
+    `related(file)` gives (uri, index) for a note in another file, or None."""
+    def rng(r: T.Range) -> dict:
+        return {"start": {"line": r.start.line, "character": r.start.character},
+                "end": {"line": r.end.line, "character": r.end.character}}
+    out = {"range": rng(index.range(d.span)),
+           "severity": 2 if d.severity == "warning" else 1, "code": d.code, "source": SOURCE,
+           "message": d.message}
+    if d.code == "W005":
+        out["tags"] = [1]
+    rel = []
+    for n in d.notes:
+        if n.span.file == path:
+            where = (uri, index)
+        else:
+            where = related(n.span.file)
+            if where is None:
+                continue
+        uri, idx = where
+        rel.append({"location": {"uri": uri, "range": rng(idx.range(n.span))}, "message": n.message})
+    if rel:
+        out["relatedInformation"] = rel
+    return out
 
 
 def diagnostics(an: Analysis) -> list[T.Diagnostic]:
@@ -493,14 +520,16 @@ _TM = {n: 1 << i for i, n in enumerate(TOKEN_MODIFIERS)}
 LEGEND = T.SemanticTokensLegend(token_types=TOKEN_TYPES, token_modifiers=TOKEN_MODIFIERS)
 
 
-def semantic_tokens(an: Analysis) -> T.SemanticTokens:
-    """Classified tokens (comments included), in document order, LSP-encoded."""
-    comments = an.program.comments
-    preds = an.checked.predicates if an.checked else {}
-    spans: list[tuple[int, int, str, int]] = []      # start, end, type, modifiers
+TOKEN_INDEX = _TT
+
+
+def classify(toks, preds) -> list[tuple[int, int, str, int]]:
+    """(start, end, token type, modifiers) of the significant tokens. Only
+    the tokens of one statement are looked at together, so a run of whole
+    statements can be classified alone (the incremental analysis does)."""
+    spans: list[tuple[int, int, str, int]] = []
     in_type = after_ensures = False
     depth = 0
-    toks = an.tokens
     for i, t in enumerate(toks):
         nxt = toks[i + 1] if i + 1 < len(toks) else None
         prev = toks[i - 1] if i > 0 else None
@@ -546,24 +575,18 @@ def semantic_tokens(an: Analysis) -> T.SemanticTokens:
             in_type = False
         if kind is not None:
             spans.append((t.start_pos, t.end_pos, kind, mods))
-    for c in comments:
-        spans.append((c.span.start, c.span.end, "comment", 0))
+    return spans
+
+
+def semantic_tokens(an: Analysis) -> T.SemanticTokens:
+    """Classified tokens (comments included), in document order, LSP-encoded;
+    a token over several lines is split at each line end."""
+    from rmr.lsp.incremental import encode_tokens
+    preds = an.checked.predicates if an.checked else {}
+    spans = classify(an.tokens, preds)
+    spans += [(c.span.start, c.span.end, "comment", 0) for c in an.program.comments]
     spans.sort()
-    data: list[int] = []
-    last_line = last_char = 0
-    for start, end, kind, mods in spans:
-        # One LSP token per line: a block comment over several lines is split.
-        while start < end:
-            nl = an.text.find("\n", start, end)
-            piece_end = end if nl < 0 else nl
-            if piece_end > start:
-                p = an.index.position(start)
-                length = utf16_len(an.text[start:piece_end])
-                delta_line = p.line - last_line
-                delta_char = p.character - last_char if delta_line == 0 else p.character
-                data += [delta_line, delta_char, length, _TT[kind], mods]
-                last_line, last_char = p.line, p.character
-            start = piece_end + 1 if nl >= 0 else end
+    data, _, _ = encode_tokens(an.text, spans, an.index.encoding)
     return T.SemanticTokens(data=data)
 
 
@@ -571,33 +594,39 @@ def semantic_tokens(an: Analysis) -> T.SemanticTokens:
 
 def folding_ranges(an: Analysis) -> list[T.FoldingRange]:
     out = []
+
+    def lines(span):
+        r = an.index.range(span)
+        return r.start.line, r.end.line
+
     for s in an.program.statements:
-        if s.span.end_line > s.span.line:
-            out.append(T.FoldingRange(start_line=s.span.line - 1, end_line=s.span.end_line - 1,
+        first, last = lines(s.span)
+        if last > first:
+            out.append(T.FoldingRange(start_line=first, end_line=last,
                                       kind=T.FoldingRangeKind.Region))
     run: list[A.Comment] = []
 
     def flush():
         if len(run) >= 2:
-            out.append(T.FoldingRange(start_line=run[0].span.line - 1,
-                                      end_line=run[-1].span.end_line - 1,
+            out.append(T.FoldingRange(start_line=lines(run[0].span)[0],
+                                      end_line=lines(run[-1].span)[1],
                                       kind=T.FoldingRangeKind.Comment))
         run.clear()
 
     for c in an.program.comments:
-        if c.text.startswith("/*") and c.span.end_line > c.span.line:
+        if c.text.startswith("/*") and lines(c.span)[1] > lines(c.span)[0]:
             flush()
-            out.append(T.FoldingRange(start_line=c.span.line - 1, end_line=c.span.end_line - 1,
+            out.append(T.FoldingRange(start_line=lines(c.span)[0], end_line=lines(c.span)[1],
                                       kind=T.FoldingRangeKind.Comment))
         elif c.text.startswith("//"):
-            if run and c.span.line != run[-1].span.line + 1:
+            if run and lines(c.span)[0] != lines(run[-1].span)[0] + 1:
                 flush()
             run.append(c)
     flush()
     includes = [s for s in an.program.statements if isinstance(s, A.Include)]
-    if len(includes) >= 2 and includes[-1].span.line > includes[0].span.line:
-        out.append(T.FoldingRange(start_line=includes[0].span.line - 1,
-                                  end_line=includes[-1].span.end_line - 1,
+    if len(includes) >= 2 and lines(includes[-1].span)[0] > lines(includes[0].span)[0]:
+        out.append(T.FoldingRange(start_line=lines(includes[0].span)[0],
+                                  end_line=lines(includes[-1].span)[1],
                                   kind=T.FoldingRangeKind.Imports))
     return sorted(out, key=lambda r: (r.start_line, r.end_line))
 

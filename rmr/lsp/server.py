@@ -1,81 +1,422 @@
 """The pygls server: documents in, features out. A thin layer: each handler
 finds the document's analysis and calls the matching function of
-`features` or `fixes`; nothing here knows RMR."""
+`features` or `fixes`; nothing here knows RMR.
+
+What the server owns itself rather than leaving to pygls:
+- the open documents (incremental edits applied to an `IncrementalAnalysis`,
+  with the positions in the encoding negotiated at `initialize`);
+- the JSON-RPC envelope: every malformed request gets its error response
+  (-32700 unreadable JSON, -32600 not a request, -32602 bad params), and a
+  refused request (-32803) is logged without a traceback;
+- confinement: it serves only documents the client opened and files inside
+  the workspace folders, and includes resolve inside the project root and
+  the stdlib;
+- over TCP, the token check of the first message.
+"""
 
 from __future__ import annotations
 
 import asyncio
+import hmac
+import json
 import logging
 import os
+import re
+import sys
 import time
+from dataclasses import dataclass, field
 
 from lsprotocol import types as T
-from pygls.exceptions import JsonRpcInvalidParams
+from pygls.exceptions import JsonRpcException, JsonRpcInvalidParams
 from pygls.lsp.server import LanguageServer
-from pygls.uris import to_fs_path
+from pygls.protocol import LanguageServerProtocol, lsp_method
+from pygls.uris import from_fs_path, to_fs_path
 
 from rmr import __version__
+from rmr.diagnostics import Diagnostic
 from rmr.lsp import features as F
 from rmr.lsp.analysis import Analysis, analyze
 from rmr.lsp.fixes import code_actions
-from rmr.parser.parse import parse
+from rmr.lsp.incremental import IncrementalAnalysis
+from rmr.lsp.positions import UINTEGER_MAX, UTF16, LineIndex, choose_encoding
+from rmr.parser.ast import Span
+from rmr.parser.parse import MAX_FILE_BYTES, decode_source, parse
+from rmr.typecheck import stdlib_dir
+from rmr.typecheck.checker import check_program
 
 log = logging.getLogger(__name__)
 DEBOUNCE_SECONDS = 0.15
 MAX_WORKSPACE_FILES = 500
+TOKEN_ENV = "RMR_LSP_TOKEN"
+
+
+class Refused(JsonRpcException):
+    """A well-formed request the server will not carry out (LSP RequestFailed)."""
+    CODE = -32803
+
+
+class BadParams(JsonRpcInvalidParams):
+    """Params that name no document we may serve, or positions out of range."""
+
+
+def _inside(path: str, root: str) -> bool:
+    path, root = os.path.realpath(path), os.path.realpath(root)
+    return path == root or path.startswith(root.rstrip(os.sep) + os.sep)
+
+
+# ------------------------------------------------------------------ documents
+
+@dataclass(eq=False)
+class OpenDoc:
+    uri: str
+    path: str
+    version: int | None
+    inc: IncrementalAnalysis
+    view: tuple | None = None               # (snapshot, Analysis) for the features
+    tokens: dict = field(default_factory=dict)   # result id -> data
+    next_result: int = 0
+    too_big: bool = False
+
+
+class RmrProtocol(LanguageServerProtocol):
+    """pygls' protocol with the envelope checks, the token check and the
+    encoding negotiation (also Neovim 0.7's `offsetEncoding`)."""
+
+    def __init__(self, server, converter):
+        super().__init__(server, converter)
+        self.offered_offset_encoding = None
+        self.token: str | None = None        # required in initializationOptions (TCP)
+        self.authenticated = True
+
+    # -- the envelope
+    def structure_message(self, data):
+        return data                          # structured at the top level, in handle_message
+
+    def handle_message(self, raw):
+        if not isinstance(raw, dict):
+            self._reply_error(None, -32600, "a JSON-RPC message must be an object")
+            return
+        has_id = "id" in raw
+        msg_id = raw.get("id")
+        if has_id and (isinstance(msg_id, bool) or not isinstance(msg_id, (int, str, type(None)))):
+            self._reply_error(None, -32600, "`id` must be a number or a string")
+            return
+        method = raw.get("method")
+        if raw.get("jsonrpc") != "2.0" or ("method" in raw and not isinstance(method, str)) or (
+                "method" not in raw and not has_id):
+            if has_id and "method" in raw:
+                self._reply_error(msg_id, -32600, "not a JSON-RPC 2.0 request")
+            else:
+                log.warning("ignoring a message that is not JSON-RPC 2.0")
+            return
+        if not self.authenticated:
+            if method != T.INITIALIZE or not self._token_ok(raw):
+                if has_id:
+                    self._reply_error(msg_id, -32600, "unauthorized: send the server's token "
+                                      "as initializationOptions.token in `initialize`")
+                log.warning("closing a connection that did not give the token")
+                self._close_connection()
+                return
+            self.authenticated = True
+        if method == T.INITIALIZE:
+            self._init_id = msg_id
+            params = raw.get("params")
+            caps = params.get("capabilities") if isinstance(params, dict) else None
+            self.offered_offset_encoding = caps.get("offsetEncoding") if isinstance(caps, dict) else None
+        try:
+            message = super().structure_message(raw)
+        except Exception as e:              # noqa: BLE001 - reported to the client
+            if has_id and "method" in raw:
+                self._reply_error(msg_id, -32602, f"invalid params for `{method}`: "
+                                  f"{_reason(e)}")
+            else:
+                log.warning("ignoring a malformed %s: %s", method or "response", _reason(e))
+            return
+        if has_id and "method" in raw and not _positions_ok(raw.get("params")):
+            self._reply_error(msg_id, -32602, "a position's line or character is outside 0..2^31-1")
+            return
+        super().handle_message(message)
+
+    def _token_ok(self, raw) -> bool:
+        params = raw.get("params")
+        opts = params.get("initializationOptions") if isinstance(params, dict) else None
+        given = opts.get("token") if isinstance(opts, dict) else None
+        return isinstance(given, str) and self.token is not None and hmac.compare_digest(
+            given.encode(), self.token.encode())
+
+    def _close_connection(self):
+        writer = self.writer
+        close = getattr(writer, "close", None)
+        if close is not None:
+            close()
+        self.writer = None
+
+    def _reply_error(self, msg_id, code: int, message: str):
+        log.info("answering %s with error %d: %s", msg_id, code, message)
+        self._send_data({"jsonrpc": "2.0", "id": msg_id, "error": {"code": code, "message": message}})
+
+    def _send_handler_result(self, future, *, msg_id):
+        """Refusals and bad params go back as errors, without a traceback."""
+        if not future.cancelled():
+            exc = future.exception()
+            if isinstance(exc, (Refused, BadParams)):
+                self._request_futures.pop(msg_id, None)
+                log.info("request %s refused: %s", msg_id, exc.message)
+                self._send_response(msg_id, error=exc.to_response_error())
+                return
+        super()._send_handler_result(future, msg_id=msg_id)
+
+    # -- encoding
+    @lsp_method(T.INITIALIZE)
+    def lsp_initialize(self, params: T.InitializeParams):
+        result = yield from super().lsp_initialize(params)
+        general = params.capabilities.general
+        offered = general.position_encodings if general is not None else None
+        server: RmrServer = self._server
+        if offered:
+            server.encoding = choose_encoding(offered)
+            result.capabilities.position_encoding = server.encoding
+            extra = {}
+        elif isinstance(self.offered_offset_encoding, list) and self.offered_offset_encoding:
+            server.encoding = choose_encoding(self.offered_offset_encoding)
+            result.capabilities.position_encoding = None
+            extra = {"offsetEncoding": server.encoding}
+        else:
+            server.encoding = UTF16
+            result.capabilities.position_encoding = UTF16
+            extra = {}
+        self._init_extra = extra
+        return result
+
+    def _send_response(self, msg_id, result=None, error=None):
+        extra = getattr(self, "_init_extra", None)
+        if error is None and extra and msg_id == getattr(self, "_init_id", object()):
+            self._init_extra = None
+            body = {"jsonrpc": "2.0", "id": msg_id, "result": self._converter.unstructure(result)}
+            body["result"].update(extra)
+            self._send_data(body)
+            return
+        super()._send_response(msg_id, result, error)
+
+
+def _reason(e: BaseException) -> str:
+    subs = getattr(e, "exceptions", None)
+    if subs:
+        return "; ".join(_reason(s) for s in subs[:3])
+    cause = e.__cause__
+    return _reason(cause) if cause is not None else (str(e) or type(e).__name__)[:200]
+
+
+def _positions_ok(params, depth: int = 0) -> bool:
+    """Every `line`/`character` number in the params within LSP's uinteger."""
+    if depth > 32:
+        return True
+    if isinstance(params, dict):
+        for k, v in params.items():
+            if k in ("line", "character") and isinstance(v, int) and not 0 <= v <= UINTEGER_MAX:
+                return False
+            if isinstance(v, (dict, list)) and not _positions_ok(v, depth + 1):
+                return False
+    elif isinstance(params, list):
+        return all(_positions_ok(v, depth + 1) for v in params[:10_000])
+    return True
 
 
 class RmrServer(LanguageServer):
     def __init__(self, debounce: float = DEBOUNCE_SECONDS):
-        super().__init__("rmr-lsp", __version__,
+        super().__init__("rmr-lsp", __version__, protocol_cls=RmrProtocol,
                          text_document_sync_kind=T.TextDocumentSyncKind.Incremental)
         self.debounce = debounce
-        self.analyses: dict[str, tuple[int | None, str, Analysis]] = {}
+        self.encoding = UTF16
+        self.docs: dict[str, OpenDoc] = {}
         self.pending: dict[str, asyncio.TimerHandle] = {}
+        self.disk: dict[str, tuple[float, Analysis]] = {}
         self.workspace_files: dict[str, tuple[float, object]] = {}
 
-    # -- documents
-    def path_of(self, uri: str) -> str:
-        return to_fs_path(uri) or uri if uri.startswith("file:") else uri
-
-    def open_texts(self) -> dict[str, str]:
-        out = {}
-        for uri, doc in self.workspace.text_documents.items():
-            out[os.path.realpath(self.path_of(uri))] = doc.source
+    # -- where we may read
+    def roots(self) -> list[str]:
+        out = []
+        try:
+            ws = self.workspace
+        except RuntimeError:
+            return out
+        for f in ws.folders.values():
+            p = to_fs_path(f.uri)
+            if p:
+                out.append(p)
+        if ws.root_path:
+            out.append(ws.root_path)
         return out
 
-    def analysis(self, uri: str) -> Analysis:
-        doc = self.workspace.get_text_document(uri)
-        text = doc.source
-        cached = self.analyses.get(uri)
-        if cached is not None and cached[0] == doc.version and cached[1] == text:
-            return cached[2]
+    def in_workspace(self, path: str) -> bool:
+        return any(_inside(path, r) for r in self.roots())
+
+    def editable(self, path: str) -> bool:
+        """A file a rename or fix may change: an open document or a file of
+        the workspace, never the stdlib."""
+        if _inside(path, stdlib_dir()):
+            return False
+        return self.in_workspace(path) or any(
+            os.path.realpath(d.path) == os.path.realpath(path) for d in self.docs.values())
+
+    def open_texts(self) -> dict[str, str]:
+        return {os.path.realpath(d.path): d.inc.doc.text for d in self.docs.values()}
+
+    def resolver(self, main_path: str):
+        """Where an include may come from: the project (the workspace folders,
+        or the main file's directory when there are none) and the stdlib."""
+        roots = self.roots() or [os.path.dirname(main_path)]
+        allowed = [*roots, stdlib_dir()]
         texts = self.open_texts()
-        path = self.path_of(uri)
+
+        def resolve(name: str, base: str) -> str | None:
+            for d in (base, stdlib_dir()):
+                cand = os.path.join(d, name) if d else name
+                if not any(_inside(cand, r) for r in allowed):
+                    continue
+                if os.path.realpath(cand) in texts or os.path.isfile(cand):
+                    return cand
+            return None
 
         def read_file(p: str) -> str | None:
             return texts.get(os.path.realpath(p))
+        return resolve, read_file
 
-        an = analyze(text, path, uri, read_file=read_file)
-        self.analyses[uri] = (doc.version, text, an)
+    def check(self, path: str):
+        resolve, read_file = self.resolver(path)
+
+        def run(program, diags):
+            try:
+                return check_program(program, diags, read_file=read_file, resolve=resolve)
+            except RecursionError:
+                log.warning("%s nests too deeply for the checker; syntax only", path)
+            except Exception:           # noqa: BLE001 - a checker bug; keep serving
+                log.exception("the checker failed on %s; syntax only", path)
+            return None
+        return run
+
+    # -- documents
+    def path_of(self, uri: str) -> str:
+        if uri.startswith("file:"):
+            return to_fs_path(uri) or uri
+        return uri
+
+    def open_doc(self, item: T.TextDocumentItem) -> OpenDoc:
+        path = self.path_of(item.uri)
+        text = item.text
+        doc = OpenDoc(item.uri, path, item.version, IncrementalAnalysis(path, ""))
+        doc.too_big = len(text) > MAX_FILE_BYTES
+        if not doc.too_big:
+            doc.inc.set_text(text)
+        self.docs[item.uri] = doc
+        return doc
+
+    def change_doc(self, params: T.DidChangeTextDocumentParams) -> OpenDoc | None:
+        doc = self.docs.get(params.text_document.uri)
+        if doc is None:
+            log.warning("didChange for %s, which is not open", params.text_document.uri)
+            return None
+        inc = doc.inc
+        for change in params.content_changes:
+            if isinstance(change, T.TextDocumentContentChangePartial):
+                index = inc.index(self.encoding)
+                a, b = index.offset(change.range.start), index.offset(change.range.end)
+                if b < a:
+                    a, b = b, a
+                if doc.too_big:
+                    continue
+                inc.edit(a, b, change.text)
+            else:
+                doc.too_big = len(change.text) > MAX_FILE_BYTES
+                inc.set_text("" if doc.too_big else change.text)
+        doc.version = params.text_document.version
+        doc.view = None
+        return doc
+
+    def document(self, uri: str) -> "OpenDoc | Analysis":
+        """The open document `uri`, or the analysis of a workspace file read
+        from disk; anything else is refused (never read)."""
+        if not isinstance(uri, str):
+            raise BadParams("the document URI must be a string")
+        doc = self.docs.get(uri)
+        if doc is not None:
+            return doc
+        path = self.path_of(uri) if uri.startswith("file:") else None
+        if path is None or not self.in_workspace(path) or not os.path.isfile(path):
+            raise BadParams(f"{uri} is not open in the editor and not a file of the workspace")
+        mtime = os.path.getmtime(path)
+        cached = self.disk.get(uri)
+        if cached is None or cached[0] != mtime:
+            with open(path, "rb") as f:
+                data = f.read(MAX_FILE_BYTES + 1)
+            text, _ = decode_source(data, path)
+            resolve, read_file = self.resolver(path)
+            an = analyze(text or "", path, uri, read_file=read_file, encoding=self.encoding,
+                         resolve=resolve)
+            an.editable = self.editable
+            cached = self.disk[uri] = (mtime, an)
+        return cached[1]
+
+    def analysis(self, uri: str) -> Analysis:
+        doc = self.document(uri)
+        if isinstance(doc, Analysis):
+            return doc
+        snap = doc.inc.analyse(self.check(doc.path))
+        if doc.view is not None and doc.view[0] is snap:
+            return doc.view[1]
+        program, checked = doc.inc.real_view()
+        text = doc.inc.doc.text
+        an = Analysis(doc.uri, doc.path, text, LineIndex(text, self.encoding), program, checked,
+                      doc.inc.own_diagnostics())
+        an.editable = self.editable
+        doc.view = (snap, an)
         return an
 
+    # -- diagnostics
     def publish(self, uri: str) -> None:
         self.pending.pop(uri, None)
-        if uri not in self.workspace.text_documents:
+        doc = self.docs.get(uri)
+        if doc is None:
             return
         started = time.perf_counter()
-        an = self.analysis(uri)
-        self.text_document_publish_diagnostics(T.PublishDiagnosticsParams(
-            uri=uri, version=self.workspace.get_text_document(uri).version,
-            diagnostics=F.diagnostics(an)))
+        if doc.too_big:
+            diags = [F.diagnostic_dict(LineIndex("", self.encoding), Diagnostic(
+                "E006", f"file is larger than the limit of {MAX_FILE_BYTES} bytes; not analysed",
+                Span(doc.path, 1, 1, 1, 1)), doc.path, uri, self._related)]
+        else:
+            doc.inc.analyse(self.check(doc.path))
+            index = doc.inc.index(self.encoding)
+            diags = [F.diagnostic_dict(index, d, doc.path, uri, self._related)
+                     for d in doc.inc.own_diagnostics()]
+        self.send_raw(T.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS,
+                      {"uri": uri, "version": doc.version, "diagnostics": diags})
         log.debug("diagnostics for %s in %.1f ms", uri, (time.perf_counter() - started) * 1e3)
+
+    def send_raw(self, method: str, params: dict) -> None:
+        """A notification whose params are JSON already."""
+        self.protocol._send_data({"jsonrpc": "2.0", "method": method, "params": params})
+
+    def _related(self, file: str):
+        """(uri, index) of another file a diagnostic's note points into."""
+        for d in self.docs.values():
+            if d.path == file:
+                return d.uri, d.inc.index(self.encoding)
+        if not (self.in_workspace(file) or _inside(file, stdlib_dir())):
+            return None
+        try:
+            with open(file, encoding="utf-8") as f:
+                return from_fs_path(os.path.abspath(file)) or file, LineIndex(f.read(), self.encoding)
+        except (OSError, UnicodeDecodeError):
+            return None
 
     def schedule(self, uri: str) -> None:
         """Publish diagnostics once the document has been quiet for `debounce`."""
         handle = self.pending.pop(uri, None)
         if handle is not None:
             handle.cancel()
+        if self.debounce <= 0:
+            self._publish_safely(uri)
+            return
         loop = asyncio.get_running_loop()
         self.pending[uri] = loop.call_later(self.debounce, self._publish_safely, uri)
 
@@ -87,71 +428,115 @@ class RmrServer(LanguageServer):
 
     def dependents(self, uri: str) -> list[str]:
         """Open documents whose program includes the document `uri`."""
-        real = os.path.realpath(self.path_of(uri))
+        doc = self.docs.get(uri)
+        real = os.path.realpath(doc.path if doc else self.path_of(uri))
         out = []
-        for other, (_, _, an) in self.analyses.items():
-            if other != uri and other in self.workspace.text_documents and any(
-                    os.path.realpath(m.path) == real for m in an.modules()):
+        for other, d in self.docs.items():
+            snap = d.inc.snapshot
+            if other != uri and snap is not None and snap.checked is not None and any(
+                    os.path.realpath(m.path) == real for m in snap.checked.modules[:-1]):
                 out.append(other)
         return out
 
     def workspace_programs(self):
-        root = self.workspace.root_path
-        if not root or not os.path.isdir(root):
-            return []
-        open_paths = {os.path.realpath(self.path_of(u)) for u in self.workspace.text_documents}
+        open_paths = {os.path.realpath(d.path) for d in self.docs.values()}
         out, count = [], 0
-        for dirpath, dirnames, filenames in os.walk(root):
-            dirnames[:] = [d for d in dirnames if not d.startswith(".") and d != "node_modules"]
-            for name in filenames:
-                if not name.endswith(".rmr"):
-                    continue
-                count += 1
-                if count > MAX_WORKSPACE_FILES:
-                    return out
-                path = os.path.join(dirpath, name)
-                if os.path.realpath(path) in open_paths:
-                    continue
-                try:
-                    mtime = os.path.getmtime(path)
-                    cached = self.workspace_files.get(path)
-                    if cached is None or cached[0] != mtime:
-                        with open(path, encoding="utf-8") as f:
-                            cached = (mtime, parse(f.read(), path)[0])
-                        self.workspace_files[path] = cached
-                    out.append(cached[1])
-                except (OSError, UnicodeDecodeError):
-                    continue
+        for root in self.roots()[:1]:
+            if not os.path.isdir(root):
+                continue
+            for dirpath, dirnames, filenames in os.walk(root):
+                dirnames[:] = [d for d in dirnames if not d.startswith(".") and d != "node_modules"]
+                for name in filenames:
+                    if not name.endswith(".rmr"):
+                        continue
+                    count += 1
+                    if count > MAX_WORKSPACE_FILES:
+                        return out
+                    path = os.path.join(dirpath, name)
+                    if os.path.realpath(path) in open_paths or not self.in_workspace(path):
+                        continue
+                    try:
+                        mtime = os.path.getmtime(path)
+                        cached = self.workspace_files.get(path)
+                        if cached is None or cached[0] != mtime:
+                            with open(path, "rb") as f:
+                                text, _ = decode_source(f.read(MAX_FILE_BYTES + 1), path)
+                            cached = (mtime, parse(text or "", path)[0])
+                            self.workspace_files[path] = cached
+                        out.append(cached[1])
+                    except OSError:
+                        continue
         return out
+
+    # -- semantic tokens
+    def tokens_result(self, doc: OpenDoc, data: list[int]) -> str:
+        doc.next_result += 1
+        rid = str(doc.next_result)
+        doc.tokens = {rid: data}                 # only the latest is kept
+        return rid
+
+
+def _diff(old: list[int], new: list[int]) -> list[T.SemanticTokensEdit]:
+    """One edit turning `old` into `new` (common prefix and suffix kept)."""
+    n = min(len(old), len(new))
+    i, step = 0, 4096
+    while step:
+        while i + step <= n and old[i:i + step] == new[i:i + step]:
+            i += step
+        step //= 8
+    while i < n and old[i] == new[i]:
+        i += 1
+    j = 0
+    while j < n - i and old[len(old) - 1 - j] == new[len(new) - 1 - j]:
+        j += 1
+    if i == len(old) == len(new):
+        return []
+    return [T.SemanticTokensEdit(start=i, delete_count=len(old) - i - j, data=new[i:len(new) - j])]
 
 
 def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
     server = RmrServer(debounce)
 
+    def guarded(fn):
+        """Run a feature; its FeatureError is a refusal with that reason."""
+        def run(*args):
+            try:
+                return fn(*args)
+            except F.FeatureError as e:
+                raise Refused(f"rmr: {e}") from None
+        return run
+
     def position_request(fn):
         def handler(ls: RmrServer, params):
-            return fn(ls.analysis(params.text_document.uri), params.position)
+            return guarded(fn)(ls.analysis(params.text_document.uri), params.position)
         return handler
 
     @server.feature(T.TEXT_DOCUMENT_DID_OPEN)
     def did_open(ls: RmrServer, params: T.DidOpenTextDocumentParams):
+        ls.open_doc(params.text_document)
         ls.publish(params.text_document.uri)
         for other in ls.dependents(params.text_document.uri):
+            ls.docs[other].inc.invalidate()
             ls.schedule(other)
 
     @server.feature(T.TEXT_DOCUMENT_DID_CHANGE)
-    async def did_change(ls: RmrServer, params: T.DidChangeTextDocumentParams):
+    def did_change(ls: RmrServer, params: T.DidChangeTextDocumentParams):
         uri = params.text_document.uri
+        if ls.change_doc(params) is None:
+            return
         ls.schedule(uri)
         for other in ls.dependents(uri):
-            ls.analyses.pop(other, None)        # its text is the same, its program is not
+            ls.docs[other].inc.invalidate()       # its text is the same, its program is not
+            ls.docs[other].view = None
             ls.schedule(other)
 
     @server.feature(T.WORKSPACE_DID_CHANGE_WATCHED_FILES)
     def watched_files_changed(ls: RmrServer, params: T.DidChangeWatchedFilesParams):
         # An included file changed on disk: every open program may depend on it.
-        ls.analyses.clear()
-        for uri in list(ls.workspace.text_documents):
+        ls.disk.clear()
+        for uri, doc in ls.docs.items():
+            doc.inc.invalidate()
+            doc.view = None
             ls.schedule(uri)
 
     @server.feature(T.TEXT_DOCUMENT_DID_SAVE)
@@ -164,8 +549,8 @@ def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
         handle = ls.pending.pop(uri, None)
         if handle is not None:
             handle.cancel()
-        ls.analyses.pop(uri, None)
-        ls.text_document_publish_diagnostics(T.PublishDiagnosticsParams(uri=uri, diagnostics=[]))
+        ls.docs.pop(uri, None)
+        ls.send_raw(T.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS, {"uri": uri, "diagnostics": []})
 
     server.feature(T.TEXT_DOCUMENT_HOVER)(position_request(F.hover))
     server.feature(T.TEXT_DOCUMENT_DEFINITION)(position_request(F.definition))
@@ -179,10 +564,8 @@ def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
 
     @server.feature(T.TEXT_DOCUMENT_RENAME)
     def rename(ls: RmrServer, params: T.RenameParams):
-        try:
-            return F.rename(ls.analysis(params.text_document.uri), params.position, params.new_name)
-        except F.FeatureError as e:
-            raise JsonRpcInvalidParams(str(e)) from None
+        return guarded(F.rename)(ls.analysis(params.text_document.uri), params.position,
+                                 params.new_name)
 
     @server.feature(T.TEXT_DOCUMENT_COMPLETION,
                     T.CompletionOptions(trigger_characters=["(", ",", "!", "?", " ", "|"]))
@@ -195,12 +578,39 @@ def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
 
     @server.feature(T.WORKSPACE_SYMBOL)
     def workspace_symbols(ls: RmrServer, params: T.WorkspaceSymbolParams):
-        analyses = [ls.analysis(u) for u in list(ls.workspace.text_documents)]
+        analyses = [ls.analysis(u) for u in list(ls.docs)]
         return F.workspace_symbols(analyses, params.query, ls.workspace_programs())
 
     @server.feature(T.TEXT_DOCUMENT_SEMANTIC_TOKENS_FULL, F.LEGEND)
     def semantic_tokens(ls: RmrServer, params: T.SemanticTokensParams):
-        return F.semantic_tokens(ls.analysis(params.text_document.uri))
+        doc = ls.document(params.text_document.uri)
+        if isinstance(doc, Analysis):
+            return F.semantic_tokens(doc)
+        doc.inc.analyse(ls.check(doc.path))
+        data = doc.inc.semantic_data(ls.encoding)
+        return T.SemanticTokens(data=data, result_id=ls.tokens_result(doc, data))
+
+    @server.feature(T.TEXT_DOCUMENT_SEMANTIC_TOKENS_FULL_DELTA, F.LEGEND)
+    def semantic_tokens_delta(ls: RmrServer, params: T.SemanticTokensDeltaParams):
+        doc = ls.document(params.text_document.uri)
+        if isinstance(doc, Analysis):
+            return F.semantic_tokens(doc)
+        doc.inc.analyse(ls.check(doc.path))
+        data = doc.inc.semantic_data(ls.encoding)
+        old = doc.tokens.get(params.previous_result_id)
+        rid = ls.tokens_result(doc, data)
+        if old is None:
+            return T.SemanticTokens(data=data, result_id=rid)
+        return T.SemanticTokensDelta(edits=_diff(old, data), result_id=rid)
+
+    @server.feature(T.TEXT_DOCUMENT_SEMANTIC_TOKENS_RANGE, F.LEGEND)
+    def semantic_tokens_range(ls: RmrServer, params: T.SemanticTokensRangeParams):
+        doc = ls.document(params.text_document.uri)
+        r = params.range
+        if isinstance(doc, Analysis):
+            return F.semantic_tokens(doc)
+        doc.inc.analyse(ls.check(doc.path))
+        return T.SemanticTokens(data=doc.inc.semantic_data(ls.encoding, (r.start.line, r.end.line + 1)))
 
     @server.feature(T.TEXT_DOCUMENT_FOLDING_RANGE)
     def folding(ls: RmrServer, params: T.FoldingRangeParams):
@@ -208,7 +618,11 @@ def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
 
     @server.feature(T.TEXT_DOCUMENT_FORMATTING)
     def formatting(ls: RmrServer, params: T.DocumentFormattingParams):
-        edits = F.formatting(ls.analysis(params.text_document.uri))
+        an = ls.analysis(params.text_document.uri)
+        if not an.editable(an.path):
+            raise Refused(f"rmr: {os.path.basename(an.path)} is part of the stdlib; "
+                          "not formatting it")
+        edits = F.formatting(an)
         if edits is None:
             ls.window_show_message(T.ShowMessageParams(
                 T.MessageType.Warning, "rmr: not formatted: the file has syntax errors"))
@@ -218,7 +632,97 @@ def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
     @server.feature(T.TEXT_DOCUMENT_CODE_ACTION,
                     T.CodeActionOptions(code_action_kinds=[T.CodeActionKind.QuickFix]))
     def actions(ls: RmrServer, params: T.CodeActionParams):
-        return code_actions(ls.analysis(params.text_document.uri), params.range,
-                            list(params.context.diagnostics))
+        an = ls.analysis(params.text_document.uri)
+        if not an.editable(an.path):
+            return []
+        return code_actions(an, params.range, list(params.context.diagnostics))
 
     return server
+
+
+# ------------------------------------------------------------------ transports
+
+_CONTENT_LENGTH = re.compile(rb"content-length:\s*(\d+)\s*$", re.IGNORECASE)
+MAX_MESSAGE_BYTES = 64 * 1024 * 1024
+
+
+async def serve(server: RmrServer, reader, stop: asyncio.Event | None = None) -> None:
+    """Read LSP messages until the stream ends. Unreadable JSON is answered
+    with -32700 (id null); a message too large for the limit ends the session."""
+    protocol = server.protocol
+    while stop is None or not stop.is_set():
+        length = None
+        while True:
+            line = await reader.readline()
+            if not line:
+                return
+            m = _CONTENT_LENGTH.match(line.strip())
+            if m:
+                length = int(m.group(1))
+            elif not line.strip():
+                if length is not None:
+                    break
+        if length > MAX_MESSAGE_BYTES:
+            log.warning("a message of %d bytes is over the limit; closing", length)
+            return
+        body = await reader.readexactly(length)
+        try:
+            raw = json.loads(body.decode("utf-8"))
+        except (UnicodeDecodeError, ValueError, RecursionError) as e:
+            protocol._send_data({"jsonrpc": "2.0", "id": None,
+                                 "error": {"code": -32700, "message": f"parse error: {e}"[:300]}})
+            continue
+        try:
+            protocol.handle_message(raw)
+        except Exception:               # noqa: BLE001 - keep serving
+            log.exception("handling a message failed")
+        if protocol.writer is None:      # closed (unauthorized)
+            return
+        await asyncio.sleep(0)
+
+
+def start_io(server: RmrServer) -> None:
+    from pygls.io_ import StdinAsyncReader, StdoutWriter
+    from concurrent.futures import ThreadPoolExecutor
+
+    async def main():
+        reader = StdinAsyncReader(sys.stdin.buffer, ThreadPoolExecutor(max_workers=1))
+        server.protocol.set_writer(StdoutWriter(sys.stdout.buffer))
+        await serve(server, reader)
+    try:
+        asyncio.run(main())
+    except KeyboardInterrupt:
+        pass
+
+
+def start_tcp(server: RmrServer, host: str, port: int, token: str) -> None:
+    """Listen on host:port; each connection must give `token` in its
+    `initialize` (initializationOptions.token) or it is closed."""
+    busy = asyncio.Lock()
+
+    async def connection(reader, writer):
+        if busy.locked():
+            writer.close()
+            return
+        async with busy:
+            server.protocol.token = token
+            server.protocol.authenticated = False
+            server.protocol.set_writer(writer)
+            try:
+                await serve(server, reader)
+            except (ConnectionError, asyncio.IncompleteReadError):
+                pass
+            finally:
+                server.protocol.authenticated = False
+                if server.protocol.writer is not None:
+                    writer.close()
+
+    async def main():
+        srv = await asyncio.start_server(connection, host, port)
+        log.info("listening on %s:%d", host, port)
+        async with srv:
+            await srv.serve_forever()
+    try:
+        asyncio.run(main())
+    except KeyboardInterrupt:
+        pass

@@ -786,3 +786,29 @@ def _attach_docs(statements, comments):
                                "\n".join(reversed(lines)))
         out.append(s)
     return out
+
+
+# ------------------------------------------------------------------ fragments (the language server)
+
+def parse_lexed(tokens: list[Token], comments: list, lexical_diags: list[Diagnostic], file: str,
+                text: str = "") -> tuple[A.Program, list[Diagnostic]]:
+    """`parse` of tokens already lexed, whatever positions they carry.
+
+    Every `.` ends a statement, so the tokens after one parse alike wherever
+    they are fed from: the language server re-parses only the statements an
+    edit touches, with positions that place them in its own coordinates."""
+    paused = gc.isenabled()
+    gc.disable()
+    try:
+        diags = list(lexical_diags)
+        lexical = sorted(d.span.start for d in lexical_diags)
+        token = _CTX.set(_Ctx(file, diags))
+        try:
+            statements = [s for s in _statements(tokens, file, diags, lexical) if s is not None]
+        finally:
+            _CTX.reset(token)
+        statements = _attach_docs(statements, comments)
+        return A.Program(file, tuple(statements), tuple(comments), text), diags
+    finally:
+        if paused:
+            gc.enable()

@@ -26,6 +26,7 @@ from rmr.typecheck.program import TYPES, CheckedProgram, Module, PredicateInfo, 
 from rmr.typecheck.types import Unifier, describe
 
 ReadFile = Callable[[str], "str | None"]
+Resolve = Callable[[str, str], "str | None"]     # (include name, base dir) -> path
 INT_MAX = 2**31 - 1
 ARITH = {"+", "-", "*", "/", "%"}
 ORDER = {"<", "<=", ">", ">="}
@@ -80,6 +81,17 @@ def check_source(text: str, file: str = "<input>", *, read_file: ReadFile | None
     return _Checker(read_file).run_text(text, file, base_dir)
 
 
+def check_program(program: A.Program, diagnostics=(), *, read_file: ReadFile | None = None,
+                  base_dir: str | None = None, resolve: Resolve | None = None) -> CheckedProgram:
+    """Check a program already parsed (with its parse `diagnostics`), as the
+    language server does after re-parsing only what an edit touched.
+    `resolve(name, base)`, when given, decides where an include is (None:
+    not found), e.g. only inside the workspace and the stdlib."""
+    checker = _Checker(read_file, resolve)
+    checker.diags.extend(diagnostics)
+    return checker._check(program, base_dir)
+
+
 # ------------------------------------------------------------------ the checker
 
 @dataclass
@@ -98,8 +110,9 @@ class _Pred:
 
 
 class _Checker:
-    def __init__(self, read_file: ReadFile | None):
+    def __init__(self, read_file: ReadFile | None, resolve: "Resolve | None" = None):
         self.read_file = read_file
+        self.resolve = resolve
         self.diags: list[Diagnostic] = []
         self.modules: list[Module] = []
         self.u = Unifier()
@@ -178,6 +191,8 @@ class _Checker:
             self.modules.append(Module(path, sub))
 
     def _resolve(self, name: str, base: str) -> str | None:
+        if self.resolve is not None:
+            return self.resolve(name, base)
         for d in (base, stdlib_dir()):
             cand = os.path.join(d, name) if d else name
             if self.read_file and self.read_file(cand) is not None:

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from lsprotocol import types as T
-from pygls.exceptions import JsonRpcInvalidParams
+from pygls.exceptions import JsonRpcException
 from pytest_lsp import ClientServerConfig, client_capabilities
 
 from tests.fmt.programs import programs
@@ -74,8 +74,8 @@ async def ask_everything(client, doc: Doc, pos: T.Position):
         new_name = "Renamed_v" if word[:1].isupper() or word[:1] == "_" else "renamed_p"
         try:
             await client.text_document_rename_async(T.RenameParams(ident, pos, new_name))
-        except JsonRpcInvalidParams:
-            pass                # a refusal with a reason is an answer
+        except JsonRpcException as e:
+            assert e.code == -32803 and e.message, e    # a refusal with a reason is an answer
     await client.text_document_semantic_tokens_full_async(T.SemanticTokensParams(ident))
     await client.text_document_document_symbol_async(T.DocumentSymbolParams(ident))
     await client.text_document_folding_range_async(T.FoldingRangeParams(ident))

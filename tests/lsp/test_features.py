@@ -48,15 +48,48 @@ def test_lsp_command_help_and_usage_errors():
     assert r.returncode == 2 and "Traceback" not in r.stderr
 
 
-def test_lsp_over_tcp():
+def _frame(msg: dict) -> bytes:
     import json
+    body = json.dumps(msg).encode()
+    return b"Content-Length: %d\r\n\r\n" % len(body) + body
+
+
+def _read_reply(conn) -> dict | None:
+    """One framed message from the socket, or None when it closes first."""
+    import json
+    data = b""
+    while b"\r\n\r\n" not in data:
+        got = conn.recv(65536)
+        if not got:
+            return None
+        data += got
+    head, rest = data.split(b"\r\n\r\n", 1)
+    length = int(head.split(b"\r\n")[0].split(b":")[1])
+    while len(rest) < length:
+        got = conn.recv(65536)
+        if not got:
+            return None
+        rest += got
+    return json.loads(rest[:length])
+
+
+def test_lsp_over_tcp_needs_the_token_and_binds_to_loopback():
+    import os
     import socket
     import time
     with socket.socket() as probe:
         probe.bind(("127.0.0.1", 0))
         port = probe.getsockname()[1]
+    r = subprocess.run([sys.executable, "-m", "rmr.cli.rmr", "lsp", "--tcp", str(port)],
+                       capture_output=True, text=True, cwd=ROOT,
+                       env={k: v for k, v in os.environ.items() if k != "RMR_LSP_TOKEN"})
+    assert r.returncode == 2 and "token" in r.stderr and "Traceback" not in r.stderr
+    token = "s3cret-token-for-the-test"
     server = subprocess.Popen([sys.executable, "-m", "rmr.cli.rmr", "lsp", "--tcp", str(port)],
-                              cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                              cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                              env={**os.environ, "RMR_LSP_TOKEN": token})
+    init = {"jsonrpc": "2.0", "id": 1, "method": "initialize",
+            "params": {"processId": None, "rootUri": None, "capabilities": {}}}
     try:
         for _ in range(100):
             try:
@@ -66,22 +99,32 @@ def test_lsp_over_tcp():
                 time.sleep(0.1)
         else:
             raise AssertionError("the server did not listen")
+        # Listening on loopback only: the port is not open on another address of the host.
+        other = socket.gethostbyname(socket.gethostname())
+        if not other.startswith("127."):
+            with socket.socket() as s, __import__("pytest").raises(OSError):
+                s.settimeout(2)
+                s.connect((other, port))
+        # Without the token: an error, then the connection is closed.
         with conn:
-            body = json.dumps({"jsonrpc": "2.0", "id": 1, "method": "initialize",
-                               "params": {"processId": None, "rootUri": None, "capabilities": {}}})
-            conn.sendall(f"Content-Length: {len(body)}\r\n\r\n{body}".encode())
-            data = b""
-            while b"\r\n\r\n" not in data:
-                data += conn.recv(65536)
-            head, _, rest = data.partition(b"\r\n\r\n")
-            headers = dict(line.split(b": ", 1) for line in head.split(b"\r\n"))
-            length = int(headers[b"Content-Length"])
-            while len(rest) < length:
-                rest += conn.recv(65536)
-            reply = json.loads(rest[:length])
+            conn.sendall(_frame(init))
+            reply = _read_reply(conn)
+            assert reply["error"]["code"] == -32600 and "token" in reply["error"]["message"]
+            assert _read_reply(conn) is None
+        # With a wrong token, likewise; with the right one, a session.
+        with socket.create_connection(("127.0.0.1", port), timeout=10) as conn:
+            bad = {**init, "params": {**init["params"], "initializationOptions": {"token": "nope"}}}
+            conn.sendall(_frame(bad))
+            assert "error" in _read_reply(conn)
+        with socket.create_connection(("127.0.0.1", port), timeout=10) as conn:
+            good = {**init, "params": {**init["params"], "initializationOptions": {"token": token}}}
+            conn.sendall(_frame(good))
+            reply = _read_reply(conn)
         caps = reply["result"]["capabilities"]
         assert caps["hoverProvider"] and caps["renameProvider"] and caps["completionProvider"]
         assert caps["semanticTokensProvider"]["legend"]["tokenTypes"] == F.TOKEN_TYPES
+        assert caps["semanticTokensProvider"]["full"] == {"delta": True}
+        assert caps["semanticTokensProvider"]["range"] is True
         assert reply["result"]["serverInfo"]["name"] == "rmr-lsp"
     finally:
         server.kill()

@@ -1,0 +1,573 @@
+"""Incremental analysis of one editor buffer: an edit re-lexes and re-parses
+only the statements it touches, and the checker runs again only when the
+edit changed what the checker sees.
+
+The buffer is a sequence of chunks: runs of whole lines, cut at a line start
+whose previous line ends with a `.` (the last lexeme there). Every `.` ends
+a statement and the lexer has no state at a line start after one, so a chunk
+lexes and parses alike alone or in its file.
+
+Spans that survive edits above them: each chunk's tokens and AST carry
+*virtual* positions, `slot << SLOT_BITS` plus the position inside the chunk
+(lines likewise). Slots increase along the buffer, so virtual positions
+order as real ones do, and an edit above a chunk changes only the chunk's
+real start, never its spans: its AST objects are reused as they are. Real
+positions are computed at the boundary (diagnostics, semantic tokens, and a
+real-coordinate view for the other features).
+
+Invariant (tested by a hypothesis property): after any sequence of edits the
+diagnostics, symbols and semantic tokens equal those of a full analysis of
+the same text.
+"""
+
+from __future__ import annotations
+
+import bisect
+import dataclasses
+import itertools
+from dataclasses import dataclass
+
+from lark import Token
+from lsprotocol import types as T
+
+from rmr.diagnostics import Diagnostic, Note, sort_key
+from rmr.parser import ast as A
+from rmr.parser.ast import Span
+from rmr.parser.parse import lex, parse_lexed
+from rmr.lsp.positions import UTF16, LineIndex, line_starts, units
+from rmr.typecheck import CheckedProgram, Module, Reference
+from rmr.typecheck.checker import check_program
+
+SLOT_BITS = 25                  # > log2 of the largest file (16 MB) and of its line count
+MASK = (1 << SLOT_BITS) - 1
+SPACING = 1 << 12               # distance between the slots of a fresh layout
+_INF = float("inf")
+
+
+class Chunk:
+    """Whole lines of the buffer and what they lex and parse to, in virtual
+    positions. Immutable once built, except for the caches."""
+    __slots__ = ("slot", "text", "tokens", "comments", "statements", "diags", "nlines",
+                 "lsp_nlines", "pred_names", "sem", "real_cache", "lindex")
+
+    def __init__(self, slot, text, tokens, comments):
+        self.slot = slot
+        self.text = text
+        self.tokens = tokens
+        self.comments = comments
+        self.statements: list = []
+        self.diags: list[Diagnostic] = []
+        self.nlines = text.count("\n")
+        self.lsp_nlines = len(line_starts(text)) - 1
+        self.pred_names = _pred_names(tokens)
+        self.sem = None              # (encoding, data, first_line, last_line)
+        self.real_cache = None       # (roff, rline, statements in real positions, id map)
+        self.lindex = None           # LineIndex of `text`, for one encoding
+
+    def line_index(self, encoding: str) -> LineIndex:
+        if self.lindex is None or self.lindex.encoding != encoding:
+            self.lindex = LineIndex(self.text, encoding)
+        return self.lindex
+
+
+def _pred_names(tokens) -> frozenset:
+    out = set()
+    for k, t in enumerate(tokens):
+        if t.type == "NAME" and ((k + 1 < len(tokens) and tokens[k + 1].type == "LPAR")
+                                 or (k > 0 and tokens[k - 1].type in ("TYPE", "ACTION"))):
+            out.add(t.value)
+    return frozenset(out)
+
+
+def _shift_span(s: Span, ob: int, lb: int) -> Span:
+    return Span(s.file, s.line + lb, s.col, s.end_line + lb, s.end_col, s.start + ob, s.end + ob)
+
+
+def _cuts(text: str, tokens, comments, diags) -> tuple[list[int], bool]:
+    """Chunk starts in `text` (lexed locally), and whether its end is a clean
+    cut (its last lexeme is a `.` with a line break after it)."""
+    cstarts = [c.span.start for c in comments]
+    dstarts = sorted(d.span.start for d in diags)
+    cuts = [0]
+    n = len(text)
+    for k, t in enumerate(tokens):
+        if t.type != "DOT":
+            continue
+        nl = text.find("\n", t.end_pos)
+        if nl < 0:
+            break
+        q = nl + 1
+        nxt = tokens[k + 1].start_pos if k + 1 < len(tokens) else _INF
+        ci = bisect.bisect_left(cstarts, t.end_pos)
+        di = bisect.bisect_left(dstarts, t.end_pos)
+        first_after = min(nxt, cstarts[ci] if ci < len(cstarts) else _INF,
+                          dstarts[di] if di < len(dstarts) else _INF)
+        if first_after >= q and q < n:
+            cuts.append(q)
+    clean = False
+    if tokens and tokens[-1].type == "DOT":
+        end = tokens[-1].end_pos
+        clean = (text.find("\n", end) >= 0
+                 and not (cstarts and cstarts[-1] >= end) and not (dstarts and dstarts[-1] >= end))
+    cuts.append(n)
+    return cuts, clean
+
+
+def _build_chunks(text: str, path: str, slots) -> tuple[list[Chunk], bool]:
+    """Lex `text` (starting at a line start), cut it into chunks placed at
+    `slots(m)` and parse them. Returns the chunks and whether the end is clean."""
+    lexed = lex(text, path)
+    tokens, comments, ldiags = lexed.tokens, lexed.comments, lexed.diagnostics
+    cuts, clean = _cuts(text, tokens, comments, ldiags)
+    m = len(cuts) - 1
+    slot_list = slots(m)
+    if slot_list is None:
+        return None, clean
+    tstarts = [t.start_pos for t in tokens]
+    cstarts = [c.span.start for c in comments]
+    chunks: list[Chunk] = []
+    all_tokens, all_comments, all_diags = [], [], []
+    line = 1
+    ldiags = sorted(ldiags, key=lambda d: d.span.start)
+    dstarts = [d.span.start for d in ldiags]
+    for k in range(m):
+        c0, c1 = cuts[k], cuts[k + 1]
+        slot = slot_list[k]
+        ob = (slot << SLOT_BITS) - c0
+        lb = (slot << SLOT_BITS) - (line - 1)
+        t0, t1 = bisect.bisect_left(tstarts, c0), bisect.bisect_left(tstarts, c1)
+        toks = [Token(t.type, t.value, t.start_pos + ob, t.line + lb, t.column, t.end_line + lb,
+                      t.end_column, t.end_pos + ob) for t in tokens[t0:t1]]
+        k0, k1 = bisect.bisect_left(cstarts, c0), bisect.bisect_left(cstarts, c1)
+        coms = [A.Comment(c.text, _shift_span(c.span, ob, lb)) for c in comments[k0:k1]]
+        d0, d1 = bisect.bisect_left(dstarts, c0), bisect.bisect_left(dstarts, c1)
+        all_diags += [Diagnostic(d.code, d.message, _shift_span(d.span, ob, lb)) for d in ldiags[d0:d1]]
+        chunk = Chunk(slot, text[c0:c1], toks, coms)
+        line += chunk.nlines
+        chunks.append(chunk)
+        all_tokens += toks
+        all_comments += coms
+    program, diags = parse_lexed(all_tokens, all_comments, all_diags, path)
+    by_slot = {c.slot: c for c in chunks}
+    for s in program.statements:
+        by_slot[s.span.start >> SLOT_BITS].statements.append(s)
+    for d in diags:
+        by_slot.get(d.span.start >> SLOT_BITS, chunks[-1]).diags.append(d)
+    return chunks, clean
+
+
+class Document:
+    """The chunks of one buffer and where each starts in the real text."""
+
+    def __init__(self, path: str, text: str):
+        self.path = path
+        self.rebuild(text)
+
+    def rebuild(self, text: str) -> None:
+        self.text = text
+        self.chunks, _ = _build_chunks(text, self.path, lambda m: [SPACING * (k + 1) for k in range(m)])
+        self._layout()
+
+    def _layout(self) -> None:
+        chunks = self.chunks
+        self.slots = [c.slot for c in chunks]
+        self.roffs = list(itertools.accumulate((len(c.text) for c in chunks[:-1]), initial=0))
+        self.rlines = list(itertools.accumulate((c.nlines for c in chunks[:-1]), initial=1))
+        self.llines = list(itertools.accumulate((c.lsp_nlines for c in chunks[:-1]), initial=0))
+
+    def index_of_slot(self, slot: int) -> int | None:
+        k = bisect.bisect_left(self.slots, slot)
+        return k if k < len(self.slots) and self.slots[k] == slot else None
+
+    def edit(self, a: int, b: int, new: str):
+        """Replace real offsets [a, b) by `new`. Returns (old chunks, new
+        chunks) of the part re-parsed, or None after a full rebuild."""
+        text = self.text[:a] + new + self.text[b:]
+        delta = len(new) - (b - a)
+        n = len(self.chunks)
+        i = max(0, bisect.bisect_right(self.roffs, a) - 1)
+        j = max(i, bisect.bisect_right(self.roffs, b) - 1)
+        ws = self.roffs[i]
+        lo = self.chunks[i - 1].slot if i > 0 else 0
+        while True:
+            k = j + 1
+            we = len(text) if k >= n else self.roffs[k] + delta
+            hi = self.chunks[k].slot if k < n else None
+
+            def slots(m, lo=lo, hi=hi):
+                if hi is None:
+                    return [lo + SPACING * (t + 1) for t in range(m)]
+                if hi - lo <= m:
+                    return None
+                return [lo + (hi - lo) * (t + 1) // (m + 1) for t in range(m)]
+
+            chunks, clean = _build_chunks(text[ws:we], self.path, slots)
+            if k >= n or (clean and text[we - 1] == "\n"):
+                break
+            j = min(n - 1, j + max(1, j - i + 1))
+        if chunks is None:                       # no room between the slots: lay out afresh
+            self.rebuild(text)
+            return None
+        old = self.chunks[i:k]
+        self.chunks[i:k] = chunks
+        self.text = text
+        self._layout()
+        return old, chunks
+
+    # -- virtual -> real
+    def shift_of(self, slot: int) -> tuple[int, int]:
+        """(offset shift, line shift) from a chunk's virtual positions to real ones."""
+        k = self.index_of_slot(slot)
+        return self.roffs[k] - (slot << SLOT_BITS), self.rlines[k] - 1 - (slot << SLOT_BITS)
+
+    def real_span(self, s: Span) -> Span:
+        slot = s.start >> SLOT_BITS
+        if slot == 0 or s.file != self.path:
+            return s
+        k = self.index_of_slot(slot)
+        if k is None:
+            return s
+        return _shift_span(s, self.roffs[k] - (slot << SLOT_BITS),
+                           self.rlines[k] - 1 - (slot << SLOT_BITS))
+
+    def statements(self) -> tuple:
+        return tuple(s for c in self.chunks for s in c.statements)
+
+    def comments(self) -> tuple:
+        return tuple(x for c in self.chunks for x in c.comments)
+
+    def parse_diags(self) -> list[Diagnostic]:
+        return [d for c in self.chunks for d in c.diags]
+
+    def program(self) -> A.Program:
+        return A.Program(self.path, self.statements(), self.comments(), self.text)
+
+
+# ------------------------------------------------------------------ check reuse
+
+def _pair(old, new, spans: dict, objs: dict) -> bool:
+    """Whether `old` and `new` are equal up to spans; records old span ->
+    new span and id(old node) -> new node."""
+    if isinstance(old, Span):
+        if not isinstance(new, Span) or old.file != new.file:
+            return False
+        spans[old] = new
+        return True
+    if isinstance(old, tuple):
+        return (isinstance(new, tuple) and len(old) == len(new)
+                and all(_pair(a, b, spans, objs) for a, b in zip(old, new)))
+    if dataclasses.is_dataclass(old) and not isinstance(old, type):
+        if type(old) is not type(new):
+            return False
+        for f in _fields(type(old)):
+            if not _pair(getattr(old, f), getattr(new, f), spans, objs):
+                return False
+        objs[id(old)] = new
+        return True
+    return type(old) is type(new) and old == new
+
+
+_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
+def _fields(cls) -> tuple[str, ...]:
+    f = _FIELDS.get(cls)
+    if f is None:
+        f = _FIELDS[cls] = tuple(x.name for x in dataclasses.fields(cls))
+    return f
+
+
+def reuse_check(checked: CheckedProgram, old_chunks, new_chunks, program: A.Program,
+                path: str) -> CheckedProgram | None:
+    """The previous check result carried over an edit that changed nothing
+    the checker sees (layout, comments, spacing), or None: then check again.
+    Every span of the edited chunks maps to its counterpart."""
+    def sig(chunks):
+        return ([(t.type, t.value) for c in chunks for t in c.tokens],
+                [x.text for c in chunks for x in c.comments])
+    if sig(old_chunks) != sig(new_chunks):
+        return None
+    spans: dict[Span, Span] = {}
+    objs: dict[int, object] = {}
+    old_st = tuple(s for c in old_chunks for s in c.statements)
+    new_st = tuple(s for c in new_chunks for s in c.statements)
+    if not _pair(old_st, new_st, spans, objs):
+        return None
+    old_d = [d for c in old_chunks for d in c.diags]
+    new_d = [d for c in new_chunks for d in c.diags]
+    if len(old_d) != len(new_d) or not all(
+            a.code == b.code and a.message == b.message and _pair(a.span, b.span, spans, objs)
+            and _pair(a.notes, b.notes, spans, objs) for a, b in zip(old_d, new_d)):
+        return None
+    lo = min(c.slot for c in old_chunks) << SLOT_BITS
+    hi = (max(c.slot for c in old_chunks) + 1) << SLOT_BITS
+
+    def m(s: Span):
+        if not (lo <= s.start < hi) or s.file != path:
+            return s
+        return spans[s]                 # KeyError: a span the pairing did not see
+
+    def obj(x):
+        return objs.get(id(x), x)
+
+    try:
+        diags = sorted((d if not d.notes and not (lo <= d.span.start < hi) else
+                        Diagnostic(d.code, d.message, m(d.span),
+                                   tuple(Note(m(n.span), n.message) for n in d.notes))
+                        for d in checked.diagnostics), key=sort_key)
+        preds = dict(checked.predicates)
+        for name, info in preds.items():
+            decl = obj(info.decl)
+            first = info.first_use
+            if decl is not info.decl or (first is not None and lo <= first.start < hi):
+                preds[name] = dataclasses.replace(
+                    info, decl=decl, ensures=decl.ensures if decl is not None else info.ensures,
+                    first_use=m(first) if first is not None else None)
+        var_types = {(spans[k] if lo <= k.start < hi and k.file == path else k): v
+                     for k, v in checked.var_types.items()}
+        refs = tuple(r if not (lo <= r.span.start < hi) else Reference(r.name, m(r.span), r.role)
+                     for r in checked.references)
+    except KeyError:
+        return None
+    modules = tuple(Module(path, program) if mod.program is checked.main else mod
+                    for mod in checked.modules)
+    return CheckedProgram(
+        main=program, modules=modules, predicates=preds,
+        facts=tuple(obj(s) for s in checked.facts), goals=tuple(obj(s) for s in checked.goals),
+        rules=tuple(obj(s) for s in checked.rules),
+        assertions=tuple(obj(s) for s in checked.assertions),
+        var_types=var_types, const_types=checked.const_types, references=refs,
+        diagnostics=tuple(diags))
+
+
+# ------------------------------------------------------------------ the buffer's analysis
+
+@dataclass
+class Snapshot:
+    """One version's analysis, in virtual positions."""
+    program: A.Program
+    checked: CheckedProgram | None
+    reused: bool                    # the check result was carried over
+
+
+class IncrementalAnalysis:
+    """A buffer's document plus its latest check; `update` after edits."""
+
+    def __init__(self, path: str, text: str):
+        self.doc = Document(path, text)
+        self.snapshot: Snapshot | None = None
+        self.touched: list | None = []     # (old, new) chunk pairs since the last check; None: all
+        self.flags: dict[str, int] = {}
+
+    @property
+    def path(self) -> str:
+        return self.doc.path
+
+    def set_text(self, text: str) -> None:
+        self.doc.rebuild(text)
+        self.touched = None
+        for c in self.doc.chunks:
+            c.sem = None
+
+    def edit(self, a: int, b: int, new: str) -> None:
+        got = self.doc.edit(a, b, new)
+        if got is None or self.touched is None:
+            self.touched = None
+        else:
+            self.touched.append(got)
+
+    def invalidate(self) -> None:
+        """Something outside the buffer changed (an included file)."""
+        self.touched = None
+
+    def analyse(self, check) -> Snapshot:
+        """`check(program, parse_diags)` -> CheckedProgram runs when the edits
+        since the last analysis changed what the checker sees."""
+        if self.snapshot is not None and self.touched == []:
+            return self.snapshot
+        program = self.doc.program()
+        checked = None
+        prev = self.snapshot
+        if (prev is not None and prev.checked is not None and self.touched is not None
+                and len(self.touched) == 1):
+            old, new = self.touched[0]
+            checked = reuse_check(prev.checked, old, new, program, self.path)
+        reused = checked is not None
+        if checked is None:
+            checked = check(program, self.doc.parse_diags())
+        self.snapshot = Snapshot(program, checked, reused)
+        self.touched = []
+        self._update_flags(checked)
+        return self.snapshot
+
+    def index(self, encoding: str) -> "ChunkedIndex":
+        return ChunkedIndex(self.doc, encoding)
+
+    # -- diagnostics in real positions
+    def real_diagnostic(self, d: Diagnostic) -> Diagnostic:
+        rs = self.doc.real_span
+        return Diagnostic(d.code, d.message, rs(d.span), tuple(Note(rs(n.span), n.message) for n in d.notes))
+
+    def own_diagnostics(self) -> list[Diagnostic]:
+        snap = self.snapshot
+        diags = snap.checked.diagnostics if snap.checked is not None else self.doc.parse_diags()
+        return [self.real_diagnostic(d) for d in diags if d.span.file == self.path]
+
+    # -- semantic tokens
+    def _update_flags(self, checked: CheckedProgram | None) -> None:
+        flags = {}
+        for name, info in (checked.predicates.items() if checked else ()):
+            flags[name] = 1 | (2 if info.is_action else 0) | (4 if info.from_prelude else 0) | (
+                8 if info.persistent else 0)
+        if flags != self.flags:
+            changed = {k for k in flags.keys() | self.flags.keys() if flags.get(k) != self.flags.get(k)}
+            for c in self.doc.chunks:
+                if c.sem is not None and c.pred_names & changed:
+                    c.sem = None
+            self.flags = flags
+
+    def semantic_data(self, encoding: str = UTF16, lines: tuple[int, int] | None = None) -> list[int]:
+        """LSP-encoded semantic tokens of the buffer (or of the chunks that
+        overlap LSP lines [lo, hi)), from per-chunk caches."""
+        from rmr.lsp.features import classify
+        preds = self.snapshot.checked.predicates if self.snapshot and self.snapshot.checked else {}
+        data: list[int] = []
+        prev_line = 0
+        doc = self.doc
+        for k, c in enumerate(doc.chunks):
+            base = doc.llines[k]
+            if lines is not None and (base + c.lsp_nlines < lines[0] or base >= lines[1]):
+                continue
+            sem = c.sem
+            if sem is None or sem[0] != encoding:
+                sem = c.sem = (encoding, *_encode_chunk(c, preds, encoding, classify))
+            _, cdata, first, last = sem
+            if not cdata:
+                continue
+            at = len(data)
+            data += cdata
+            data[at] = base + first - prev_line
+            prev_line = base + last
+        return data
+
+    # -- a view in real positions, for the features that walk the AST
+    def real_view(self) -> tuple[A.Program, CheckedProgram | None]:
+        doc = self.doc
+        objs: dict[int, object] = {}
+        stmts = []
+        for k, c in enumerate(doc.chunks):
+            key = (doc.roffs[k], doc.rlines[k])
+            if c.real_cache is None or c.real_cache[0] != key:
+                ob, lb = doc.shift_of(c.slot)
+                local: dict[int, object] = {}
+                shifted = [_shift_node(s, ob, lb, doc.path, local) for s in c.statements]
+                c.real_cache = (key, shifted, local)
+            stmts += c.real_cache[1]
+            objs.update(c.real_cache[2])
+        comments = tuple(A.Comment(x.text, doc.real_span(x.span)) for x in doc.comments())
+        program = A.Program(doc.path, tuple(stmts), comments, doc.text)
+        checked = self.snapshot.checked if self.snapshot else None
+        if checked is None:
+            return program, None
+        rs = doc.real_span
+
+        def obj(x):
+            return objs.get(id(x), x)
+
+        preds = {}
+        for name, info in checked.predicates.items():
+            decl = obj(info.decl)
+            preds[name] = dataclasses.replace(
+                info, decl=decl, ensures=decl.ensures if decl is not None else info.ensures,
+                first_use=rs(info.first_use) if info.first_use is not None else None)
+        modules = tuple(Module(doc.path, program) if mod.program is checked.main else mod
+                        for mod in checked.modules)
+        return program, CheckedProgram(
+            main=program, modules=modules, predicates=preds,
+            facts=tuple(obj(s) for s in checked.facts), goals=tuple(obj(s) for s in checked.goals),
+            rules=tuple(obj(s) for s in checked.rules),
+            assertions=tuple(obj(s) for s in checked.assertions),
+            var_types={rs(k): v for k, v in checked.var_types.items()},
+            const_types=checked.const_types,
+            references=tuple(Reference(r.name, rs(r.span), r.role) for r in checked.references),
+            diagnostics=tuple(self.real_diagnostic(d) for d in checked.diagnostics))
+
+
+class ChunkedIndex:
+    """`LineIndex`'s conversions for a buffer, computed inside one chunk (the
+    whole text is never re-scanned for an edit or a diagnostic)."""
+
+    def __init__(self, doc: Document, encoding: str):
+        self.doc = doc
+        self.encoding = encoding
+
+    def position(self, offset: int) -> T.Position:
+        doc = self.doc
+        offset = max(0, min(offset, len(doc.text)))
+        k = max(0, bisect.bisect_right(doc.roffs, offset) - 1)
+        p = doc.chunks[k].line_index(self.encoding).position(offset - doc.roffs[k])
+        return T.Position(doc.llines[k] + p.line, p.character)
+
+    def offset(self, pos: T.Position) -> int:
+        doc = self.doc
+        k = max(0, bisect.bisect_right(doc.llines, pos.line) - 1)
+        c = doc.chunks[k]
+        local = pos.line - doc.llines[k]
+        if local > c.lsp_nlines:
+            return len(doc.text)
+        return doc.roffs[k] + c.line_index(self.encoding).offset(T.Position(local, pos.character))
+
+    def range_of_offsets(self, start: int, end: int) -> T.Range:
+        return T.Range(self.position(start), self.position(end))
+
+    def range(self, span: Span) -> T.Range:
+        return self.range_of_offsets(span.start, span.end)
+
+
+def _shift_node(x, ob: int, lb: int, path: str, objs: dict):
+    if isinstance(x, Span):
+        return _shift_span(x, ob, lb) if x.file == path else x
+    if isinstance(x, tuple):
+        return tuple(_shift_node(y, ob, lb, path, objs) for y in x)
+    if dataclasses.is_dataclass(x) and not isinstance(x, type):
+        new = type(x)(*[_shift_node(getattr(x, f), ob, lb, path, objs) for f in _fields(type(x))])
+        objs[id(x)] = new
+        return new
+    return x
+
+
+def _encode_chunk(c: Chunk, preds, encoding: str, classify):
+    """A chunk's semantic tokens, LSP-encoded from its own first line (the
+    first token's line delta is fixed up when the chunks are joined)."""
+    base = c.slot << SLOT_BITS
+    spans = [(s - base, e - base, kind, mods) for s, e, kind, mods in classify(c.tokens, preds)]
+    spans += [(x.span.start - base, x.span.end - base, "comment", 0) for x in c.comments]
+    spans.sort()
+    return encode_tokens(c.text, spans, encoding)
+
+
+def encode_tokens(text: str, spans, encoding: str) -> tuple[list[int], int, int]:
+    """(data, first line, last line) of (start, end, kind, mods) spans over
+    `text`, one LSP token per line piece, in one pass over the text."""
+    from rmr.lsp.features import TOKEN_INDEX
+    index = LineIndex(text, encoding)
+    pieces = []
+    for start, end, kind, mods in spans:
+        while start < end:
+            line0 = index.line_of(start)
+            piece_end = min(end, index.line_end(line0))
+            if piece_end > start:
+                pieces.append((start, piece_end, kind, mods))
+            nxt = index.starts[line0 + 1] if line0 + 1 < len(index.starts) else end
+            start = max(nxt, piece_end + 1) if piece_end < end else end
+    data: list[int] = []
+    last_line = last_char = 0
+    first = None
+    for (start, end, kind, mods), (line0, col) in zip(pieces, index.positions(p[0] for p in pieces)):
+        if first is None:
+            first = line0
+        length = units(text[start:end], encoding)
+        dl = line0 - last_line
+        data += [dl, col - last_char if dl == 0 else col, length, TOKEN_INDEX[kind], mods]
+        last_line, last_char = line0, col
+    return data, first or 0, last_line
