@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test fuzz bench clean
+.PHONY: setup demo test fuzz bench vsix clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -25,6 +25,11 @@ fuzz: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
+
+# The VS Code extension, bundled by esbuild, packaged by @vscode/vsce (both from npm):
+# editors/vscode/rmr-lang-VERSION.vsix
+vsix:
+	cd editors/vscode && { [ -d node_modules ] || npm ci --no-audit --no-fund; } && npm run --silent package
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis

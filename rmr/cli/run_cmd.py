@@ -239,6 +239,15 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
     return report.status(result, until_ms, _report_faults(result, renderer))
 
 
+def _console(stderr: bool = False):
+    """A rich console for tables and progress; NO_COLOR set: no escape codes at all."""
+    from rich.console import Console
+
+    from rmr.diagnostics.render import no_color
+    return Console(highlight=False, soft_wrap=True, stderr=stderr,
+                   **({"color_system": None} if no_color() else {}))
+
+
 class _Progress:
     """A rich progress bar on stderr, shown once a run has taken 2 s."""
 
@@ -253,11 +262,10 @@ class _Progress:
         if self._bar is None:
             if time.perf_counter() - self._t0 < 2.0:
                 return
-            from rich.console import Console
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
             self._bar = Progress(TextColumn("simulating"), BarColumn(),
                                  TextColumn("{task.fields[t]:.1f} s simulated"),
-                                 TimeElapsedColumn(), console=Console(stderr=True),
+                                 TimeElapsedColumn(), console=_console(stderr=True),
                                  transient=True)
             self._bar.start()
             self._task = self._bar.add_task("run", total=limit_s, t=0.0)
@@ -269,9 +277,7 @@ class _Progress:
 
 
 def print_physical_summary(result, sc, view_path) -> None:
-    from rich.console import Console
-
-    console = Console(highlight=False, soft_wrap=True)
+    console = _console()
     radio = result.radio
     console.print(f"scenario {sc.name}: makespan {result.makespan:g} s, deadlines "
                   f"{result.deadlines_met} met / {result.deadlines_missed} missed, "
@@ -297,10 +303,9 @@ SCREENFUL = 20          # robot rows shown before the rest are aggregated (--all
 
 
 def print_summary(result, program, until, show_all: bool = False) -> None:
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console(highlight=False, soft_wrap=True)
+    console = _console()
     limit = " (stopped at the time limit)" if getattr(result, "hit_limit", False) else ""
     robots = Table(title=f"fleet of {len(result.robots)} robot(s), seed {result.seed}, "
                          f"virtual time {result.time_ms / 1000:g} s{limit}")
