@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test fuzz fuzz-props bench docs docs-all clean
+.PHONY: setup demo test fuzz fuzz-props bench docs docs-all vsix clean
 FUZZ_SECONDS ?= 3600
 
 $(STAMP): pyproject.toml
@@ -39,6 +39,11 @@ docs: $(STAMP)
 
 docs-all: $(STAMP)
 	$(BIN)/python bench/docblocks.py --all
+
+# The VS Code extension, bundled by esbuild, packaged by @vscode/vsce (both from npm):
+# editors/vscode/rmr-lang-VERSION.vsix
+vsix:
+	cd editors/vscode && { [ -d node_modules ] || npm ci --no-audit --no-fund; } && npm run --silent package
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache .hypothesis

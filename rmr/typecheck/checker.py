@@ -28,6 +28,7 @@ from rmr.typecheck.program import TYPES, CheckedProgram, Module, PredicateInfo, 
 from rmr.typecheck.types import Unifier, describe
 
 ReadFile = Callable[[str], "str | None"]
+Resolve = Callable[[str, str], "str | None"]     # (include name, base dir) -> path
 INT_MAX = 2**31 - 1
 ARITH = {"+", "-", "*", "/", "%"}
 ORDER = {"<", "<=", ">", ">="}
@@ -90,6 +91,38 @@ def check_source(text: str, file: str = "<input>", *, read_file: ReadFile | None
     policy = IncludePolicy.for_main_file(os.path.join(base, "x"), include_paths,
                                          project_root if project_root is not None else (base or "."))
     return _Checker(read_file, policy).run_text(text, file, base_dir)
+
+
+def check_program(program: A.Program, diagnostics=(), *, read_file: ReadFile | None = None,
+                  base_dir: str | None = None, resolve: Resolve | None = None) -> CheckedProgram:
+    """Check a program already parsed (with its parse `diagnostics`), as the
+    language server does after re-parsing only what an edit touched.
+    `resolve(name, base)`, when given, decides where an include is (None:
+    not found), e.g. only inside the workspace and the stdlib."""
+    if resolve is not None:
+        policy = _CallbackPolicy(resolve)
+    else:
+        policy = IncludePolicy.for_main_file(os.path.join(base_dir or ".", "x"))
+    checker = _Checker(read_file, policy)
+    checker.diags.extend(diagnostics)
+    return checker._check(program, base_dir)
+
+
+class _CallbackPolicy:
+    """An include policy given as `resolve(name, base) -> path | None` (the
+    language server's, which knows the workspace and the open buffers)."""
+
+    def __init__(self, resolve: Resolve) -> None:
+        self._resolve = resolve
+        self.project = "the workspace"
+
+    def resolve(self, name: str, base: str, exists=None):
+        from rmr.typecheck.includes import Resolved
+        found = self._resolve(name, base)
+        return Resolved(found, os.path.realpath(found)) if found is not None else None
+
+    def search_dirs(self, base: str) -> list[str]:
+        return [base, stdlib_dir()]
 
 
 # ------------------------------------------------------------------ the checker
