@@ -257,6 +257,9 @@ def decode(data: bytes) -> ir.Program:
             raise BytecodeError("E105", "CONSTANTS", at, f"constant {i}: string {word} out of range")
         if t == "bool" and word > 1:
             raise BytecodeError("E106", "CONSTANTS", at, f"constant {i}: bool word {word}")
+        if t == "float" and word & fmt.F32_EXP_MASK == fmt.F32_EXP_MASK:
+            raise BytecodeError("E116", "CONSTANTS", at, f"constant {i}: float word 0x{word:08x} is "
+                                                         f"{'NaN' if word & 0x7FFFFF else 'infinite'}")
         constants.append(ir.Constant(t, word))
     constants = tuple(constants)
 

@@ -34,6 +34,7 @@ MAX_REGS = 255                   # registers per rule (u8 operand, 0xFF reserved
 MAX_ARITY = 32
 MAX_INDEX16 = 0xFFFE             # predicates, constants, strings, goals
 MAX_COMP_DEPTH = 8               # nesting of comprehensions
+F32_EXP_MASK = 0x7F800000        # a float constant with all exponent bits set (NaN, +-Inf) is refused
 
 TYPE_CODES = {name: i for i, name in enumerate(TYPES)}
 

@@ -295,6 +295,12 @@ CODES: dict[str, Code] = {c.code: c for c in [
         The compiler could not open an input file or write the output file
         (it does not exist, is a directory, or permission was denied).
         """),
+    _row("E116", "non-finite float constant in bytecode", """
+        A float constant's binary32 word is a NaN or an infinity. The
+        compiler never writes one (float literals are finite and arithmetic
+        that overflows is a run-time error), so the file was altered.
+        Recompile the program from its source.
+        """),
     # ------------------------------------------------------------ runtime, fleet (E2xx, owner: rmr/vm, rmr/fleet)
     _row("E200", "arithmetic error at run time", """
         An integer result left the 32-bit range, a float result left the
@@ -335,6 +341,20 @@ CODES: dict[str, Code] = {c.code: c for c in [
         A run option or a field of the scenario or world file is invalid:
         for example `--loss 1` (a radio that loses everything delivers
         nothing), a negative latency, or an unreadable world file.
+        """),
+    _row("E230", "VM engine not available", """
+        `rmr run --engine c` asks for the C VM, but the extension
+        `rmr.vm._cvm` was not built when rmr was installed (no C compiler
+        was found). Install gcc and reinstall (`pip install -e .`), or run
+        with `--engine py` (the reference VM, same results, slower).
+        """),
+    _row("E231", "program does not fit the C VM", """
+        The C VM keeps everything in one arena sized from the program and
+        the fact-store capacity; the program needs more than the arena
+        holds, or exceeds one of the C VM's fixed limits (indexes per
+        predicate, pattern depth). The message names the limit. Give the
+        robot a larger arena (a profile with more RAM) or a smaller
+        capacity, or run with `--engine py`.
         """),
     _row("W200", "action not implemented by the host", """
         The logical fleet simulates the stdlib's actions (`moveto`). Any

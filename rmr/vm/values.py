@@ -109,6 +109,8 @@ def negate(a):
 
 def format_float(x: float) -> str:
     """The shortest decimal that reads back as the same binary32 value."""
+    if not math.isfinite(x):        # never produced by verified code; printed safely anyway
+        return "nan" if x != x else ("inf" if x > 0 else "-inf")
     if x == int(x) and abs(x) < 1e7:
         return f"{int(x)}.0"
     for digits in range(1, 10):
