@@ -26,13 +26,18 @@ class RunError(Exception):
 
 # ------------------------------------------------------------------ loading
 
-def load_program(path: str, renderer: Renderer):
+def load_program(path: str, renderer: Renderer, engine: str | None = None):
     """An .rmr (checked, lowered, encoded, then decoded and verified) or an
-    .rmrb (decoded and verified): the VM only ever sees verified bytecode."""
+    .rmrb (decoded and verified): the VM only ever sees verified bytecode.
+    `engine`: "c" or "py" (rmr.vm.engine), None for the default."""
     from rmr.codegen.decode import decode
     from rmr.codegen.verify import BytecodeError
+    from rmr.vm import engine as engines
     from rmr.vm.errors import LoadError
-    from rmr.vm.machine import LoadedProgram
+
+    engine = engine or engines.default_engine()
+    if not engines.available(engine):
+        raise RunError("E230", engines.unavailable_reason(engine))
 
     if path.endswith(".rmrb"):
         try:
@@ -46,7 +51,9 @@ def load_program(path: str, renderer: Renderer):
     except BytecodeError as e:
         raise RunError(e.code, f"{path}: invalid bytecode: {e}") from None
     try:
-        return LoadedProgram(program)
+        return engines.load_program(engine, data, program)
+    except BytecodeError as e:
+        raise RunError(e.code, f"{path}: invalid bytecode: {e}") from None
     except LoadError as e:
         raise RunError("E201", f"{path}: {e}") from None
 
@@ -148,7 +155,8 @@ def physical_scenario_path(world: str) -> str | None:
 
 
 def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency, profile,
-                     capacity, work_budget, as_json, trace_path, view_path, renderer) -> int:
+                     capacity, work_budget, as_json, trace_path, view_path, renderer,
+                     engine=None) -> int:
     import dataclasses
 
     from rmr.fleet.fleet import FleetError
@@ -195,7 +203,7 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
     until_ms, cap, budget = _limits(scenario, until, capacity, work_budget,
                                     profile or scenario.get("profile") or sc.body.profile)
 
-    loaded = load_program(scenario["program"], renderer)
+    loaded = load_program(scenario["program"], renderer, engine)
     names = tuple(f"r{i}" for i in range(1, sc.count + 1))
     lat_ms = round(sc.radio.latency * 1000)
     config = PhysicalConfig(robots=names, seed=the_seed, until_ms=until_ms,
@@ -351,15 +359,17 @@ def print_summary(result, program, until) -> None:
               help="Write one JSON line per event to this file (physical runs: poses too).")
 @click.option("--view", "view_path", type=click.Path(dir_okay=False), default=None,
               help="Physical runs: write a self-contained HTML replay to this file.")
+@click.option("--engine", type=click.Choice(["c", "py"]), default=None,
+              help="The VM: c (compiled; the default when built) or py (the reference).")
 def run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
-        work_budget, as_json, trace_path, view_path):
+        work_budget, as_json, trace_path, view_path, engine):
     """Run PROGRAM (.rmr, .rmrb, or a .toml scenario) on a logical fleet.
 
     Exit status: 0 when every robot ran without a runtime error, 1 otherwise."""
     renderer = Renderer(color=not as_json and sys.stderr.isatty())
     try:
         code = _run(program, robots, seed, until, loss, latency, duplication, world, profile,
-                    capacity, work_budget, as_json, trace_path, renderer, view_path)
+                    capacity, work_budget, as_json, trace_path, renderer, view_path, engine)
     except RunError as e:
         if e.code:
             click.echo(f"error[{e.code}]: {e.message}", err=True)
@@ -370,7 +380,7 @@ def run(program, robots, seed, until, loss, latency, duplication, world, profile
 
 
 def _run(program, robots, seed, until, loss, latency, duplication, world, profile, capacity,
-         work_budget, as_json, trace_path, renderer, view_path=None) -> int:
+         work_budget, as_json, trace_path, renderer, view_path=None, engine=None) -> int:
     from rmr.fleet.fleet import Fleet, FleetConfig, FleetError
     from rmr.fleet.network import NetworkConfig
     from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world, world_from_dict
@@ -396,7 +406,7 @@ def _run(program, robots, seed, until, loss, latency, duplication, world, profil
     if physical is not None:
         return run_physical_cmd(scenario, physical, robots, seed, until, loss, latency,
                                 profile, capacity, work_budget, as_json, trace_path, view_path,
-                                renderer)
+                                renderer, engine)
     if view_path:
         raise RunError("E207", "--view replays a physical run: give --world a scenario with "
                        "an [arena] (e.g. --world corridor)")
@@ -415,7 +425,7 @@ def _run(program, robots, seed, until, loss, latency, duplication, world, profil
     until_ms, cap, budget = _limits(scenario, until, capacity, work_budget,
                                     profile or scenario.get("profile") or DEFAULT_PROFILE)
 
-    loaded = load_program(scenario["program"], renderer)
+    loaded = load_program(scenario["program"], renderer, engine)
     config = FleetConfig(robots=names, seed=int(the_seed), until_ms=until_ms, network=network,
                          world=the_world, capacity=cap or DEFAULT_CAPACITY,
                          work_budget=budget or DEFAULT_WORK_BUDGET)

@@ -24,6 +24,7 @@ from rmr.fleet.events import EventQueue
 from rmr.fleet.network import Network, NetworkConfig
 from rmr.fleet.world import DEFAULT_WORLD, World
 from rmr.vm.errors import VMFault
+from rmr.vm import engine
 from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET, VM, LoadedProgram
 from rmr.vm.values import robot_seed
 
@@ -115,9 +116,11 @@ class Fleet:
         self.network = self._make_network()
         self.vms: dict[str, VM] = {}
         for index, rid in enumerate(config.robots):
-            self.vms[rid] = VM(program, rid, robot_seed(config.seed, index),
-                               capacity=config.capacity, work_budget=config.work_budget,
-                               observe=self._vm_observer(rid) if trace else None)
+            self.vms[rid] = engine.new_vm(engine.engine_of(program), program, rid,
+                                          robot_seed(config.seed, index),
+                                          capacity=config.capacity,
+                                          work_budget=config.work_budget,
+                                          observe=self._vm_observer(rid) if trace else None)
         self.actions: dict[str, list[dict]] = {rid: [] for rid in config.robots}
         self.area: dict[str, str | None] = {rid: None for rid in config.robots}
         self.warnings: list[str] = []
