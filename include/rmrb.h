@@ -1,5 +1,5 @@
 /* rmrb.h: the RMR node bytecode (.rmrb) format, for a C VM reading it in place.
- * GENERATED from rmr/codegen/format.py by `python -m rmr.codegen.cheader`; do not edit.
+ * GENERATED from rmr/codegen/format.py by `python -m rmr.codegen.cheader --write`; do not edit.
  * Little-endian; every table row is naturally aligned; offsets, never pointers.
  * Instruction word: bits 0-7 opcode, 8-15 operand A (u8), 16-31 operand B (u16). */
 #ifndef RMRB_H
@@ -19,6 +19,7 @@
 #define RMRB_MAX_REGS 255u
 #define RMRB_MAX_ARITY 32u
 #define RMRB_MAX_COMP_DEPTH 8u
+#define RMRB_F32_EXP_MASK 0x7F800000u
 
 /* value types */
 #define RMRB_TYPE_ROBOT 0u
@@ -28,6 +29,8 @@
 #define RMRB_TYPE_ATOM 4u
 #define RMRB_TYPE_AREA 5u
 #define RMRB_TYPE_STRING 6u
+#define RMRB_TYPE_COUNT 7u
+#define RMRB_TYPE_NAMED_MASK 0x71u /* bit per type whose words are string ids */
 
 /* flags */
 #define RMRB_ASSERT_DEADLINE_REG 0x01u
@@ -267,5 +270,150 @@ typedef struct rmrb_debug_strings {
     uint32_t  length;          /* length in bytes, without the NUL */
 } rmrb_debug_strings;
 typedef char rmrb_debug_strings_size_check[(sizeof(rmrb_debug_strings) == 8) ? 1 : -1];
+
+/* Tables for the C verifier and VM. A translation unit defining RMRB_DEFINE_TABLES
+ * before including this header defines them (verify.c does); RMRB_ROM places them in
+ * program memory where data memory is separate (AVR). */
+#if defined(__AVR__) && !defined(__cplusplus)
+#define RMRB_ROM __flash
+#else
+#define RMRB_ROM
+#endif
+
+#define RMRB_GROUP_PATTERN 1u
+#define RMRB_GROUP_GUARD 2u
+#define RMRB_GROUP_EXPR 3u
+#define RMRB_GROUP_HEAD 4u
+#define RMRB_GROUP_COMP 5u
+#define RMRB_OPERAND_A 0x01u
+#define RMRB_OPERAND_B 0x02u
+#define RMRB_STACK_SAME 0xF0u   /* two values of one non-float type */
+#define RMRB_STACK_ARITY 0xF1u  /* the argument types of predicate B */
+#define RMRB_STACK_REG 0xF2u    /* the type of register A */
+#define RMRB_STACK_CONST 0xF3u  /* the type of constant B */
+#define RMRB_STACK_NONE 0xFFu
+#define RMRB_OPINFO_SIZE 59u /* opcode numbers below this index rmrb_opinfo */
+
+typedef struct rmrb_opinfo {
+    uint8_t   group;           /* RMRB_GROUP_*; 0: not an opcode */
+    uint8_t   operands;        /* RMRB_OPERAND_* bits of the fields it uses; the others are zero */
+    uint8_t   nin;             /* values it pops (expressions) */
+    uint8_t   in;              /* type of each popped value (RMRB_TYPE_* or RMRB_STACK_*) */
+    uint8_t   out;             /* type it pushes (RMRB_TYPE_*, RMRB_STACK_*) */
+} rmrb_opinfo;
+
+typedef struct rmrb_section_info {
+    uint8_t   row_size;        /* bytes per row (CODE: 4, DATA: 1) */
+    uint8_t   debug;           /* 1: present only with RMRB_FLAG_DEBUG */
+    uint8_t   first_check;     /* index of its first rmrb_field_check */
+    uint8_t   nchecks;         /* reserved (must be zero) and flag fields of each row */
+} rmrb_section_info;
+
+typedef struct rmrb_field_check {
+    uint8_t   offset;          /* byte offset in the row */
+    uint8_t   size;            /* 1, 2 or 4 */
+    uint8_t   allowed;         /* bits that may be set: 0 for reserved fields */
+} rmrb_field_check;
+
+#define RMRB_FIELD_CHECKS 8u
+
+extern const RMRB_ROM rmrb_opinfo rmrb_opinfo_table[RMRB_OPINFO_SIZE];
+extern const RMRB_ROM rmrb_section_info rmrb_section_table[RMRB_SECTION_COUNT];
+extern const RMRB_ROM rmrb_field_check rmrb_field_checks[RMRB_FIELD_CHECKS];
+
+#ifdef RMRB_DEFINE_TABLES
+const RMRB_ROM rmrb_opinfo rmrb_opinfo_table[RMRB_OPINFO_SIZE] = {
+    {0, 0, 0, 0, 0},
+    {RMRB_GROUP_PATTERN, RMRB_OPERAND_A | RMRB_OPERAND_B, 0, RMRB_STACK_NONE, RMRB_STACK_NONE}, /* 0x01 MATCH */
+    {RMRB_GROUP_PATTERN, RMRB_OPERAND_A, 0, RMRB_STACK_NONE, RMRB_STACK_NONE}, /* 0x02 P_BIND */
+    {RMRB_GROUP_PATTERN, RMRB_OPERAND_A, 0, RMRB_STACK_NONE, RMRB_STACK_NONE}, /* 0x03 P_EQ */
+    {RMRB_GROUP_PATTERN, RMRB_OPERAND_B, 0, RMRB_STACK_NONE, RMRB_STACK_NONE}, /* 0x04 P_CONST */
+    {RMRB_GROUP_PATTERN, 0, 0, RMRB_STACK_NONE, RMRB_STACK_NONE}, /* 0x05 P_ANY */
+    {RMRB_GROUP_GUARD, 0, 1, RMRB_TYPE_BOOL, RMRB_STACK_NONE}, /* 0x06 TEST */
+    {RMRB_GROUP_GUARD, RMRB_OPERAND_A, 1, RMRB_STACK_SAME, RMRB_STACK_NONE}, /* 0x07 STORE */
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {RMRB_GROUP_EXPR, RMRB_OPERAND_A, 0, RMRB_STACK_NONE, RMRB_STACK_REG}, /* 0x10 PUSH_VAR */
+    {RMRB_GROUP_EXPR, RMRB_OPERAND_B, 0, RMRB_STACK_NONE, RMRB_STACK_CONST}, /* 0x11 PUSH_CONST */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_INT, RMRB_TYPE_INT}, /* 0x12 ADD_I */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_INT, RMRB_TYPE_INT}, /* 0x13 SUB_I */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_INT, RMRB_TYPE_INT}, /* 0x14 MUL_I */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_INT, RMRB_TYPE_INT}, /* 0x15 DIV_I */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_INT, RMRB_TYPE_INT}, /* 0x16 MOD_I */
+    {RMRB_GROUP_EXPR, 0, 1, RMRB_TYPE_INT, RMRB_TYPE_INT}, /* 0x17 NEG_I */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_FLOAT, RMRB_TYPE_FLOAT}, /* 0x18 ADD_F */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_FLOAT, RMRB_TYPE_FLOAT}, /* 0x19 SUB_F */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_FLOAT, RMRB_TYPE_FLOAT}, /* 0x1A MUL_F */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_FLOAT, RMRB_TYPE_FLOAT}, /* 0x1B DIV_F */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_FLOAT, RMRB_TYPE_FLOAT}, /* 0x1C MOD_F */
+    {RMRB_GROUP_EXPR, 0, 1, RMRB_TYPE_FLOAT, RMRB_TYPE_FLOAT}, /* 0x1D NEG_F */
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_STACK_SAME, RMRB_TYPE_BOOL}, /* 0x20 EQ */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_STACK_SAME, RMRB_TYPE_BOOL}, /* 0x21 NE */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_INT, RMRB_TYPE_BOOL}, /* 0x22 LT_I */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_INT, RMRB_TYPE_BOOL}, /* 0x23 LE_I */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_INT, RMRB_TYPE_BOOL}, /* 0x24 GT_I */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_INT, RMRB_TYPE_BOOL}, /* 0x25 GE_I */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_FLOAT, RMRB_TYPE_BOOL}, /* 0x26 EQ_F */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_FLOAT, RMRB_TYPE_BOOL}, /* 0x27 NE_F */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_FLOAT, RMRB_TYPE_BOOL}, /* 0x28 LT_F */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_FLOAT, RMRB_TYPE_BOOL}, /* 0x29 LE_F */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_FLOAT, RMRB_TYPE_BOOL}, /* 0x2A GT_F */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_FLOAT, RMRB_TYPE_BOOL}, /* 0x2B GE_F */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_BOOL, RMRB_TYPE_BOOL}, /* 0x2C AND */
+    {RMRB_GROUP_EXPR, 0, 2, RMRB_TYPE_BOOL, RMRB_TYPE_BOOL}, /* 0x2D OR */
+    {RMRB_GROUP_EXPR, 0, 1, RMRB_TYPE_BOOL, RMRB_TYPE_BOOL}, /* 0x2E NOT */
+    {0, 0, 0, 0, 0},
+    {RMRB_GROUP_HEAD, RMRB_OPERAND_B, 0, RMRB_STACK_ARITY, RMRB_STACK_NONE}, /* 0x30 FACT */
+    {RMRB_GROUP_HEAD, RMRB_OPERAND_B, 0, RMRB_STACK_ARITY, RMRB_STACK_NONE}, /* 0x31 SEND */
+    {RMRB_GROUP_HEAD, RMRB_OPERAND_B, 0, RMRB_STACK_ARITY, RMRB_STACK_NONE}, /* 0x32 ACTION */
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {0, 0, 0, 0, 0},
+    {RMRB_GROUP_COMP, 0, 0, RMRB_STACK_NONE, RMRB_STACK_NONE}, /* 0x38 COMP */
+    {RMRB_GROUP_COMP, 0, 0, RMRB_STACK_NONE, RMRB_STACK_NONE}, /* 0x39 COMP_DO */
+    {RMRB_GROUP_COMP, 0, 0, RMRB_STACK_NONE, RMRB_STACK_NONE}, /* 0x3A COMP_END */
+};
+const RMRB_ROM rmrb_section_info rmrb_section_table[RMRB_SECTION_COUNT] = {
+    {8, 0, 0, 1}, /* PREDICATES */
+    {32, 0, 1, 2}, /* RULES */
+    {8, 0, 3, 2}, /* CONSTANTS */
+    {8, 0, 5, 0}, /* STRINGS */
+    {8, 0, 5, 0}, /* ACTIONS */
+    {8, 0, 5, 1}, /* ENSURES */
+    {8, 0, 6, 0}, /* GOALS */
+    {36, 0, 6, 2}, /* ASSERTIONS */
+    {8, 0, 8, 0}, /* FACTS */
+    {4, 0, 8, 0}, /* CODE */
+    {1, 0, 8, 0}, /* DATA */
+    {4, 1, 8, 0}, /* DEBUG_FILES */
+    {4, 1, 8, 0}, /* DEBUG_PREDICATES */
+    {28, 1, 8, 0}, /* DEBUG_RULES */
+    {28, 1, 8, 0}, /* DEBUG_ASSERTIONS */
+    {16, 1, 8, 0}, /* DEBUG_GOALS */
+    {16, 1, 8, 0}, /* DEBUG_FACTS */
+    {8, 1, 8, 0}, /* DEBUG_STRINGS */
+    {1, 1, 8, 0}, /* DEBUG_DATA */
+};
+const RMRB_ROM rmrb_field_check rmrb_field_checks[RMRB_FIELD_CHECKS] = {
+    {1, 1, 0x0Fu}, /* PREDICATES.flags */
+    {0, 1, 0x07u}, /* RULES.flags */
+    {3, 1, 0x00u}, /* RULES._pad */
+    {1, 1, 0x00u}, /* CONSTANTS._pad */
+    {2, 2, 0x00u}, /* CONSTANTS._pad2 */
+    {2, 2, 0x00u}, /* ENSURES._pad */
+    {0, 1, 0x01u}, /* ASSERTIONS.flags */
+    {3, 1, 0x00u}, /* ASSERTIONS._pad */
+};
+#endif /* RMRB_DEFINE_TABLES */
 
 #endif /* RMRB_H */

@@ -13,11 +13,11 @@ from tests.codegen.support import ROOT, UPDATE
 
 
 def test_c_header_is_generated_from_the_table():
-    path = ROOT / "include" / "rmrb.h"
     text = cheader.header()
     if UPDATE:
-        path.write_text(text)
-    assert path.read_text() == text, "include/rmrb.h is stale: python -m rmr.codegen.cheader > include/rmrb.h"
+        cheader.write(ROOT)
+    for rel in cheader.PATHS:       # the documented copy and the one the C VM compiles
+        assert (ROOT / rel).read_text() == text, f"{rel} is stale: python -m rmr.codegen.cheader --write"
     for o in fmt.OPCODES:
         assert f"#define RMRB_OP_{o.name} 0x{o.number:02X}u" in text
     for s in fmt.SECTIONS:
