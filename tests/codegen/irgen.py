@@ -20,7 +20,7 @@ class _Pool:
             ir.Constant("robot", 0), ir.Constant("area", 1), ir.Constant("atom", 2),
             ir.Constant("string", 3), ir.Constant.of_bool(draw(st.booleans())),
             ir.Constant.of_int(draw(st.integers(-2**31, 2**31 - 1))),
-            ir.Constant.of_float(draw(st.floats(width=32, allow_nan=False))),
+            ir.Constant.of_float(draw(st.floats(width=32, allow_nan=False, allow_infinity=False))),
         ]
         for _ in range(draw(st.integers(0, 4))):
             t = draw(st.sampled_from(VALUE_TYPES))
@@ -29,7 +29,8 @@ class _Pool:
             elif t == "int":
                 c = ir.Constant.of_int(draw(st.integers(-2**31, 2**31 - 1)))
             elif t == "float":
-                c = ir.Constant("float", draw(st.integers(0, 2**32 - 1)))     # any bits, NaNs too
+                c = ir.Constant("float", draw(st.integers(0, 2**32 - 1).filter(  # any finite bits
+                    lambda w: w & fmt.F32_EXP_MASK != fmt.F32_EXP_MASK)))           # (NaN, Inf: E116)
             else:
                 c = ir.Constant.of_bool(draw(st.booleans()))
             self.constants.append(c)
