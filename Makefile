@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test fuzz bench clean
+.PHONY: setup demo test fuzz fuzz-c firmware bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -20,8 +20,16 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest
 
+# FUZZ_SECONDS: how long the libFuzzer campaign over the C loader, verifier
+# and VM runs (rmr/vm/c/fuzz; needs clang); crashes land in build/fuzz/crashes.
+FUZZ_SECONDS ?= 3600
+
 fuzz: $(STAMP)
 	RMR_FUZZ=1 $(BIN)/python -m pytest -m fuzz -p no:cacheprovider
+	$(MAKE) fuzz-c
+
+fuzz-c: $(STAMP)
+	$(BIN)/python rmr/vm/c/fuzz/campaign.py --seconds $(FUZZ_SECONDS)
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

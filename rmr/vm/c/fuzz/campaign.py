@@ -1,0 +1,107 @@
+"""Build the libFuzzer target and run one campaign: `make fuzz-c` and the
+bounded CI run (tests/codegen/test_c_fuzz.py) both come here.
+
+    python rmr/vm/c/fuzz/campaign.py [--seconds S] [--seed N] [--out DIR]
+
+Seeds: every sample and every valid program under tests/, compiled with and
+without debug info. The target links the verifier, and the whole C VM when
+rmr/vm/c/vm.c exists (then it runs each accepted file too). Prints
+libFuzzer's final statistics; exit status is libFuzzer's (0: nothing found).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[4]
+CDIR = ROOT / "rmr" / "vm" / "c"
+CFLAGS = ["-g", "-O1", "-fsanitize=fuzzer,address,undefined", "-fno-sanitize-recover=all", "-std=c99"]
+
+
+def sources() -> tuple[list[str], list[str]]:
+    """(C files, defines): the verifier alone, or every VM file but the CPython extension."""
+    if (CDIR / "vm.c").exists():
+        files = sorted(str(p) for p in CDIR.glob("*.c") if p.name != "_cvm.c")
+        return files, ["-DRMR_FUZZ_VM"]
+    return [str(CDIR / "verify.c")], []
+
+
+def build(out: Path, cc: str = "clang") -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    exe = out / "fuzz_rmrb"
+    files, defines = sources()
+    subprocess.run([cc, *CFLAGS, *defines, f"-I{CDIR}", str(CDIR / "fuzz" / "fuzz_rmrb.c"), *files,
+                    "-o", str(exe), "-lm"], check=True)
+    return exe
+
+
+def seeds(out: Path) -> Path:
+    sys.path.insert(0, str(ROOT))
+    from rmr.codegen.driver import compile_file
+    corpus = out / "corpus"
+    corpus.mkdir(parents=True, exist_ok=True)
+    paths = sorted((ROOT / "samples").glob("*.rmr")) + sorted(p for p in (ROOT / "tests").rglob("*.rmr")
+                                                             if not p.name.startswith("_"))
+    cwd = os.getcwd()
+    os.chdir(ROOT)
+    try:
+        for i, p in enumerate(paths):
+            for debug in (True, False):
+                c = compile_file(str(p.relative_to(ROOT)), debug=debug)
+                if c.ok:
+                    (corpus / f"{i:03d}-{p.stem}{'' if debug else '-nd'}.rmrb").write_bytes(c.bytecode)
+    finally:
+        os.chdir(cwd)
+    return corpus
+
+
+def run(seconds: int, seed: int, out: Path, extra=()) -> subprocess.CompletedProcess:
+    exe = build(out)
+    corpus = seeds(out)
+    work = out / "work"
+    work.mkdir(exist_ok=True)
+    artifacts = out / "crashes"
+    artifacts.mkdir(exist_ok=True)
+    cmd = [str(exe), f"-seed={seed}", f"-max_total_time={seconds}", "-max_len=65536", "-timeout=10",
+           "-rss_limit_mb=1024", "-print_final_stats=1", f"-artifact_prefix={artifacts}/", *extra,
+           str(work), str(corpus)]
+    return subprocess.run(cmd, capture_output=True, text=True)
+
+
+def stats(stderr: str) -> dict[str, int]:
+    out = {}
+    for line in stderr.splitlines():
+        if line.startswith("stat::"):
+            key, _, value = line[6:].partition(":")
+            out[key.strip()] = int(value.strip())
+    return out
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=int, default=int(os.environ.get("FUZZ_SECONDS", "3600")))
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--out", type=Path, default=ROOT / "build" / "fuzz")
+    args = ap.parse_args()
+    if shutil.which("clang") is None:
+        print("campaign: clang is not installed (apt-get install clang)", file=sys.stderr)
+        return 2
+    r = run(args.seconds, args.seed, args.out)
+    tail = [line for line in r.stderr.splitlines() if line.startswith(("stat::", "Done", "==", "SUMMARY"))]
+    print("\n".join(tail))
+    s = stats(r.stderr)
+    if s:
+        print(f"campaign: {s.get('number_of_executed_units', 0)} executions, "
+              f"{s.get('average_exec_per_sec', 0)}/s, exit {r.returncode}")
+    if r.returncode:
+        print(r.stderr[-4000:], file=sys.stderr)
+    return r.returncode
+
+
+if __name__ == "__main__":
+    sys.exit(main())
