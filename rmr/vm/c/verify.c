@@ -42,12 +42,19 @@ typedef struct {
     rmr_verify_error *err;
 } V;
 
+/* Little-endian loads at any alignment. memcpy compiles to one load where the
+ * CPU allows unaligned access (x86, Cortex-M3), to byte loads elsewhere. */
 static uint32_t rd8(const V *v, uint32_t at) { return v->buf[at]; }
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_BIG_ENDIAN__
 static uint32_t rd16(const V *v, uint32_t at) { return (uint32_t)v->buf[at] | (uint32_t)v->buf[at + 1] << 8; }
 static uint32_t rd32(const V *v, uint32_t at) {
     return (uint32_t)v->buf[at] | (uint32_t)v->buf[at + 1] << 8 | (uint32_t)v->buf[at + 2] << 16
          | (uint32_t)v->buf[at + 3] << 24;
 }
+#else
+static uint32_t rd16(const V *v, uint32_t at) { uint16_t x; memcpy(&x, v->buf + at, 2); return x; }
+static uint32_t rd32(const V *v, uint32_t at) { uint32_t x; memcpy(&x, v->buf + at, 4); return x; }
+#endif
 
 static const char *section_name(unsigned s) {
 #ifdef RMR_VERIFY_NO_MESSAGES

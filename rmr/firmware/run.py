@@ -1,0 +1,212 @@
+"""Running one robot's firmware image on an emulated MCU, and reading its
+console back into the logical fleet's result (rmr.fleet.fleet.RunResult),
+so that `rmr firmware run` prints what `rmr run --robots 1` prints.
+
+The console protocol is host.c's (one line per event, words in hex).
+"""
+
+from __future__ import annotations
+
+import re
+import struct
+import subprocess
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from rmr.firmware.build import MCUS, FirmwareError, HostSettings, Mcu, emulator_missing, link, map_sizes, size_of
+from rmr.fleet.fleet import Fleet, FleetConfig, RobotReport, RunResult
+from rmr.fleet.network import NetworkStats
+from rmr.fleet.world import DEFAULT_WORLD
+from rmr.vm.errors import VMFault, Where
+from rmr.vm.machine import LoadedProgram
+from rmr.vm.values import Text, robot_seed
+
+ROBOT = "r1"
+_F32 = struct.Struct("<f")
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+_ARITH = {2: "integer division by zero", 3: "integer remainder by zero",
+          4: "float overflow (beyond binary32 range)", 5: "float division by zero",
+          6: "float remainder by zero"}
+
+
+@dataclass
+class Console:
+    """What the image printed, parsed."""
+    lines: list[list[str]] = field(default_factory=list)
+    raw: str = ""
+
+    def tagged(self, tag: str) -> list[list[str]]:
+        return [parts[1:] for parts in self.lines if parts[0] == tag]
+
+
+@dataclass
+class FirmwareRun:
+    result: RunResult
+    console: Console
+    elf: Path
+    memory: dict                  # plan, arena, vm_fixed, bytes_per_fact, used (bytes)
+
+
+class _Words:
+    """Words <-> values by the predicates' argument types, as the C engine numbers symbols."""
+
+    def __init__(self, program: LoadedProgram) -> None:
+        self.strings = list(program.ir.strings)
+        self.types = program.types
+        self.robot = self.strings.index(ROBOT) if ROBOT in self.strings else len(self.strings)
+
+    def value(self, t: str, w: int):
+        if t == "int":
+            return w - (1 << 32) if w & 0x80000000 else w
+        if t == "float":
+            return _F32.unpack(struct.pack("<I", w))[0]
+        if t == "bool":
+            return bool(w)
+        name = ROBOT if w == self.robot else self.strings[w] if w < len(self.strings) else f"#{w}"
+        return Text(name) if t == "string" else name
+
+    def fact(self, pred: int, words) -> tuple:
+        return tuple(self.value(t, w) for t, w in zip(self.types[pred], words))
+
+
+def settings_for(program: LoadedProgram, seed: int, until_ms: int | None, capacity: int,
+                 work_budget: int, trace: bool = True) -> HostSettings:
+    """The host settings that make the image behave as robot r1 of `rmr run --robots 1`."""
+    moveto = program.pred_by_name.get("moveto")
+    return HostSettings(seed=robot_seed(seed, 0), until_ms=until_ms, capacity=capacity,
+                        work_budget=work_budget, robot=_Words(program).robot,
+                        moveto_ms=DEFAULT_WORLD.travel_ms(None, ""), moveto_pred=moveto, trace=trace)
+
+
+def emulate(mcu: Mcu, elf: Path, timeout: float = 120.0) -> Console:
+    missing = emulator_missing(mcu)
+    if missing:
+        raise FirmwareError("E118", missing)
+    try:
+        r = subprocess.run([*mcu.emulator, str(elf)], capture_output=True, text=True, timeout=timeout,
+                           errors="replace")
+    except subprocess.TimeoutExpired:
+        raise FirmwareError("E119", f"the {mcu.name} emulator did not finish within {timeout:g} s") from None
+    text = r.stdout + "\n" + r.stderr            # QEMU writes semihosting output to stderr
+    console = Console(raw=text)
+    for raw in text.splitlines():
+        s = _ANSI.sub("", raw).strip()
+        if mcu.name == "atmega328p" and s.endswith("."):
+            s = s[:-1]                            # simavr shows the newline as '.'
+        parts = s.split()
+        if parts and len(parts[0]) == 1 and parts[0] in "MLRADWEHFSNXK":
+            console.lines.append(parts)
+    if not console.tagged("N") and not console.tagged("L") and not console.tagged("H"):
+        raise FirmwareError("E119", f"the {mcu.name} image stopped without a final report "
+                                    f"(exit {r.returncode}):\n{text.strip()[-1500:]}")
+    return console
+
+
+def _fault(program: LoadedProgram, words: _Words, f: list[int], capacity: int, work_budget: int) -> VMFault:
+    code, where, index, detail, value, time_ms, pred = f[:7]
+    w = (program.rules[index].where if where == 1 else
+         program.assertions[index].where if where == 2 else None)
+    if code == 200:
+        message = (f"integer overflow: {value} is outside the 32-bit range" if detail == 1
+                   else _ARITH.get(detail, "arithmetic error"))
+    elif code == 202:
+        fact = words.fact(pred, f[7:])
+        message = (f"fact store full: inserting {program.fact_text(pred, fact)} "
+                   f"would exceed the capacity of {capacity} facts")
+        w = w or Where("a fact from the host")
+    elif code == 203:
+        message = (f"work budget of {work_budget} steps per event exceeded "
+                   "(the rules keep firing or matching without reaching quiescence)")
+    else:
+        message = "the VM ran out of memory (the firmware's arena)"
+    return VMFault(f"E{code}", message, ROBOT, w, time_ms)
+
+
+def result_of(program: LoadedProgram, console: Console, seed: int, capacity: int,
+              work_budget: int) -> RunResult:
+    """The fleet's RunResult for robot r1, from the image's console."""
+    words = _Words(program)
+    load = console.tagged("L")
+    if load:
+        code = int(load[0][0])
+        raise FirmwareError("E117" if code == 231 else f"E{code}",
+                            "the program does not fit the firmware's memory pool" if code == 231
+                            else f"the firmware refused the program (E{code})")
+    limit = console.tagged("H")
+    if limit:
+        raise FirmwareError("E117", f"the firmware host's {limit[0][0]} limit was exceeded")
+    actions, warnings, warned, fault = [], [], set(), None
+    moveto = program.pred_by_name.get("moveto")
+    for parts in console.lines:
+        tag, rest = parts[0], parts[1:]
+        if tag == "A":
+            t, pred = int(rest[0]), int(rest[1])
+            fact = words.fact(pred, [int(x, 16) for x in rest[2:]])
+            actions.append({"t": t / 1000, "action": program.fact_text(pred, fact)})
+            if pred != moveto:
+                name = program.names[pred]
+                if name not in warned:
+                    warned.add(name)
+                    warnings.append(f"W200: action {name} is not implemented by the "
+                                    f"{Fleet.HOST_NAME}; it is recorded and completes at once with no "
+                                    "effect")
+        elif tag == "W":
+            pred = int(rest[1])
+            fact = words.fact(pred, [int(x, 16) for x in rest[2:]])
+            key = f"send:{fact[0]}"
+            if key not in warned:
+                warned.add(key)
+                warnings.append(f"robot {ROBOT} sent {program.fact_text(pred, fact)} to {fact[0]}, "
+                                "which is not in the fleet; it was dropped")
+        elif tag == "E":
+            nums = [int(x) for x in rest[:7]] + [int(x, 16) for x in rest[7:]]
+            fault = _fault(program, words, nums, capacity, work_budget)
+    facts = []
+    for pred_s, copies, *ws in console.tagged("F"):
+        pred = int(pred_s)
+        if program.generated[pred]:
+            continue
+        text = ("!" if program.persistent[pred] else "") + program.fact_text(
+            pred, words.fact(pred, [int(x, 16) for x in ws]))
+        facts.extend([text] * int(copies))
+    counts = {int(a): (int(m), int(v), int(p)) for a, m, v, p in console.tagged("S")}
+    assertions = []
+    for a in program.assertions:
+        met, violated, pending = counts.get(a.id, (0, 0, 0))
+        assertions.append({"assertion": a.where.name, "line": a.where.line, "text": a.where.text,
+                           "met": met, "violated": violated, "pending": pending})
+    firings, events, end_ms, _ = (int(x) for x in console.tagged("N")[-1][:4])
+    robot = RobotReport(ROBOT, facts, actions, firings, fault)
+    return RunResult(seed, [robot], assertions, NetworkStats().as_dict(), end_ms, warnings, events,
+                     [fault] if fault else [])
+
+
+def check_fleet(program: LoadedProgram) -> None:
+    """The logical fleet's checks for a one-robot run (E206 robots, E204 areas)."""
+    Fleet(program, FleetConfig(robots=(ROBOT,)))
+
+
+def run_image(code: bytes, program: LoadedProgram, mcu_name: str, seed: int = 0,
+              until_ms: int | None = None, capacity: int = 4096, work_budget: int = 100_000,
+              out_dir: Path | None = None, timeout: float = 120.0) -> FirmwareRun:
+    mcu = MCUS[mcu_name]
+    check_fleet(program)
+    settings = settings_for(program, seed, until_ms, capacity, work_budget)
+    with tempfile.TemporaryDirectory(prefix="rmr-fw-") as tmp:
+        where = out_dir or Path(tmp)
+        elf = link(mcu, code, settings, where)
+        console = emulate(mcu, elf, timeout)
+        result = result_of(program, console, seed, capacity, work_budget)
+        mem = console.tagged("M")
+        memory = {}
+        if mem:
+            plan, arena, fixed, per_fact = (int(x) for x in mem[0][:4])
+            memory = {"plan": plan, "arena": arena, "vm_fixed": fixed, "bytes_per_fact": per_fact,
+                      "used": int(console.tagged("N")[-1][3])}
+            stack = console.tagged("K")
+            if stack:
+                memory["stack"] = int(stack[-1][0])
+        memory["map"] = map_sizes(where / "image.map") if (where / "image.map").exists() else {}
+        memory["image"] = size_of(mcu, [elf])
+        return FirmwareRun(result, console, elf if out_dir else Path(elf.name), memory)
