@@ -318,8 +318,6 @@ static int insert(rmr_vm *vm, uint32_t pred, const rmr_word *args, int where, ui
     if (rc == 1) return 0;                     /* a persistent fact already known */
     if (rc < 0) return -rc;
     if (vm->cfg.trace) event(vm, RMR_EV_INSERT, 0, f, 0);
-    rc = rmr_on_insert(vm, f, fresh);
-    if (rc) return rc;
     for (i = 0; i < pp->ngoal; i++) {
         uint32_t g = pp->goal_ids[i], a;
         const uint8_t *ga;
@@ -341,6 +339,8 @@ static int insert(rmr_vm *vm, uint32_t pred, const rmr_word *args, int where, ui
         if (vm->cfg.trace) event(vm, RMR_EV_GOAL_REACHED, 0, f, 0);
         rmr_goals_closed(vm);
     }
+    rc = rmr_on_insert(vm, f, fresh);
+    if (rc) return rc;
     if (pp->nfinish) finish_assertions(vm, f);
     if (pp->nstart) { rc = start_assertions(vm, f); if (rc) return rc; }
     return 0;

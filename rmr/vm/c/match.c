@@ -519,7 +519,17 @@ int rmr_select(rmr_vm *vm, uint32_t *rule, match **m)
 
 static uint16_t goal_id(const uint8_t *goals, uint32_t i) { return (uint16_t)(goals[2 * i] | goals[2 * i + 1] << 8); }
 
-static int open_goal_like(rmr_vm *vm, uint32_t pred, const rmr_word *args, const uint8_t *wild)
+
+static int lists_goal(const rule_plan *r, uint32_t g)
+{
+    uint32_t i;
+    for (i = 0; i < r->ngoals; i++) if (goal_id(r->goals, i) == g) return 1;
+    return 0;
+}
+
+/* An open goal of this robot among the rule's `goals` is like (pred, args). */
+static int open_goal_like(rmr_vm *vm, const rule_plan *r, uint32_t pred, const rmr_word *args,
+                          const uint8_t *wild)
 {
     const rmr_program *p = vm->p;
     const pred_plan *pp = &p->preds[pred];
@@ -527,7 +537,7 @@ static int open_goal_like(rmr_vm *vm, uint32_t pred, const rmr_word *args, const
     for (i = 0; i < pp->ngoal; i++) {
         uint32_t g = pp->goal_ids[i];
         const uint8_t *ga;
-        if (!vm->goal_open[g]) continue;
+        if (!vm->goal_open[g] || !lists_goal(r, g)) continue;
         if (!wild[0] && args[0] != vm->cfg.robot) continue;
         ga = p->data + p->goal_rows[g].args;
         for (a = 1; a < pp->arity; a++) {
@@ -579,7 +589,7 @@ static void dry_eval(const rmr_program *p, const uint32_t *code, uint32_t n, con
     }
 }
 
-static int head_derives(rmr_vm *vm, const head *h, const uint8_t *bound, const rmr_word *frame)
+static int head_derives(rmr_vm *vm, const rule_plan *r, const head *h, const uint8_t *bound, const rmr_word *frame)
 {
     const rmr_program *p = vm->p;
     uint32_t i, e, a;
@@ -590,7 +600,7 @@ static int head_derives(rmr_vm *vm, const head *h, const uint8_t *bound, const r
         uint32_t sp = 0;
         const pred_plan *pp;
         if (it->kind == H_COMP) {
-            if (head_derives(vm, it->chead, bound, frame)) return 1;
+            if (head_derives(vm, r, it->chead, bound, frame)) return 1;
             continue;
         }
         dry_eval(p, it->code, it->ncode, bound, frame, st, wild, &sp);
@@ -608,9 +618,9 @@ static int head_derives(rmr_vm *vm, const head *h, const uint8_t *bound, const r
                     if (k & RMRB_ENSURE_CONST) { ea[a] = rmr_const_word(p, k & 0x7FFFu); ew[a] = 0; }
                     else { ea[a] = st[k]; ew[a] = wild[k]; }
                 }
-                if (open_goal_like(vm, en->fact, ea, ew)) return 1;
+                if (open_goal_like(vm, r, en->fact, ea, ew)) return 1;
             }
-        } else if (open_goal_like(vm, it->pred, st, wild)) {
+        } else if (open_goal_like(vm, r, it->pred, st, wild)) {
             return 1;
         }
     }
@@ -622,7 +632,7 @@ int rmr_derives_open_goal(rmr_vm *vm, const rule_plan *r, const rmr_word *frame)
     uint32_t i, any = 0;
     for (i = 0; i < r->ngoals && !any; i++) any = vm->goal_open[goal_id(r->goals, i)];
     if (!any) return 0;
-    return head_derives(vm, &r->head, r->body.bound, frame);
+    return head_derives(vm, r, &r->head, r->body.bound, frame);
 }
 
 static void reflag(rmr_vm *vm, const rule_plan *rp, match *t)
