@@ -274,7 +274,7 @@ typedef char rmrb_debug_strings_size_check[(sizeof(rmrb_debug_strings) == 8) ? 1
 /* Tables for the C verifier and VM. A translation unit defining RMRB_DEFINE_TABLES
  * before including this header defines them (verify.c does); RMRB_ROM places them in
  * program memory where data memory is separate (AVR). */
-#if defined(__AVR__) && !defined(__cplusplus)
+#if defined(__AVR__) && defined(__FLASH) && !defined(__cplusplus)
 #define RMRB_ROM __flash
 #else
 #define RMRB_ROM

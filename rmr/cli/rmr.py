@@ -11,6 +11,7 @@ COMMANDS: dict[str, str] = {
     "lsp": "rmr.cli.lsp_cmd:lsp",
     "run": "rmr.cli.run_cmd:run",
     "experiment": "rmr.cli.experiment_cmd:experiment",
+    "firmware": "rmr.cli.firmware_cmd:firmware",
 }
 
 

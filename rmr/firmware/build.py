@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import re
 import shutil
 import subprocess
 from dataclasses import dataclass, field
@@ -49,7 +50,7 @@ class Mcu:
 MCUS: dict[str, Mcu] = {
     "cortex-m3": Mcu(
         "cortex-m3", "arm-none-eabi-gcc", "arm-none-eabi-size",
-        ("-Os", "-mthumb", "-mcpu=cortex-m3", "-ffunction-sections", "-fdata-sections",
+        ("-Os", "-std=c99", "-mthumb", "-mcpu=cortex-m3", "-ffunction-sections", "-fdata-sections",
          "-ffreestanding", "-fno-common"),
         ("-nostartfiles", "--specs=nano.specs", f"-T{HERE / 'cm3.ld'}", "-Wl,--gc-sections"),
         "port_cm3.c", 256 * 1024, 64 * 1024, 48 * 1024, 32, 32,
@@ -59,13 +60,34 @@ MCUS: dict[str, Mcu] = {
         ("-DRMR_VERIFY_NO_MESSAGES",)),
     "atmega328p": Mcu(
         "atmega328p", "avr-gcc", "avr-size",
-        ("-Os", "-mmcu=atmega328p", "-ffunction-sections", "-fdata-sections", "-fno-common"),
+        ("-Os", "-std=gnu99", "-mmcu=atmega328p", "-ffunction-sections", "-fdata-sections",
+         "-fno-common", "-mcall-prologues", "-fno-inline-small-functions",
+         "-fno-inline-functions-called-once",    # the smallest code avr-gcc makes of the core
+         "-fno-ivopts"),                         # gnu99: tables in flash (__flash); avr-gcc 5 ICEs with ivopts
         ("-mmcu=atmega328p", "-Wl,--gc-sections"),
         "port_avr.c", 32 * 1024, 2 * 1024, 640, 6, 6,
         ("simavr", "-m", "atmega328p", "-f", "16000000"),
         "gcc-avr avr-libc simavr",
         ("-DRMR_VERIFY_NO_MESSAGES",)),
 }
+# The same AVR core with 256 KB flash and 8 KB RAM (Arduino Mega): where an
+# image too large for the ATmega328P still runs, to measure what it needs.
+MCUS["atmega2560"] = Mcu(
+    "atmega2560", "avr-gcc", "avr-size",
+    tuple(f.replace("atmega328p", "atmega2560") for f in MCUS["atmega328p"].cflags),
+    ("-mmcu=atmega2560", "-Wl,--gc-sections"),
+    "port_avr.c", 256 * 1024, 8 * 1024, 5 * 1024, 8, 8,
+    ("simavr", "-m", "atmega2560", "-f", "16000000"),
+    "gcc-avr avr-libc simavr",
+    ("-DRMR_VERIFY_NO_MESSAGES",))
+# The same image as a desktop process (tests: the host's logic without an
+# emulator, and under AddressSanitizer/UBSan).
+_NATIVE = ("-std=c99", "-O1", "-g", "-fno-omit-frame-pointer")
+_SANITIZE = ("-fsanitize=address,undefined", "-fno-sanitize-recover=all")
+MCUS["native"] = Mcu("native", "gcc", "size", _NATIVE, (), "port_native.c",
+                     1 << 30, 1 << 30, 1 << 20, 64, 32, (), "gcc")
+MCUS["native-asan"] = Mcu("native-asan", "gcc", "size", _NATIVE + _SANITIZE, _SANITIZE, "port_native.c",
+                          1 << 30, 1 << 30, 1 << 20, 64, 32, (), "gcc")
 
 
 def vm_sources() -> list[Path]:
@@ -84,7 +106,7 @@ def toolchain_missing(mcu: Mcu) -> str | None:
 
 
 def emulator_missing(mcu: Mcu) -> str | None:
-    if shutil.which(mcu.emulator[0]) is None:
+    if mcu.emulator and shutil.which(mcu.emulator[0]) is None:
         return f"{mcu.emulator[0]} is not installed (Debian: apt-get install {mcu.packages})"
     return None
 
@@ -96,7 +118,7 @@ def cache_root() -> Path:
 
 
 def _flags(mcu: Mcu) -> list[str]:
-    return [*mcu.cflags, "-std=c99", "-Wall", *mcu.defines, f"-DRMR_POOL_BYTES={mcu.pool}u",
+    return [*mcu.cflags, "-Wall", *mcu.defines, f"-DRMR_POOL_BYTES={mcu.pool}u",
             f"-DRMR_HOST_EVENTS={mcu.events}u", f"-DRMR_HOST_ARITY={mcu.arity}u",
             f"-I{VM_C}", f"-I{HERE}"]
 
@@ -104,8 +126,12 @@ def _flags(mcu: Mcu) -> list[str]:
 def _run(cmd: list[str], what: str) -> subprocess.CompletedProcess:
     r = subprocess.run(cmd, capture_output=True, text=True)
     if r.returncode:
-        raise FirmwareError("E117" if "overflow" in r.stderr or "will not fit" in r.stderr else "E119",
-                            f"{what} failed:\n{r.stderr.strip()[-2000:]}")
+        if "overflow" in r.stderr or "will not fit" in r.stderr:
+            over = re.findall(r"region `(\w+)' overflowed by (\d+) bytes", r.stderr)
+            raise FirmwareError("E117", f"{what}: the image does not fit the MCU ("
+                                + (", ".join(f"{'flash' if k == 'text' else 'RAM'} short by {n} bytes"
+                                             for k, n in over) or "memory overflow") + ")")
+        raise FirmwareError("E119", f"{what} failed:\n{r.stderr.strip()[-2000:]}")
     return r
 
 

@@ -13,7 +13,7 @@
  * It prints one line per event on the console (port.h), then the final
  * facts; rmr/firmware/run.py reads them back:
  *   M plan arena vm_fixed bytes_per_fact   memory, after loading
- *   L code offset                          the program was refused (E1xx, E201, E231)
+ *   L code offset [plan]                   the program was refused (E1xx, E201, E231)
  *   R t rule                               a firing (when tracing)
  *   A t pred w...                          an action handed to the host
  *   D t pred w...                          a hosted action completed
@@ -23,6 +23,7 @@
  *   F pred copies w...                     a final fact
  *   S assertion met violated armed
  *   N firings events end_ms memory_used
+ *   K stack_bytes                          the stack's high-water mark (where the port knows it)
  * Numbers are decimal, value words hexadecimal. No malloc: the program is
  * planned into, and the VM runs in, one static pool. */
 #include <stdint.h>
@@ -271,6 +272,7 @@ static void final_report(rmr_ms end_ms) {
     begin('N'); put_dec((int64_t)rmr_vm_firings(vm)); put_dec(events_run); put_dec(end_ms);
     put_dec((int64_t)rmr_vm_memory_used(vm));
     end_line();
+    if (rmr_port_stack_used()) { begin('K'); put_dec((int64_t)rmr_port_stack_used()); end_line(); }
 }
 
 int main(void) {
@@ -284,17 +286,17 @@ int main(void) {
     plan = rmr_program_size(rmr_image_code, rmr_image_len, &err);
     if (plan == 0) {
         begin('L'); put_dec(err.code); put_dec(err.offset); end_line();
-        return 1;
+        rmr_port_exit(1);
     }
     plan = (plan + 7u) & ~(size_t)7u;
-    if (plan >= sizeof pool) {
-        begin('L'); put_dec(RMR_E_ARENA); put_dec(0); end_line();
-        return 1;
+    if (plan >= sizeof pool) {                  /* L 231 0 plan: the plan alone needs more */
+        begin('L'); put_dec(RMR_E_ARENA); put_dec(0); put_dec((int64_t)plan); end_line();
+        rmr_port_exit(1);
     }
     rc = rmr_program_load(&loaded, rmr_image_code, rmr_image_len, pool, plan, &err);
     if (rc) {
         begin('L'); put_dec(rc); put_dec(err.offset); end_line();
-        return 1;
+        rmr_port_exit(1);
     }
     prog = loaded;
     vm_fixed = rmr_vm_min_size(prog);
@@ -310,8 +312,8 @@ int main(void) {
     arena = (uint8_t *)pool + plan;
     rc = rmr_vm_init(&vm, prog, arena, sizeof pool - plan, &cfg);
     if (rc) {
-        begin('L'); put_dec(rc); put_dec(0); end_line();
-        return 1;
+        begin('L'); put_dec(rc); put_dec(0); put_dec((int64_t)plan); end_line();
+        rmr_port_exit(1);
     }
 
     schedule(0, EV_START, 0, 0, 0, NULL);
@@ -328,5 +330,6 @@ int main(void) {
     }
     i = next_event();
     final_report(rmr_image_cfg.until_ms < 0 || i < 0 ? now : rmr_image_cfg.until_ms);
+    rmr_port_exit(0);
     return 0;
 }

@@ -4,5 +4,6 @@
 
 void rmr_port_write(const char *s);          /* NUL-terminated text to the console */
 void rmr_port_exit(int status);              /* stop the MCU (emulator exit status) */
+unsigned long rmr_port_stack_used(void);     /* bytes of stack touched so far (0: unknown) */
 
 #endif

@@ -34,4 +34,18 @@ void rmr_port_exit(int status) {
     for (;;) {}
 }
 
-int main(void);
+/* Stack high-water mark: paint the free RAM before main (.init1), look at exit. */
+extern uint8_t __bss_end;
+#define PAINT 0xA5u
+
+void rmr_port_paint(void) __attribute__((naked, used, section(".init1")));
+void rmr_port_paint(void) {
+    uint8_t *p = &__bss_end;
+    while (p < (uint8_t *)RAMEND - 32) *p++ = PAINT;
+}
+
+unsigned long rmr_port_stack_used(void) {
+    const uint8_t *p = &__bss_end;
+    while (p <= (const uint8_t *)RAMEND && *p == PAINT) p++;
+    return (unsigned long)((const uint8_t *)RAMEND + 1 - p);
+}

@@ -22,11 +22,21 @@ static int semihost(int op, const void *arg) {
     return r0;
 }
 
+#define PAINT 0xA5A5A5A5u
+
 void rmr_reset(void) {
-    uint32_t *src = &_sidata, *dst;
+    uint32_t *src = &_sidata, *dst, *sp;
     for (dst = &_sdata; dst < &_edata;) *dst++ = *src++;
     for (dst = &_sbss; dst < &_ebss;) *dst++ = 0;
+    __asm__ volatile("mov %0, sp" : "=r"(sp));
+    for (dst = &_ebss; dst < sp - 16;) *dst++ = PAINT;     /* stack high-water mark */
     rmr_port_exit(main());
+}
+
+unsigned long rmr_port_stack_used(void) {
+    const uint32_t *p = &_ebss;
+    while (p < &_estack && *p == PAINT) p++;
+    return (unsigned long)((const uint8_t *)&_estack - (const uint8_t *)p);
 }
 
 void rmr_port_write(const char *s) { semihost(0x04, s); }      /* SYS_WRITE0 */

@@ -11,3 +11,5 @@ void rmr_port_exit(int status) {
     fflush(stdout);
     exit(status);
 }
+
+unsigned long rmr_port_stack_used(void) { return 0; }

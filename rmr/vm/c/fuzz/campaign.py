@@ -4,8 +4,8 @@ bounded CI run (tests/codegen/test_c_fuzz.py) both come here.
     python rmr/vm/c/fuzz/campaign.py [--seconds S] [--seed N] [--out DIR]
 
 Seeds: every sample and every valid program under tests/, compiled with and
-without debug info. The target links the verifier, and the whole C VM when
-rmr/vm/c/vm.c exists (then it runs each accepted file too). Prints
+without debug info. The target links the verifier and the whole C VM core (rmr/vm/c/*.c but
+the CPython extension), and runs each file the verifier accepts. Prints
 libFuzzer's final statistics; exit status is libFuzzer's (0: nothing found).
 """
 
@@ -25,8 +25,8 @@ CFLAGS = ["-g", "-O1", "-fsanitize=fuzzer,address,undefined", "-fno-sanitize-rec
 
 def sources() -> tuple[list[str], list[str]]:
     """(C files, defines): the verifier alone, or every VM file but the CPython extension."""
-    if (CDIR / "vm.c").exists():
-        files = sorted(str(p) for p in CDIR.glob("*.c") if p.name != "_cvm.c")
+    files = sorted(str(p) for p in CDIR.glob("*.c") if p.name != "_cvm.c")
+    if len(files) > 1:                  # the VM core beside verify.c
         return files, ["-DRMR_FUZZ_VM"]
     return [str(CDIR / "verify.c")], []
 

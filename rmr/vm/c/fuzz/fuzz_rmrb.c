@@ -1,6 +1,6 @@
-/* libFuzzer target: loader + verifier (+ the VM when built with RMR_FUZZ_VM).
+/* libFuzzer target: loader + verifier + the VM (with RMR_FUZZ_VM).
  *
- *   clang -fsanitize=fuzzer,address,undefined -Irmr/vm/c rmr/vm/c/fuzz/fuzz_rmrb.c rmr/vm/c/verify.c
+ *   clang -fsanitize=fuzzer,address,undefined -DRMR_FUZZ_VM -Irmr/vm/c rmr/vm/c/fuzz/fuzz_rmrb.c rmr/vm/c/[!_]*.c
  *
  * Each input is checked twice: as given (so the header and CRC checks are
  * exercised) and with its CRC fixed up (so mutations reach every later

@@ -1,0 +1,207 @@
+"""`rmr firmware`: one robot's firmware (the C VM core, the verifier and a
+scripted host) cross-built for a microcontroller and run under its emulator.
+
+    rmr firmware run PROGRAM --mcu cortex-m3|atmega328p [--seed S] [--json]
+    rmr firmware size PROGRAM --mcu cortex-m3|atmega328p|all [--json]
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+from pathlib import Path
+
+import click
+
+from rmr.cli.run_cmd import RunError, _limits, _report_faults, compile_source, print_summary
+from rmr.diagnostics.render import Renderer
+
+MCU_NAMES = ("cortex-m3", "atmega328p", "atmega2560")
+
+
+def _program(path: str, renderer: Renderer):
+    """(bytes, LoadedProgram of the reference VM) of an .rmr or .rmrb, verified."""
+    from rmr.codegen.decode import decode
+    from rmr.codegen.verify import BytecodeError
+    from rmr.vm.errors import LoadError
+    from rmr.vm.machine import LoadedProgram
+
+    if path.endswith(".rmrb"):
+        try:
+            data = Path(path).read_bytes()
+        except OSError as e:
+            raise RunError("E207", f"cannot read {path}: {e.strerror}") from None
+    else:
+        data = compile_source(path, renderer)
+    try:
+        return data, LoadedProgram(decode(data))
+    except BytecodeError as e:
+        raise RunError(e.code, f"{path}: invalid bytecode: {e}") from None
+    except LoadError as e:
+        raise RunError("E201", f"{path}: {e}") from None
+
+
+def _guard(fn):
+    """FirmwareError / FleetError / RunError -> `error[E…]: message`, exit 1."""
+    def wrapper(*args, **kwargs):
+        from rmr.firmware.build import FirmwareError
+        from rmr.fleet.fleet import FleetError
+        try:
+            code = fn(*args, **kwargs)
+        except (RunError, FirmwareError, FleetError) as e:
+            click.echo(f"error[{e.code}]: {e.message}" if e.code else e.message, err=True)
+            sys.exit(1)
+        sys.exit(code or 0)
+    wrapper.__name__ = fn.__name__
+    wrapper.__doc__ = fn.__doc__
+    return wrapper
+
+
+@click.group()
+def firmware():
+    """Cross-build one robot's firmware and run it on an emulated MCU."""
+
+
+@firmware.command()
+@click.argument("program", type=click.Path(dir_okay=False))
+@click.option("--mcu", type=click.Choice(MCU_NAMES), required=True,
+              help="cortex-m3 (QEMU lm3s6965evb) or atmega328p (simavr).")
+@click.option("--seed", "-s", type=int, default=0, help="Seed of every random choice [0].")
+@click.option("--until", type=float, default=None, help="Stop at this virtual time (seconds).")
+@click.option("--profile", default=None, help="Robot profile giving the fact-store capacity [pibot].")
+@click.option("--capacity", type=int, default=None, help="Fact-store capacity.")
+@click.option("--work-budget", type=int, default=None, help="Matching/firing steps per event.")
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object, as `rmr run --json`.")
+@click.option("--console", is_flag=True, help="Also print the firmware's raw console (stderr).")
+@_guard
+def run(program, mcu, seed, until, profile, capacity, work_budget, as_json, console):
+    """Run PROGRAM (.rmr or .rmrb) as robot r1's firmware on an emulated MCU.
+
+    Prints what `rmr run PROGRAM --robots 1` prints. Exit status 0 when the
+    robot ran without a runtime error, 1 otherwise (or when the toolchain or
+    emulator is missing, E118)."""
+    from rmr.cli.run_cmd import DEFAULT_PROFILE
+    from rmr.firmware.run import run_image
+    from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET
+
+    renderer = Renderer(color=not as_json and sys.stderr.isatty())
+    if seed < 0:
+        raise RunError("E207", "--seed is a non-negative integer")
+    until_ms, cap, budget = _limits({}, until, capacity, work_budget, profile or DEFAULT_PROFILE)
+    code, loaded = _program(program, renderer)
+    fw = run_image(code, loaded, mcu, seed=seed, until_ms=until_ms, capacity=cap or DEFAULT_CAPACITY,
+                   work_budget=budget or DEFAULT_WORK_BUDGET)
+    if console:
+        click.echo(fw.console.raw, err=True)
+    if as_json:
+        click.echo(json.dumps(fw.result.as_json(), ensure_ascii=False))
+    else:
+        print_summary(fw.result, loaded, until_ms)
+    return _report_faults(fw.result, renderer)
+
+
+@firmware.command()
+@click.argument("program", type=click.Path(dir_okay=False))
+@click.option("--mcu", type=click.Choice(MCU_NAMES + ("all",)), default="all", show_default=True)
+@click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
+@_guard
+def size(program, mcu, as_json):
+    """What PROGRAM's firmware takes on an MCU: flash and RAM per part.
+
+    Builds the image; when the emulator is installed, also runs it to
+    measure the program's plan, the VM's memory and the stack."""
+    renderer = Renderer(color=sys.stderr.isatty())
+    code, loaded = _program(program, renderer)
+    names = ("cortex-m3", "atmega328p") if mcu == "all" else (mcu,)
+    reports = [measure(code, loaded, name) for name in names]
+    if as_json:
+        click.echo(json.dumps(reports))
+    else:
+        for r in reports:
+            print_size(r, program)
+    return 0
+
+
+def measure(code: bytes, loaded, mcu_name: str) -> dict:
+    """A size report of one program's image on one MCU (see print_size)."""
+    from rmr.firmware.build import MCUS, FirmwareError, emulator_missing, objects, size_of
+    from rmr.firmware.run import run_image
+
+    mcu = MCUS[mcu_name]
+    core, host = objects(mcu)
+    parts = {p.stem: size_of(mcu, [p]) for p in core + host}
+    report = {"mcu": mcu.name, "flash": mcu.flash, "ram": mcu.ram, "pool": mcu.pool,
+              "program_bytes": len(code), "rules": len(loaded.rules),
+              "predicates": len(loaded.names), "objects": {k: vars(v) for k, v in parts.items()}}
+    with tempfile.TemporaryDirectory(prefix="rmr-fw-size-") as tmp:
+        try:
+            if emulator_missing(mcu):
+                from rmr.firmware.build import link
+                from rmr.firmware.run import settings_for
+                link(mcu, code, settings_for(loaded, 0, None, 4096, 100_000), Path(tmp))
+                report["note"] = f"{emulator_missing(mcu)}: sizes only, nothing measured at run time"
+                from rmr.firmware.build import map_sizes
+                linked = map_sizes(Path(tmp) / "image.map")
+                report["image"] = vars(size_of(mcu, [Path(tmp) / f"rmr-{mcu.name}.elf"]))
+            else:
+                fw = run_image(code, loaded, mcu.name, out_dir=Path(tmp), timeout=300)
+                linked = fw.memory.pop("map")
+                report["image"] = vars(fw.memory.pop("image"))
+                report["run"] = fw.memory
+        except FirmwareError as e:
+            report["fits"] = False
+            report["error"] = f"error[{e.code}]: {e.message}"
+            return report
+    report["fits"] = True
+    report["linked"] = {k: vars(v) for k, v in linked.items()}
+    return report
+
+
+CORE = ("verify", "program", "store", "match", "exec", "vm")
+
+
+def _core(sizes: dict) -> tuple[int, int]:
+    """(flash, RAM) of the VM core objects in a {stem: size} table."""
+    flash = sum(v["text"] + v["data"] for k, v in sizes.items() if k in CORE or k.startswith("vm"))
+    ram = sum(v["data"] + v["bss"] for k, v in sizes.items() if k in CORE or k.startswith("vm"))
+    return flash, ram
+
+
+def print_size(r: dict, program: str) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(highlight=False, soft_wrap=True)
+    title = (f"{program} on {r['mcu']}: {r['flash'] // 1024} KB flash, {r['ram'] // 1024} KB RAM; "
+             f"bytecode {r['program_bytes']} bytes, {r['rules']} rules, {r['predicates']} predicates")
+    table = Table(title=title)
+    for col in ("part", "text", "data", "bss", "flash", "RAM"):
+        table.add_column(col, justify="left" if col == "part" else "right")
+    sizes = r.get("linked") or r["objects"]
+    kept = "linked" in r
+    for name, s in sorted(sizes.items(), key=lambda kv: -kv[1]["text"]):
+        label = name if name not in ("image",) else "image.c (program + settings)"
+        if name in CORE:
+            label = f"VM core: {name}"
+        table.add_row(label, str(s["text"]), str(s["data"]), str(s["bss"]),
+                      str(s["text"] + s["data"]), str(s["data"] + s["bss"]))
+    flash, ram = _core(sizes)
+    table.add_row("[bold]VM core total[/bold]", "", "", "", f"[bold]{flash}[/bold]", f"[bold]{ram}[/bold]")
+    if "image" in r:
+        i = r["image"]
+        table.add_row("[bold]image[/bold]", str(i["text"]), str(i["data"]), str(i["bss"]),
+                      str(i["text"] + i["data"]), str(i["data"] + i["bss"]))
+    console.print(table)
+    if not kept:
+        console.print("(object sizes before the linker's garbage collection)")
+    if not r["fits"]:
+        console.print(f"[red]{r['error']}[/red]")
+    run = r.get("run")
+    if run:
+        console.print(f"measured at run time: program plan {run['plan']} bytes, VM fixed part "
+                      f"{run['vm_fixed']} bytes, VM memory used {run['used']} bytes of a "
+                      f"{run['arena']}-byte arena, ~{run['bytes_per_fact']} bytes per stored fact"
+                      + (f", stack high-water {run['stack']} bytes" if "stack" in run else ""))
+    if r.get("note"):
+        console.print(r["note"])
