@@ -1,0 +1,132 @@
+"""The firmware image gives the same run as the logical fleet's robot r1:
+the same final facts, actions, firings and assertion counts (the whole
+`rmr run --robots 1 --json`), natively (also under ASan/UBSan) and on the
+emulated Cortex-M3; the ATmega328P either runs it the same way or refuses
+cleanly (E117) when the image does not fit."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+
+import pytest
+
+from rmr.codegen.decode import decode
+from rmr.firmware.build import MCUS, FirmwareError, emulator_missing, toolchain_missing
+from rmr.firmware.run import run_image
+from rmr.fleet.fleet import Fleet, FleetConfig, FleetError
+from rmr.vm.machine import LoadedProgram
+from tests.codegen.support import ROOT, compile_rel
+
+SAMPLES = sorted((ROOT / "samples").glob("*.rmr"))
+PROGRAMS = SAMPLES + sorted(p for p in (ROOT / "tests" / "programs").rglob("*.rmr")
+                            if not p.name.startswith("_") and compile_rel(p).ok)
+
+
+def reference(program: LoadedProgram, seed: int = 0, until_ms=None) -> dict | str:
+    """`rmr run --robots 1 --json` of the reference VM, or the E-code it stops with."""
+    try:
+        return Fleet(program, FleetConfig(robots=("r1",), seed=seed, until_ms=until_ms)).run().as_json()
+    except FleetError as e:
+        return e.code
+
+
+def firmware(code: bytes, program: LoadedProgram, mcu: str, seed: int = 0, until_ms=None) -> dict | str:
+    try:
+        return run_image(code, program, mcu, seed=seed, until_ms=until_ms).result.as_json()
+    except FleetError as e:
+        return e.code
+
+
+def need(mcu: str, emulator: bool = True) -> None:
+    why = toolchain_missing(MCUS[mcu]) or (emulator and emulator_missing(MCUS[mcu]))
+    if why:
+        pytest.skip(why)
+
+
+def loaded(path):
+    c = compile_rel(path)
+    assert c.ok
+    return c.bytecode, LoadedProgram(decode(c.bytecode))
+
+
+@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: str(p.relative_to(ROOT)))
+def test_native_image_runs_like_the_fleet(path):
+    need("native")
+    code, program = loaded(path)
+    assert firmware(code, program, "native") == reference(program)
+
+
+@pytest.mark.parametrize("path", SAMPLES, ids=lambda p: p.name)
+def test_native_image_under_sanitizers(path):
+    need("native-asan")
+    code, program = loaded(path)
+    assert firmware(code, program, "native-asan", seed=7) == reference(program, seed=7)
+
+
+@pytest.mark.parametrize("path", SAMPLES, ids=lambda p: p.name)
+def test_cortex_m3_image_under_qemu_runs_like_the_fleet(path):
+    need("cortex-m3")
+    code, program = loaded(path)
+    fw = firmware(code, program, "cortex-m3")
+    ref = reference(program)
+    assert fw == ref
+    if isinstance(ref, dict):
+        assert fw["robots"][0]["facts"] == ref["robots"][0]["facts"]
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_cortex_m3_seeds_and_until(seed):
+    need("cortex-m3")
+    code, program = loaded(ROOT / "samples" / "countdown.rmr")
+    assert firmware(code, program, "cortex-m3", seed=seed, until_ms=0) == reference(program, seed, 0)
+
+
+def test_atmega328p_runs_the_moveto_sample_or_refuses_cleanly():
+    need("atmega328p")
+    code, program = loaded(ROOT / "samples" / "s_to_t_moveto.rmr")
+    try:
+        fw = firmware(code, program, "atmega328p")
+    except FirmwareError as e:
+        assert e.code == "E117" and "does not fit" in e.message
+    else:
+        assert fw == reference(program)
+
+
+def rmr(*args):
+    return subprocess.run([sys.executable, "-m", "rmr.cli.rmr", *args], capture_output=True, text=True,
+                          cwd=ROOT, timeout=600)
+
+
+def test_cli_run_json_equals_rmr_run():
+    need("cortex-m3")
+    sample = "samples/time_assertion.rmr"
+    fw = rmr("firmware", "run", sample, "--mcu", "cortex-m3", "--json")
+    ref = rmr("run", sample, "--robots", "1", "--json", "--engine", "py")
+    assert fw.returncode == ref.returncode == 0, fw.stderr
+    assert json.loads(fw.stdout) == json.loads(ref.stdout)
+    table = rmr("firmware", "run", sample, "--mcu", "cortex-m3")
+    assert table.returncode == 0 and "final facts" in table.stdout and "online(r1, l1)" in table.stdout
+
+
+def test_cli_refusals_are_coded():
+    r = rmr("firmware", "run", "samples/token_ring.rmr", "--mcu", "cortex-m3")
+    assert r.returncode == 1 and "E206" in r.stderr
+    r = rmr("firmware", "run", "no/such.rmr", "--mcu", "cortex-m3")
+    assert r.returncode == 1 and "E207" in r.stderr
+    r = rmr("firmware", "run", "samples/countdown.rmr", "--mcu", "pdp11")
+    assert r.returncode == 2
+
+
+def test_cli_size_reports_the_vm_core():
+    need("cortex-m3", emulator=False)
+    r = rmr("firmware", "size", "samples/s_to_t_moveto.rmr", "--mcu", "cortex-m3", "--json")
+    assert r.returncode == 0, r.stderr
+    (report,) = json.loads(r.stdout)
+    assert report["mcu"] == "cortex-m3" and report["fits"]
+    assert {"verify", "exec", "match", "program", "store"} <= set(report["linked"])
+    assert report["image"]["text"] < report["flash"]
+    if shutil.which("qemu-system-arm"):
+        assert report["run"]["plan"] > 0 and report["run"]["stack"] > 0
