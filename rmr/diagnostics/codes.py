@@ -301,6 +301,25 @@ CODES: dict[str, Code] = {c.code: c for c in [
         that overflows is a run-time error), so the file was altered.
         Recompile the program from its source.
         """),
+    _row("E117", "firmware image does not fit the microcontroller", """
+        `rmr firmware` linked the VM core, the host and the program for the
+        chosen MCU, and the image needs more flash or RAM than the MCU has,
+        or the program's plan and VM data do not fit the firmware's memory
+        pool, or a host limit (pending events, fact arity) was exceeded.
+        `rmr firmware size PROGRAM --mcu M` shows what each part takes.
+        """),
+    _row("E118", "cross compiler or emulator not installed", """
+        `rmr firmware` needs the MCU's cross compiler and emulator: for
+        cortex-m3 `arm-none-eabi-gcc` (Debian: gcc-arm-none-eabi,
+        libnewlib-arm-none-eabi) and `qemu-system-arm`; for atmega328p
+        `avr-gcc` (gcc-avr, avr-libc) and `simavr`.
+        """),
+    _row("E119", "firmware build or emulator run failed", """
+        The cross compiler failed on the firmware sources, or the emulated
+        MCU stopped without printing its final report (it crashed, hung past
+        the time limit or its console was unreadable). The message shows the
+        tool's last output. This is a bug in the firmware or the toolchain.
+        """),
     # ------------------------------------------------------------ runtime, fleet (E2xx, owner: rmr/vm, rmr/fleet)
     _row("E200", "arithmetic error at run time", """
         An integer result left the 32-bit range, a float result left the

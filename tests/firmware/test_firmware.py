@@ -130,3 +130,20 @@ def test_cli_size_reports_the_vm_core():
     assert report["image"]["text"] < report["flash"]
     if shutil.which("qemu-system-arm"):
         assert report["run"]["plan"] > 0 and report["run"]["stack"] > 0
+
+
+def test_E118_missing_toolchain_is_reported(tmp_path):
+    env = {"PATH": str(tmp_path), "HOME": str(tmp_path)}
+    r = subprocess.run([sys.executable, "-m", "rmr.cli.rmr", "firmware", "run", "samples/countdown.rmr",
+                        "--mcu", "cortex-m3"], capture_output=True, text=True, cwd=ROOT, env=env, timeout=120)
+    assert r.returncode == 1 and "E118" in r.stderr and "arm-none-eabi-gcc" in r.stderr
+
+
+def test_E119_an_image_without_a_final_report(tmp_path):
+    from rmr.firmware.run import emulate
+    silent = tmp_path / "silent"
+    silent.write_text("#!/bin/sh\necho booted\n")
+    silent.chmod(0o755)
+    with pytest.raises(FirmwareError) as e:
+        emulate(MCUS["native"], silent)
+    assert e.value.code == "E119" and "without a final report" in e.value.message
