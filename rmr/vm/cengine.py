@@ -137,7 +137,7 @@ class CVM:
 
     def __init__(self, program: CProgram, robot: str, seed: int, *,
                  capacity: int = DEFAULT_CAPACITY, work_budget: int = DEFAULT_WORK_BUDGET,
-                 observe=None) -> None:
+                 observe=None, memory_limit: int = 0) -> None:
         self.program = program
         self.robot = robot
         self.capacity = capacity
@@ -146,7 +146,7 @@ class CVM:
         self.fault: VMFault | None = None
         self.native = _cvm.Machine(program.native, program.symbol(robot),
                                    seed & 0xFFFFFFFFFFFFFFFF, capacity, work_budget,
-                                   self._event if observe else None)
+                                   self._event if observe else None, memory_limit)
         self.store = _Store(self)
 
     # ---------------------------------------------------------------- state

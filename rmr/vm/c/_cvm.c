@@ -76,13 +76,18 @@ typedef struct {
     block *blocks;
     rmr_vm *vm;
     int trace_failed;
+    size_t limit;                /* bytes the VM may take in all (0: no limit) */
+    size_t taken;
 } MachineObject;
 
 static void *more(void *ctx, size_t size)
 {
     MachineObject *self = ctx;
-    block *b = PyMem_RawMalloc(sizeof(block) + 8 + size);
+    block *b;
+    if (self->limit && self->taken + size > self->limit) return NULL;
+    b = PyMem_RawMalloc(sizeof(block) + 8 + size);
     if (!b) return NULL;
+    self->taken += size;
     b->next = self->blocks;
     self->blocks = b;
     return (char *)b + ((sizeof(block) + 7) & ~(size_t)7);
@@ -128,16 +133,18 @@ static void Machine_dealloc(MachineObject *self)
 
 static int Machine_init(MachineObject *self, PyObject *args, PyObject *kw)
 {
-    static char *names[] = {"program", "robot", "seed", "capacity", "work_budget", "trace", NULL};
+    static char *names[] = {"program", "robot", "seed", "capacity", "work_budget", "trace",
+                            "memory_limit", NULL};
     ProgramObject *program;
     unsigned long robot;
     unsigned long long seed;
     unsigned long capacity, budget;
     PyObject *trace = Py_None;
+    unsigned long long limit = 0;
     rmr_vm_config cfg;
     size_t size;
-    if (!PyArg_ParseTupleAndKeywords(args, kw, "O!kKkk|O", names, &ProgramType, &program, &robot,
-                                     &seed, &capacity, &budget, &trace))
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "O!kKkk|OK", names, &ProgramType, &program, &robot,
+                                     &seed, &capacity, &budget, &trace, &limit))
         return -1;
     Py_INCREF(program);
     Py_XSETREF(self->program, program);
@@ -152,6 +159,9 @@ static int Machine_init(MachineObject *self, PyObject *args, PyObject *kw)
     cfg.more = more;
     cfg.more_ctx = self;
     size = rmr_vm_size(program->p, 64);
+    self->limit = (size_t)limit;
+    if (self->limit && size > self->limit) size = self->limit;
+    self->taken = size;
     self->arena = PyMem_RawMalloc(size);
     if (!self->arena) { PyErr_NoMemory(); return -1; }
     if (rmr_vm_init(&self->vm, program->p, self->arena, size, &cfg)) {
