@@ -31,6 +31,15 @@ fuzz: $(STAMP)
 fuzz-c: $(STAMP)
 	$(BIN)/python rmr/vm/c/fuzz/campaign.py --seconds $(FUZZ_SECONDS)
 
+# One robot's firmware cross-built for a Cortex-M3 and an ATmega328P, with
+# the size table per target (docs/firmware.md); FIRMWARE_PROGRAM to change it.
+FIRMWARE_PROGRAM ?= samples/s_to_t_moveto.rmr
+
+firmware: $(STAMP)
+	$(BIN)/rmr firmware size $(FIRMWARE_PROGRAM) --mcu cortex-m3
+	$(BIN)/rmr firmware size $(FIRMWARE_PROGRAM) --mcu atmega328p
+	$(BIN)/rmr firmware run $(FIRMWARE_PROGRAM) --mcu cortex-m3
+
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py
 

@@ -131,15 +131,16 @@ def measure(code: bytes, loaded, mcu_name: str) -> dict:
     mcu = MCUS[mcu_name]
     core, host = objects(mcu)
     parts = {p.stem: size_of(mcu, [p]) for p in core + host}
+    from rmr.firmware.run import strip_debug
     report = {"mcu": mcu.name, "flash": mcu.flash, "ram": mcu.ram, "pool": mcu.pool,
-              "program_bytes": len(code), "rules": len(loaded.rules),
+              "program_bytes": len(strip_debug(code)), "rules": len(loaded.rules),
               "predicates": len(loaded.names), "objects": {k: vars(v) for k, v in parts.items()}}
     with tempfile.TemporaryDirectory(prefix="rmr-fw-size-") as tmp:
         try:
             if emulator_missing(mcu):
                 from rmr.firmware.build import link
-                from rmr.firmware.run import settings_for
-                link(mcu, code, settings_for(loaded, 0, None, 4096, 100_000), Path(tmp))
+                from rmr.firmware.run import settings_for, strip_debug
+                link(mcu, strip_debug(code), settings_for(loaded, 0, None, 4096, 100_000), Path(tmp))
                 report["note"] = f"{emulator_missing(mcu)}: sizes only, nothing measured at run time"
                 from rmr.firmware.build import map_sizes
                 linked = map_sizes(Path(tmp) / "image.map")

@@ -182,6 +182,16 @@ def result_of(program: LoadedProgram, console: Console, seed: int, capacity: int
                      [fault] if fault else [])
 
 
+def strip_debug(code: bytes) -> bytes:
+    """The same program without its DEBUG_* sections."""
+    import dataclasses
+
+    from rmr.codegen.decode import decode
+    from rmr.codegen.encode import encode
+    ir = decode(code)
+    return code if ir.debug is None else encode(dataclasses.replace(ir, debug=None))
+
+
 def check_fleet(program: LoadedProgram) -> None:
     """The logical fleet's checks for a one-robot run (E206 robots, E204 areas)."""
     Fleet(program, FleetConfig(robots=(ROBOT,)))
@@ -190,9 +200,13 @@ def check_fleet(program: LoadedProgram) -> None:
 def run_image(code: bytes, program: LoadedProgram, mcu_name: str, seed: int = 0,
               until_ms: int | None = None, capacity: int = 4096, work_budget: int = 100_000,
               out_dir: Path | None = None, timeout: float = 120.0) -> FirmwareRun:
+    """Run `code` as robot r1's firmware. The image carries the program without
+    its debug sections (they only name things; the robot runs the same), the
+    reference program here supplies the names for the report."""
     mcu = MCUS[mcu_name]
     check_fleet(program)
     settings = settings_for(program, seed, until_ms, capacity, work_budget)
+    code = strip_debug(code)
     with tempfile.TemporaryDirectory(prefix="rmr-fw-") as tmp:
         where = out_dir or Path(tmp)
         elf = link(mcu, code, settings, where)
