@@ -3,6 +3,7 @@ UndefinedBehaviorSanitizer and run on the compiled samples."""
 
 from __future__ import annotations
 
+import re
 import shutil
 import subprocess
 
@@ -49,3 +50,22 @@ def test_verifier_units_under_sanitizers(tmp_path, samples):
     r = subprocess.run([str(exe), *map(str, small)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
     assert f"{len(small)} files, 0 failures" in r.stdout
+
+
+def vm_sources() -> list[str]:
+    return sorted(str(p) for p in CDIR.glob("*.c") if p.name != "_cvm.c")
+
+
+@pytest.mark.skipif(not (CDIR / "exec.c").exists(), reason="the C VM core is not there")
+def test_vm_memory_units_under_sanitizers(tmp_path, samples):
+    if not sanitizers_work(tmp_path):
+        pytest.skip("gcc has no ASan/UBSan runtime here")
+    exe = tmp_path / "test_vm"
+    subprocess.run(["gcc", "-std=c99", "-g", "-O1", "-Wall", "-Wextra", *SANITIZE, f"-I{CDIR}",
+                    str(CDIR / "tests" / "test_vm.c"), *vm_sources(), "-o", str(exe)],
+                   check=True, capture_output=True)
+    r = subprocess.run([str(exe), *map(str, samples)], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    files, runs, faults, failures = (int(w) for w in re.findall(r"\d+", r.stdout.splitlines()[-1]))
+    assert files == len(samples) and failures == 0
+    assert 0 < faults < runs            # small arenas do run out (E231), large ones do not
