@@ -4,7 +4,9 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: setup demo test fuzz fuzz-props bench docs docs-all vsix clean
+.PHONY: setup demo test fuzz fuzz-props fuzz-c firmware bench docs docs-all vsix clean
+# FUZZ_SECONDS: how long each fuzzer runs (tests/fuzz, and the libFuzzer
+# campaign over the C loader, verifier and VM in rmr/vm/c/fuzz; needs clang)
 FUZZ_SECONDS ?= 3600
 
 $(STAMP): pyproject.toml
@@ -22,13 +24,27 @@ test: $(STAMP)
 	$(BIN)/python -m pytest
 
 # Every fuzzer under tests/fuzz for FUZZ_SECONDS each (findings are saved
-# under tests/fuzz/crashes/), then the long hypothesis profiles.
+# under tests/fuzz/crashes/), then the long hypothesis profiles and the
+# C campaign (crashes in build/fuzz/crashes).
 fuzz: $(STAMP)
 	$(BIN)/python -m tests.fuzz --seconds $(FUZZ_SECONDS)
 	$(MAKE) fuzz-props
 
 fuzz-props: $(STAMP)
 	RMR_FUZZ=1 $(BIN)/python -m pytest -m fuzz -p no:cacheprovider
+	$(MAKE) fuzz-c
+
+fuzz-c: $(STAMP)
+	$(BIN)/python rmr/vm/c/fuzz/campaign.py --seconds $(FUZZ_SECONDS)
+
+# One robot's firmware cross-built for a Cortex-M3 and an ATmega328P, with
+# the size table per target (docs/firmware.md); FIRMWARE_PROGRAM to change it.
+FIRMWARE_PROGRAM ?= samples/s_to_t_moveto.rmr
+
+firmware: $(STAMP)
+	$(BIN)/rmr firmware size $(FIRMWARE_PROGRAM) --mcu cortex-m3
+	$(BIN)/rmr firmware size $(FIRMWARE_PROGRAM) --mcu atmega328p
+	$(BIN)/rmr firmware run $(FIRMWARE_PROGRAM) --mcu cortex-m3
 
 bench: $(STAMP)
 	$(BIN)/python bench/run_all.py

@@ -14,6 +14,7 @@ COMMANDS: dict[str, str] = {
     "robot": "rmr.cli.net_cmd:robot",
     "router": "rmr.cli.net_cmd:router",
     "fleet": "rmr.cli.net_cmd:fleet",
+    "firmware": "rmr.cli.firmware_cmd:firmware",
 }
 
 

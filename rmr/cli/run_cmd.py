@@ -65,13 +65,18 @@ def _errors(n: int) -> str:
 
 # ------------------------------------------------------------------ loading
 
-def load_program(path: str, renderer: Renderer):
+def load_program(path: str, renderer: Renderer, engine: str | None = None):
     """An .rmr (checked, lowered, encoded, then decoded and verified) or an
-    .rmrb (decoded and verified): the VM only ever sees verified bytecode."""
+    .rmrb (decoded and verified): the VM only ever sees verified bytecode.
+    `engine`: "c" or "py" (rmr.vm.engine), None for the default."""
     from rmr.codegen.decode import decode
     from rmr.codegen.verify import BytecodeError
+    from rmr.vm import engine as engines
     from rmr.vm.errors import LoadError
-    from rmr.vm.machine import LoadedProgram
+
+    engine = engine or engines.default_engine()
+    if not engines.available(engine):
+        raise RunError("E230", engines.unavailable_reason(engine))
 
     if path.endswith(".rmrb"):
         try:
@@ -85,7 +90,9 @@ def load_program(path: str, renderer: Renderer):
     except BytecodeError as e:
         raise RunError(e.code, f"{path}: invalid bytecode: {e}") from None
     try:
-        return LoadedProgram(program)
+        return engines.load_program(engine, data, program)
+    except BytecodeError as e:
+        raise RunError(e.code, f"{path}: invalid bytecode: {e}") from None
     except LoadError as e:
         raise RunError("E201", f"{path}: {e}") from None
 
@@ -189,7 +196,7 @@ def physical_scenario_path(world: str) -> str | None:
 
 def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency, profile,
                      capacity, work_budget, report, trace_path, view_path, renderer,
-                     limits=None) -> int:
+                     limits=None, engine=None) -> int:
     import dataclasses
 
     from rmr.fleet.fleet import FleetError, FleetLimits
@@ -227,7 +234,7 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
     until_ms, cap, budget = _limits(scenario, until, capacity, work_budget,
                                     profile or scenario.get("profile") or sc.body.profile)
 
-    loaded = load_program(scenario["program"], renderer)
+    loaded = load_program(scenario["program"], renderer, engine)
     names = tuple(f"r{i}" for i in range(1, sc.count + 1))
     lat_ms = round(sc.radio.latency * 1000)
     config = PhysicalConfig(robots=names, seed=the_seed, until_ms=until_ms,
@@ -532,6 +539,8 @@ def _options():
         click.option("--wall-limit", "wall_limit",
                      type=_opt("--wall-limit", "wall_seconds", S.LIMITS), default=None,
                      help="Wall-clock seconds the run may take [600]."),
+        click.option("--engine", type=click.Choice(["c", "py"]), default=None,
+                     help="The VM: c (compiled; the default when built) or py (the reference)."),
         click.option("--json", "as_json", is_flag=True,
                      help="Print one JSON object instead of tables."),
         click.option("--trace", "trace_path", type=click.Path(dir_okay=False), default=None,
@@ -597,7 +606,7 @@ def run(program, transport="logical", choices_path=None, strict=False, show_all=
 def _run(program, renderer, *, robots=None, seed=None, until=None, loss=None, latency=None,
          duplication=None, world=None, profile=None, capacity=None, work_budget=None,
          max_link=None, max_flight=None, max_instant=None, wall_limit=None, report=None,
-         trace_path=None, view_path=None) -> int:
+         trace_path=None, view_path=None, engine=None) -> int:
     from rmr.fleet.fleet import Fleet, FleetConfig, FleetError
     from rmr.fleet.network import NetworkConfig
     from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world, world_from_values
@@ -615,7 +624,7 @@ def _run(program, renderer, *, robots=None, seed=None, until=None, loss=None, la
     if physical is not None:
         return run_physical_cmd(scenario, physical, robots, seed, until, loss, latency,
                                 profile, capacity, work_budget, report, trace_path, view_path,
-                                renderer, limits)
+                                renderer, limits, engine)
     if view_path:
         raise RunError("E207", "--view replays a physical run: give --world a scenario with "
                        "an [arena] (e.g. --world corridor)")
@@ -634,7 +643,7 @@ def _run(program, renderer, *, robots=None, seed=None, until=None, loss=None, la
     until_ms, cap, budget = _limits(scenario, until, capacity, work_budget,
                                     profile or scenario.get("profile") or DEFAULT_PROFILE)
 
-    loaded = load_program(scenario["program"], renderer)
+    loaded = load_program(scenario["program"], renderer, engine)
     config = FleetConfig(robots=names, seed=the_seed, until_ms=until_ms, network=network,
                          world=the_world, capacity=cap or DEFAULT_CAPACITY,
                          work_budget=budget or DEFAULT_WORK_BUDGET, limits=limits)

@@ -110,7 +110,7 @@ def _verify(path, robots, world, max_states, max_depth, action_time, always, eve
         props_e = [parse_property("eventually", p) for p in eventually]
     except PropertyError as e:
         raise RunError("E506", str(e)) from None
-    loaded = load_program(path, renderer)
+    loaded = load_program(path, renderer, "py")      # the checker drives the reference VM
     names = _fleet(loaded, robots)
     config = ModelConfig(robots=names, world=_world(world),
                          capacity=capacity or profile_capacity(DEFAULT_PROFILE),
@@ -218,7 +218,7 @@ def replay_cmd(program_path, choices_path, robots, world, as_json, trace_path, v
         labels = [step_to_label(s) for s in data["steps"]]
     except ChoiceFileError as e:
         raise RunError("E508", str(e)) from None
-    loaded = load_program(program_path, renderer)
+    loaded = load_program(program_path, renderer, "py")      # replays drive the reference VM
     names = robot_names(robots) if robots is not None else tuple(data["robots"])
     if list(names) != data["robots"]:
         raise RunError("E508", f"{choices_path} was checked with robots "

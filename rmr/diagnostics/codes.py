@@ -375,6 +375,31 @@ CODES: dict[str, Code] = {c.code: c for c in [
         A key file is missing, unreadable, or not an Ed25519 private key
         in PEM form (as `rmr fleet init` and `rmr fleet add` write them).
         """),
+    _row("E116", "non-finite float constant in bytecode", """
+        A float constant's binary32 word is a NaN or an infinity. The
+        compiler never writes one (float literals are finite and arithmetic
+        that overflows is a run-time error), so the file was altered.
+        Recompile the program from its source.
+        """),
+    _row("E117", "firmware image does not fit the microcontroller", """
+        `rmr firmware` linked the VM core, the host and the program for the
+        chosen MCU, and the image needs more flash or RAM than the MCU has,
+        or the program's plan and VM data do not fit the firmware's memory
+        pool, or a host limit (pending events, fact arity) was exceeded.
+        `rmr firmware size PROGRAM --mcu M` shows what each part takes.
+        """),
+    _row("E118", "cross compiler or emulator not installed", """
+        `rmr firmware` needs the MCU's cross compiler and emulator: for
+        cortex-m3 `arm-none-eabi-gcc` (Debian: gcc-arm-none-eabi,
+        libnewlib-arm-none-eabi) and `qemu-system-arm`; for atmega328p
+        `avr-gcc` (gcc-avr, avr-libc) and `simavr`.
+        """),
+    _row("E119", "firmware build or emulator run failed", """
+        The cross compiler failed on the firmware sources, or the emulated
+        MCU stopped without printing its final report (it crashed, hung past
+        the time limit or its console was unreadable). The message shows the
+        tool's last output. This is a bug in the firmware or the toolchain.
+        """),
     # ------------------------------------------------------------ runtime, fleet (E2xx, owner: rmr/vm, rmr/fleet)
     _row("E200", "arithmetic error at run time", """
         An integer result left the 32-bit range, a float result left the
@@ -456,6 +481,20 @@ CODES: dict[str, Code] = {c.code: c for c in [
         The run took more wall-clock time than its budget (`--wall-limit`,
         `[limits] wall_seconds`, default 600 s). The message gives the
         virtual time reached and the robots that fired most.
+        """),
+    _row("E230", "VM engine not available", """
+        `rmr run --engine c` asks for the C VM, but the extension
+        `rmr.vm._cvm` was not built when rmr was installed (no C compiler
+        was found). Install gcc and reinstall (`pip install -e .`), or run
+        with `--engine py` (the reference VM, same results, slower).
+        """),
+    _row("E231", "program does not fit the C VM", """
+        The C VM keeps everything in one arena sized from the program and
+        the fact-store capacity; the program needs more than the arena
+        holds, or exceeds one of the C VM's fixed limits (indexes per
+        predicate, pattern depth). The message names the limit. Give the
+        robot a larger arena (a profile with more RAM) or a smaller
+        capacity, or run with `--engine py`.
         """),
     _row("W200", "action not implemented by the host", """
         The logical fleet simulates the stdlib's actions (`moveto`). Any
