@@ -300,7 +300,7 @@ def _write_view(path, program, run, names, title) -> None:
             src, dst = names.index(r["robot"]), names.index(r["to"])
             for i, (f0, s, d, _) in enumerate(pending):
                 if (s, d) == (src, dst):
-                    rec.messages.append({"t0": float(f0), "t1": float(frame), "src": s, "dst": d})
+                    rec.messages.append((float(f0), float(frame), s, d))
                     del pending[i]
                     break
     frame += 1

@@ -37,9 +37,9 @@ def _defined_names() -> set[str]:
 
 
 def _cli_text() -> str:
-    return "\n".join(p.read_text(encoding="utf-8") for p in (ROOT / "rmr").rglob("*.py")
-                     if "cli" in p.parts or p.name.endswith("_cmd.py") or "__main__" in p.name
-                     or "argparse" in p.read_text(encoding="utf-8"))
+    """Every source that can define an option (commands, `python -m` tools):
+    a flag named in a docstring must appear there as a string."""
+    return "\n".join(p.read_text(encoding="utf-8") for p in (ROOT / "rmr").rglob("*.py"))
 
 
 def _path_exists(ref: str, module: Path) -> bool:
@@ -85,7 +85,7 @@ def _problems() -> list[str]:
             if m and (m.group(1) or m.group(2)) not in names and not _is_module(word):
                 out.append(f"{rel}: names {word}, which is not defined in rmr/")
         for flag in sorted(set(FLAG.findall(doc))):
-            if flag not in cli:
+            if f'"{flag}"' not in cli and f"'{flag}'" not in cli:
                 out.append(f"{rel}: names the flag {flag}, which no command accepts")
     return out
 

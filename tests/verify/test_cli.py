@@ -17,7 +17,11 @@ PROGRAMS = Path(__file__).parent / "programs"
 
 
 def rmrc_verify(*args):
-    return CliRunner().invoke(rmrc, ["verify", *map(str, args)])
+    """rmrc verify in a scratch directory: a choice file it saves by default
+    (PROGRAM-stem.choices.json in the working directory) stays out of the tree."""
+    runner = CliRunner()
+    with runner.isolated_filesystem():
+        return runner.invoke(rmrc, ["verify", *map(str, args)])
 
 
 def test_a_violation_exits_1_with_json_a_choice_file_and_a_replayable_run(tmp_path):
