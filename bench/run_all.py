@@ -24,6 +24,7 @@ BENCHES: dict[str, tuple[str, list[str], list[str]]] = {
     "compile":    ("bench_compile.py", [], ["--rules", "500", "--repeat", "1"]),
     "vm":         ("bench_vm.py", [], ["--quick"]),
     "lsp":        ("bench_lsp.py", [], ["--lines", "1000", "--edits", "5"]),
+    "transport":  ("bench_transport.py", [], ["--hops", "100", "--facts", "200", "--robots", "4"]),
     "avoidance":  ("bench_avoidance.py", [], ["--seeds", "1"]),
     "scheduler":  ("bench_scheduler.py", [], ["--seeds", "3"]),
     "throughput": ("bench_sim_throughput.py", [], ["--seconds", "1", "--sizes", "10,100,1000"]),
