@@ -147,3 +147,19 @@ def test_a_fleet_over_mutual_tls_ends_as_the_logical_fleet(closed, fleets):
     finally:
         watcher.close()
     assert facts == logical_facts(str(PROGRAM), 4)
+
+
+def test_bad_names_endpoints_and_keys_are_coded_errors(closed, tmp_path):
+    fleet_dir, code = closed
+    cases = [
+        (["--id", "r 1", "--fleet", "lab"], "E250"),                 # not a key-safe name
+        (["--id", "r1", "--fleet", "lab/*"], "E250"),
+        (["--id", "r1", "--fleet", "lab", "--connect", "localhost"], "E250"),
+        (["--id", "r1", "--fleet", "lab", "--trust", str(fleet_dir),
+          "--key", str(tmp_path / "missing.key")], "E134"),
+    ]
+    for args, expected in cases:
+        proc = rmr("robot", str(code), *args)
+        assert proc.returncode == 1, (args, proc.stderr)
+        assert f"error[{expected}]" in proc.stderr, (args, proc.stderr)
+        assert "Traceback" not in proc.stderr

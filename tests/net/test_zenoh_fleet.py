@@ -140,3 +140,25 @@ def test_a_robot_process_exits_cleanly_on_sigterm_and_sigint(tmp_path, fleets):
         assert p.wait(10) == 0
         with pytest.raises(ProcessLookupError):      # nothing of its group is left
             os.killpg(p.pid, 0)
+
+
+def test_a_robot_process_that_fails_is_reported_with_its_log():
+    # the program names r5; each robot process refuses a fleet of three (E206)
+    proc = subprocess.run([sys.executable, "-m", "rmr.cli.rmr", "run",
+                           str(ROOT / "tests/net/programs/names_r5.rmr"), "--robots", "3",
+                           "--transport", "zenoh", "--until", "30"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=90)
+    assert proc.returncode == 1
+    assert "error[E251]" in proc.stderr and "E206" in proc.stderr
+
+
+def test_a_fleet_still_busy_at_the_wall_clock_limit_is_E252():
+    proc = subprocess.run([sys.executable, "-m", "rmr.cli.rmr", "run",
+                           str(ROOT / "tests/net/programs/shuttle.rmr"), "--robots", "1",
+                           "--transport", "zenoh", "--until", "4", "--json"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=90)
+    assert proc.returncode == 1, proc.stderr
+    assert "error[E252]" in proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["transport"]["quiescent"] is False
+    assert len(doc["robots"][0]["actions"]) >= 2          # it was shuttling when stopped
