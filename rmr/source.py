@@ -8,6 +8,7 @@ converts to LSP's 0-based UTF-16 positions at its boundary.
 from __future__ import annotations
 
 import re
+from importlib import resources
 from dataclasses import dataclass
 
 
@@ -60,3 +61,9 @@ def line_of(text: str, n: int) -> str | None:
         pos = m.end()
     m = LINE_END.search(text, pos)
     return text[pos:m.start() if m else len(text)]
+
+
+def stdlib_dir() -> str:
+    """The directory of the shipped stdlib (rmr.stdlib, from the top-level
+    stdlib/ of the tree; inside site-packages after `pip install .`)."""
+    return str(resources.files("rmr.stdlib"))

@@ -11,7 +11,7 @@ import zlib
 
 from rmr.codegen import format as fmt
 from rmr.codegen import ir
-from rmr.codegen.verify import BytecodeError, CodeChecker, Where
+from rmr.codegen.valid import BytecodeError, CodeChecker, Where
 
 _TYPE_NAMES = {i: n for n, i in fmt.TYPE_CODES.items()}
 _ARRAY = {"u8": ("B", 1), "u16": ("H", 2), "u32": ("I", 4)}

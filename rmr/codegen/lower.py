@@ -614,7 +614,7 @@ def _key(e) -> str | None:
 
 def _shown_path(path: str) -> str:
     """Stdlib paths print as <stdlib>/name so bytes do not depend on the checkout."""
-    from rmr.typecheck import stdlib_dir
+    from rmr.source import stdlib_dir
     try:
         std = os.path.realpath(stdlib_dir())
         real = os.path.realpath(path)

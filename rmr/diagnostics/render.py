@@ -57,7 +57,7 @@ def _escape(m) -> str:
 
 def _display(path: str) -> str:
     """Paths inside the installed stdlib read as `<stdlib>/name.rmr`."""
-    from rmr.typecheck.checker import stdlib_dir
+    from rmr.source import stdlib_dir
     base = stdlib_dir()
     if path.startswith(base + os.sep):
         return "<stdlib>/" + path[len(base) + 1:]

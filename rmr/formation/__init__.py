@@ -45,7 +45,8 @@ and use it only to deliver messages, schedule robots and judge results.
 May import: the Python standard library and numpy (rich for the progress
 bar in experiments.py). The algorithm modules import nothing from the rest of
 rmr; actions.py, native_run.py and demo.py (the adapters) import rmr.sim, and
-rmr.sim imports actions.py only lazily (`load_natives`), so there is no cycle.
+rmr.sim never imports this package: actions.py is named in the `rmr.natives`
+entry-point group (pyproject.toml), which `rmr.sim.natives.load_natives` loads.
 scipy (the assignment bound in run.py, the tests) and matplotlib
 (experiments.py) are optional and imported only where used.
 """

@@ -16,8 +16,10 @@ protocol, and gates exclusive areas by the scheduler.
 
 May import: the standard library, numpy, pymunk, `rmr.diagnostics`,
 `rmr.parser.ast.Span` and `rmr.profiles` (robot profiles); `host` also
-`rmr.fleet` (and through it `rmr.vm`) and `natives`' `load_natives` the
-formation natives. The other modules do not import the VM or the fleet.
+`rmr.fleet` (and through it `rmr.vm`). Natives are registered by their
+providers (`natives.load_natives` loads the `rmr.natives` entry points, e.g.
+rmr.formation.actions): sim never imports formation. The other modules do
+not import the VM or the fleet.
 
 Units: metres, seconds, radians; headings are counter-clockwise from +x
 (the thesis' clockwise-from-y convention is converted at the fact boundary).

@@ -79,7 +79,22 @@ def native(name: str) -> Callable[[NativeFactory], NativeFactory]:
     return register
 
 
+NATIVE_PROVIDERS = "rmr.natives"      # entry-point group of the packages that provide natives
+
+
 def load_natives() -> dict[str, NativeFactory]:
-    """Every native the toolchain ships (imports register themselves)."""
-    import rmr.formation.actions  # noqa: F401  (form_line, form_shape, form_circle)
+    """Every registered native. Providers register themselves with `native`
+    when imported; the host does not import them (a lower layer never imports
+    a higher one): they are named in the `rmr.natives` entry-point group of
+    their package's metadata (pyproject.toml: rmr.formation.actions gives
+    form_line, form_shape, form_circle), which this loads once."""
+    global _providers_loaded
+    if not _providers_loaded:
+        from importlib.metadata import entry_points
+        for ep in entry_points(group=NATIVE_PROVIDERS):
+            ep.load()
+        _providers_loaded = True
     return NATIVES
+
+
+_providers_loaded = False

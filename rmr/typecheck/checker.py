@@ -15,7 +15,6 @@ from __future__ import annotations
 import functools
 import os
 from dataclasses import dataclass, field
-from importlib import resources
 from typing import Callable
 
 from rmr.diagnostics import Diagnostic, Note, sort_key
@@ -23,6 +22,7 @@ from rmr.parser import ast as A
 from rmr.parser import parse, parse_file
 from rmr.parser.ast import Span
 from rmr.typecheck import limits
+from rmr.source import stdlib_dir
 from rmr.typecheck.includes import IncludePolicy, Refused
 from rmr.typecheck.program import TYPES, CheckedProgram, Module, PredicateInfo, Reference
 from rmr.typecheck.types import Unifier, describe
@@ -37,10 +37,6 @@ LOGIC = {"and", "or"}
 
 
 # ------------------------------------------------------------------ stdlib
-
-def stdlib_dir() -> str:
-    return str(resources.files("rmr.stdlib"))
-
 
 def prelude_path() -> str:
     return os.path.join(stdlib_dir(), "prelude.rmr")

@@ -53,7 +53,7 @@ class IncludePolicy:
     def for_main_file(cls, main_file: str, include_paths=(), project_root: str | None = None):
         """The policy of a program whose main file is `main_file`; the project
         is `project_root` (the LSP's workspace root) or the file's directory."""
-        from rmr.typecheck.checker import stdlib_dir
+        from rmr.source import stdlib_dir
         root = project_root if project_root is not None else (os.path.dirname(main_file) or ".")
         return cls(_real(root), tuple(_real(d) for d in include_paths), _real(stdlib_dir()))
 
