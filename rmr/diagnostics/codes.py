@@ -499,7 +499,9 @@ CODES: dict[str, Code] = {c.code: c for c in [
     _row("W200", "action not implemented by the host", """
         The logical fleet simulates the stdlib's actions (`moveto`). Any
         other action, such as the thesis' `broadcast(A)`, is recorded in the
-        run's actions and completes at once with no effect.
+        run's actions and never completes, so nothing it `ensures` is
+        inserted and a goal it would reach stays open (`rmr run --strict`
+        fails on it).
         """),
     # ------------------------------------------------------------ scenarios, simulation (E3xx, owner: rmr/sim)
     _row("E300", "unreadable scenario file", """

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from rmr.firmware.build import MCUS, FirmwareError, HostSettings, Mcu, emulator_missing, link, map_sizes, size_of
-from rmr.fleet.fleet import Fleet, FleetConfig, RobotReport, RunResult
+from rmr.fleet.fleet import Fleet, FleetConfig, RobotReport, RunResult, unimplemented_warning
 from rmr.fleet.network import NetworkStats
 from rmr.fleet.world import DEFAULT_WORLD
 from rmr.vm.errors import VMFault, Where
@@ -148,9 +148,7 @@ def result_of(program: LoadedProgram, console: Console, seed: int, capacity: int
                 name = program.names[pred]
                 if name not in warned:
                     warned.add(name)
-                    warnings.append(f"W200: action {name} is not implemented by the "
-                                    f"{Fleet.HOST_NAME}; it is recorded and completes at once with no "
-                                    "effect")
+                    warnings.append(unimplemented_warning(name, Fleet.HOST_NAME))
         elif tag == "W":
             pred = int(rest[1])
             fact = words.fact(pred, [int(x, 16) for x in rest[2:]])

@@ -4,8 +4,8 @@ Per event (a robot starting, a fact message delivered, an action completed,
 an assertion deadline) the robot concerned runs its VM to quiescence, then
 the fleet takes its outputs: actions go to the simulated stdlib (`moveto`
 completes after the travel time and inserts what the action `ensures`;
-an action the host does not implement is recorded, completes at once with
-no effect, and is warned about once per action name), facts for other robots
+an action the host does not implement is recorded, never completes, and is
+warned about once per action name with W200), facts for other robots
 go to the reliable network.
 
 The run ends when no event is pending (no message in flight, no action
@@ -35,6 +35,12 @@ from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET, VM, LoadedProg
 from rmr.vm.values import robot_seed
 
 TIMER_PHASE = 1
+
+
+def unimplemented_warning(action: str, host: str) -> str:
+    """W200, worded once for every host that records an action it cannot run."""
+    return (f"W200: action {action} is not implemented by the {host}; it is recorded and "
+            "never completes (nothing it ensures is inserted)")
 
 
 class FleetError(ValueError):
@@ -315,9 +321,7 @@ class Fleet:
             name = self.program.names[pred]
             if name not in self._warned:
                 self.unimplemented.append(name)
-            self._warn_once(name, f"W200: action {name} is not implemented by the "
-                            f"{self.HOST_NAME}; it is recorded and completes at once with no "
-                            "effect")
+            self._warn_once(name, unimplemented_warning(name, self.HOST_NAME))
             return
         host(rid, pred, args)
 

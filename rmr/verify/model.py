@@ -481,7 +481,7 @@ class Model:
 
     def duration(self, state: State, rid: str, pred: int, args: tuple) -> tuple[int, int] | None:
         """The action's duration range in ms, or None: the host does not run it
-        (the logical fleet records it; it completes at once with no effect)."""
+        (the logical fleet records it; it never completes)."""
         name = self.program.names[pred]
         given = self.config.action_time.get(name)
         if given is not None:

@@ -21,7 +21,7 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-from rmr.fleet.fleet import RobotReport, RunResult
+from rmr.fleet.fleet import Fleet, RobotReport, RunResult, unimplemented_warning
 from rmr.verify.model import ChoiceMismatch, Model, ModelConfig, State
 
 FORMAT = "rmr-choices/1"
@@ -137,8 +137,7 @@ def replay(program, config: ModelConfig, labels: list[tuple], trace=None) -> Rep
                                              "action": record["action"]})
             if not record["hosted"]:
                 name = record["action"].split("(")[0]
-                msg = (f"W200: action {name} is not implemented by the logical fleet; "
-                       "it is recorded and completes at once with no effect")
+                msg = unimplemented_warning(name, Fleet.HOST_NAME)
                 if msg not in warned:
                     warned.append(msg)
             return
