@@ -66,6 +66,7 @@ def test_vm_memory_units_under_sanitizers(tmp_path, samples):
                    check=True, capture_output=True)
     r = subprocess.run([str(exe), *map(str, samples)], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-3000:]
-    files, runs, faults, failures = (int(w) for w in re.findall(r"\d+", r.stdout.splitlines()[-1]))
+    m = re.search(r"(\d+) files, (\d+) runs, (\d+) ended in E231, (\d+) failures", r.stdout)
+    files, runs, faults, failures = (int(w) for w in m.groups())
     assert files == len(samples) and failures == 0
     assert 0 < faults < runs            # small arenas do run out (E231), large ones do not
