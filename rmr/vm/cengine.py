@@ -16,7 +16,7 @@ import struct
 from typing import Iterable
 
 from rmr.codegen import ir
-from rmr.vm.errors import VMFault, Where
+from rmr.vm.errors import LoadError, VMFault, Where
 from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET, AssertionCounts, LoadedProgram, Output
 from rmr.vm.values import Text
 
@@ -46,22 +46,22 @@ def _int_value(w: int) -> int:
 
 
 class CProgram(LoadedProgram):
-    """A LoadedProgram (names, types, plans for reporting) plus the C plan."""
+    """A LoadedProgram (names, types, plans for reporting) plus the C plan.
+    `_word`/`_strings`: the symbol table the extension converts names with
+    (the program's strings first, then names the host brings, in arrival order)."""
 
     engine = "c"
 
     def __init__(self, code: bytes, program: ir.Program) -> None:
         super().__init__(program)
-        self.native = _cvm.Program(bytes(code))
         self._strings = list(program.strings)
         self._word: dict[str, int] = {}
         for i, s in enumerate(self._strings):
             self._word.setdefault(s, i)
-        self._to: list[tuple] = []
-        self._from: list[tuple] = []
-        for types in self.types:
-            self._to.append(tuple(self._to_word_fn(t) for t in types))
-            self._from.append(tuple(self._from_word_fn(t) for t in types))
+        try:
+            self.native = _cvm.Program(bytes(code), self._word, self._strings, Text)
+        except ValueError as e:          # the C verifier or planner refused it
+            raise LoadError(f"the C VM cannot load the program: {e}") from None
         self._assert_from = [tuple(self._from_word_fn(t) for t in a.reg_types)
                              for a in program.assertions]
 
@@ -74,15 +74,6 @@ class CProgram(LoadedProgram):
             self._strings.append(name)
         return w
 
-    def _to_word_fn(self, t: str):
-        if t == "int":
-            return lambda v: v & 0xFFFFFFFF
-        if t == "float":
-            return _float_word
-        if t == "bool":
-            return lambda v: 1 if v else 0
-        return self.symbol
-
     def _from_word_fn(self, t: str):
         if t == "int":
             return _int_value
@@ -94,14 +85,7 @@ class CProgram(LoadedProgram):
             return lambda w: Text(self._strings[w])
         return self._strings.__getitem__
 
-    def to_words(self, pred: int, args) -> tuple:
-        return tuple(f(v) for f, v in zip(self._to[pred], args))
 
-    def from_words(self, pred: int, words) -> tuple:
-        return tuple(f(w) for f, w in zip(self._from[pred], words))
-
-
-_KINDS = {1: "action", 2: "send"}
 _ARITH = {
     2: "integer division by zero",
     3: "integer remainder by zero",
@@ -121,11 +105,11 @@ class _Store:
         vm = self._vm
         p = vm.program
         for pred in range(len(p.names)):
-            for words, n in vm.native.facts(pred):
-                yield pred, p.from_words(pred, words), n
+            for fact, n in vm.native.facts(pred):
+                yield pred, fact, n
 
     def count(self, pred: int, fact: tuple) -> int:
-        return self._vm.native.count(pred, self._vm.program.to_words(pred, fact))
+        return self._vm.native.count(pred, fact)
 
     @property
     def size(self) -> int:
@@ -144,7 +128,7 @@ class CVM:
         self.work_budget = work_budget
         self.observe = observe
         self.fault: VMFault | None = None
-        self.native = _cvm.Machine(program.native, program.symbol(robot),
+        self.native = _cvm.Machine(program.native, robot,
                                    seed & 0xFFFFFFFFFFFFFFFF, capacity, work_budget,
                                    self._event if observe else None, memory_limit)
         self.store = _Store(self)
@@ -196,7 +180,7 @@ class CVM:
             message = (f"integer overflow: {value} is outside the 32-bit range" if detail == 1
                        else _ARITH.get(detail, "arithmetic error"))
         elif code == 202:
-            message = (f"fact store full: inserting {p.fact_text(pred, p.from_words(pred, words))} "
+            message = (f"fact store full: inserting {p.fact_text(pred, words)} "
                        f"would exceed the capacity of {self.capacity} facts")
             w = w or Where("a fact from the host")
         elif code == 203:
@@ -232,7 +216,7 @@ class CVM:
 
     def insert_fact(self, pred: int | str, args: Iterable) -> None:
         pred = self._pred(pred)
-        self._check(self.native.insert(pred, self.program.to_words(pred, tuple(args))))
+        self._check(self.native.insert(pred, args))
 
     def retract_fact(self, pred: int | str, args: Iterable) -> bool:
         pred = self._pred(pred)
@@ -240,18 +224,16 @@ class CVM:
         if self.program.persistent[pred]:
             raise VMFault("E205", f"the host tried to retract the persistent fact "
                           f"{self.program.fact_text(pred, fact)}", self.robot, None, self.now)
-        rc, removed = self.native.retract(pred, self.program.to_words(pred, fact))
+        rc, removed = self.native.retract(pred, fact)
         self._check(rc)
         return bool(removed)
 
     def complete_action(self, pred: int, args: tuple) -> None:
-        self._check(self.native.complete(pred, self.program.to_words(pred, args)))
+        self._check(self.native.complete(pred, args))
 
     def take_outputs(self) -> list[Output]:
-        p = self.program
         out = []
-        for kind, pred, words, to in self.native.take_outputs():
-            args = p.from_words(pred, words)
+        for kind, pred, args in self.native.take_outputs():
             if kind == 1:
                 out.append(Output("action", pred, args))
             else:
@@ -299,9 +281,9 @@ class CVM:
         if kind == 1:
             w = p.rules[index].where
             observe("fire", rule=w.name, line=w.line,
-                    match=[p.fact_text(fp, p.from_words(fp, fw)) for fp, fw in facts])
+                    match=[p.fact_text(fp, fa) for fp, fa in facts])
             return
-        text = p.fact_text(pred, p.from_words(pred, words)) if words is not None else None
+        text = p.fact_text(pred, words) if words is not None else None
         if kind == 2:
             observe("action", action=text)
         elif kind == 3:

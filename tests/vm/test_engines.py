@@ -245,7 +245,7 @@ def c_firings(code: bytes, ir_program, seed: int, limit: int):
         def _event(self, kind, index, pred, words, facts, deadline):
             if kind == 1:
                 firings.append((program.ir.rules[index].source,
-                                tuple((names[p], program.from_words(p, w)) for p, w in facts)))
+                                tuple((names[p], f) for p, f in facts)))
 
     vm = Recording(program, "r1", seed, work_budget=20_000, observe=lambda *a, **k: None)
     try:

@@ -16,10 +16,118 @@ typedef struct {
     PyObject *code;              /* bytes, kept alive: the VM reads it in place */
     void *mem;
     rmr_program *p;
+    PyObject *symbols;           /* str -> word, shared with rmr/vm/cengine.py */
+    PyObject *strings;           /* word -> str */
+    PyObject *text;              /* rmr.vm.values.Text */
 } ProgramObject;
+
+#include "rmrb.h"
+
+/* A Python value -> its word, by type (named values through the symbol table;
+ * a name the table lacks gets the next word). */
+static int to_word(ProgramObject *prog, uint8_t type, PyObject *v, rmr_word *out)
+{
+    switch (type) {
+    case RMRB_TYPE_INT: {
+        long long x = PyLong_AsLongLong(v);
+        if (x == -1 && PyErr_Occurred()) return -1;
+        *out = (rmr_word)(uint32_t)x;
+        return 0;
+    }
+    case RMRB_TYPE_FLOAT: {
+        double d = PyFloat_AsDouble(v);
+        float f;
+        if (d == -1.0 && PyErr_Occurred()) return -1;
+        f = (float)d;
+        memcpy(out, &f, 4);
+        if (*out == 0x80000000u) *out = 0;
+        return 0;
+    }
+    case RMRB_TYPE_BOOL: {
+        int b = PyObject_IsTrue(v);
+        if (b < 0) return -1;
+        *out = (rmr_word)b;
+        return 0;
+    }
+    default: {
+        PyObject *w = PyDict_GetItemWithError(prog->symbols, v);
+        if (w) { *out = (rmr_word)PyLong_AsUnsignedLong(w); return 0; }
+        if (PyErr_Occurred()) return -1;
+        if (!PyUnicode_Check(v)) { PyErr_SetString(PyExc_TypeError, "a name is a str"); return -1; }
+        w = PyLong_FromSsize_t(PyList_GET_SIZE(prog->strings));
+        if (!w || PyDict_SetItem(prog->symbols, v, w) || PyList_Append(prog->strings, v)) {
+            Py_XDECREF(w);
+            return -1;
+        }
+        *out = (rmr_word)PyLong_AsUnsignedLong(w);
+        Py_DECREF(w);
+        return 0;
+    }
+    }
+}
+
+static PyObject *from_word(ProgramObject *prog, uint8_t type, rmr_word w)
+{
+    switch (type) {
+    case RMRB_TYPE_INT: return PyLong_FromLong((long)(int32_t)w);
+    case RMRB_TYPE_FLOAT: { float f; memcpy(&f, &w, 4); return PyFloat_FromDouble((double)f); }
+    case RMRB_TYPE_BOOL: return PyBool_FromLong(w != 0);
+    default:
+        if ((Py_ssize_t)w >= PyList_GET_SIZE(prog->strings)) {
+            PyErr_SetString(PyExc_IndexError, "a word without a name");
+            return NULL;
+        }
+        if (type == RMRB_TYPE_STRING)
+            return PyObject_CallOneArg(prog->text, PyList_GET_ITEM(prog->strings, w));
+        {
+            PyObject *o = PyList_GET_ITEM(prog->strings, w);
+            Py_INCREF(o);
+            return o;
+        }
+    }
+}
+
+static PyObject *values_tuple(ProgramObject *prog, uint32_t pred, const rmr_word *w)
+{
+    uint32_t n = rmr_program_arity(prog->p, pred), i;
+    const uint8_t *types = rmr_program_types(prog->p, pred);
+    PyObject *t = PyTuple_New(n);
+    if (!t) return NULL;
+    for (i = 0; i < n; i++) {
+        PyObject *v = from_word(prog, types[i], w[i]);
+        if (!v) { Py_DECREF(t); return NULL; }
+        PyTuple_SET_ITEM(t, i, v);
+    }
+    return t;
+}
+
+static int parse_values(ProgramObject *prog, uint32_t pred, PyObject *seq, rmr_word *out)
+{
+    uint32_t arity = rmr_program_arity(prog->p, pred);
+    const uint8_t *types = rmr_program_types(prog->p, pred);
+    Py_ssize_t n, i;
+    PyObject *fast = PySequence_Fast(seq, "a fact's arguments: a sequence");
+    if (!fast) return -1;
+    n = PySequence_Fast_GET_SIZE(fast);
+    if (n != (Py_ssize_t)arity) {
+        Py_DECREF(fast);
+        PyErr_Format(PyExc_ValueError, "expected %u arguments, got %zd", arity, n);
+        return -1;
+    }
+    for (i = 0; i < n; i++)
+        if (to_word(prog, types[i], PySequence_Fast_GET_ITEM(fast, i), &out[i])) {
+            Py_DECREF(fast);
+            return -1;
+        }
+    Py_DECREF(fast);
+    return 0;
+}
 
 static void Program_dealloc(ProgramObject *self)
 {
+    Py_XDECREF(self->symbols);
+    Py_XDECREF(self->strings);
+    Py_XDECREF(self->text);
     Py_XDECREF(self->code);
     PyMem_Free(self->mem);
     Py_TYPE(self)->tp_free((PyObject *)self);
@@ -27,12 +135,19 @@ static void Program_dealloc(ProgramObject *self)
 
 static int Program_init(ProgramObject *self, PyObject *args, PyObject *kw)
 {
-    PyObject *code;
+    PyObject *code, *symbols, *strings, *text;
     rmr_fault err;
     size_t n;
     int rc;
     (void)kw;
-    if (!PyArg_ParseTuple(args, "S", &code)) return -1;
+    if (!PyArg_ParseTuple(args, "SO!O!O", &code, &PyDict_Type, &symbols, &PyList_Type, &strings, &text))
+        return -1;
+    Py_INCREF(symbols);
+    Py_XSETREF(self->symbols, symbols);
+    Py_INCREF(strings);
+    Py_XSETREF(self->strings, strings);
+    Py_INCREF(text);
+    Py_XSETREF(self->text, text);
     Py_INCREF(code);
     Py_XSETREF(self->code, code);
     n = rmr_program_size((const uint8_t *)PyBytes_AS_STRING(code), (uint32_t)PyBytes_GET_SIZE(code), &err);
@@ -112,10 +227,11 @@ static void on_event(void *ctx, const rmr_event *ev)
     if (!facts) { self->trace_failed = 1; return; }
     for (i = 0; i < ev->nfacts; i++) {
         PyObject *one = Py_BuildValue("(iN)", ev->facts[i].pred,
-                                      words_tuple(ev->facts[i].args, ev->facts[i].arity));
+                                      values_tuple(self->program, ev->facts[i].pred, ev->facts[i].args));
         PyList_SET_ITEM(facts, i, one);
     }
-    fact = ev->fact.args ? words_tuple(ev->fact.args, ev->fact.arity) : (Py_INCREF(Py_None), Py_None);
+    fact = ev->fact.args ? values_tuple(self->program, ev->fact.pred, ev->fact.args)
+                         : (Py_INCREF(Py_None), Py_None);
     r = PyObject_CallFunction(self->trace, "iIiNNL", ev->kind, ev->index, (int)ev->fact.pred, fact,
                               facts, (long long)ev->deadline);
     if (!r) self->trace_failed = 1;
@@ -136,21 +252,23 @@ static int Machine_init(MachineObject *self, PyObject *args, PyObject *kw)
     static char *names[] = {"program", "robot", "seed", "capacity", "work_budget", "trace",
                             "memory_limit", NULL};
     ProgramObject *program;
-    unsigned long robot;
+    PyObject *robot;
+    rmr_word robot_word;
     unsigned long long seed;
     unsigned long capacity, budget;
     PyObject *trace = Py_None;
     unsigned long long limit = 0;
     rmr_vm_config cfg;
     size_t size;
-    if (!PyArg_ParseTupleAndKeywords(args, kw, "O!kKkk|OK", names, &ProgramType, &program, &robot,
+    if (!PyArg_ParseTupleAndKeywords(args, kw, "O!OKkk|OK", names, &ProgramType, &program, &robot,
                                      &seed, &capacity, &budget, &trace, &limit))
         return -1;
     Py_INCREF(program);
     Py_XSETREF(self->program, program);
     if (trace != Py_None) { Py_INCREF(trace); Py_XSETREF(self->trace, trace); }
     memset(&cfg, 0, sizeof cfg);
-    cfg.robot = (rmr_word)robot;
+    if (to_word(program, RMRB_TYPE_ROBOT, robot, &robot_word)) return -1;
+    cfg.robot = robot_word;
     cfg.seed = seed;
     cfg.capacity = (uint32_t)(capacity > 0xFFFFFFFFul ? 0xFFFFFFFFul : capacity);
     cfg.work_budget = (uint32_t)(budget > 0xFFFFFFFFul ? 0xFFFFFFFFul : budget);
@@ -168,26 +286,6 @@ static int Machine_init(MachineObject *self, PyObject *args, PyObject *kw)
         PyErr_SetString(PyExc_MemoryError, "E231: the VM's arena is too small");
         return -1;
     }
-    return 0;
-}
-
-static int parse_words(PyObject *seq, rmr_word *out, uint32_t arity)
-{
-    Py_ssize_t n, i;
-    PyObject *fast = PySequence_Fast(seq, "words: a sequence");
-    if (!fast) return -1;
-    n = PySequence_Fast_GET_SIZE(fast);
-    if (n != (Py_ssize_t)arity) {
-        Py_DECREF(fast);
-        PyErr_Format(PyExc_ValueError, "expected %u argument words, got %zd", arity, n);
-        return -1;
-    }
-    for (i = 0; i < n; i++) {
-        unsigned long w = PyLong_AsUnsignedLongMask(PySequence_Fast_GET_ITEM(fast, i));
-        if (w == (unsigned long)-1 && PyErr_Occurred()) { Py_DECREF(fast); return -1; }
-        out[i] = (rmr_word)w;
-    }
-    Py_DECREF(fast);
     return 0;
 }
 
@@ -219,7 +317,7 @@ static PyObject *Machine_insert(MachineObject *self, PyObject *args)
     rmr_word w[32];
     int rc;
     if (!PyArg_ParseTuple(args, "IO", &pred, &seq)) return NULL;
-    if (check_pred(self, pred) || parse_words(seq, w, rmr_program_arity(self->program->p, pred))) return NULL;
+    if (check_pred(self, pred) || parse_values(self->program, pred, seq, w)) return NULL;
     rc = rmr_vm_insert_fact(self->vm, pred, w);
     AFTER(self);
     return PyLong_FromLong(rc);
@@ -232,7 +330,7 @@ static PyObject *Machine_retract(MachineObject *self, PyObject *args)
     rmr_word w[32];
     int rc, removed = 0;
     if (!PyArg_ParseTuple(args, "IO", &pred, &seq)) return NULL;
-    if (check_pred(self, pred) || parse_words(seq, w, rmr_program_arity(self->program->p, pred))) return NULL;
+    if (check_pred(self, pred) || parse_values(self->program, pred, seq, w)) return NULL;
     rc = rmr_vm_retract_fact(self->vm, pred, w, &removed);
     AFTER(self);
     return Py_BuildValue("(ii)", rc, removed);
@@ -245,7 +343,7 @@ static PyObject *Machine_complete(MachineObject *self, PyObject *args)
     rmr_word w[32];
     int rc;
     if (!PyArg_ParseTuple(args, "IO", &pred, &seq)) return NULL;
-    if (check_pred(self, pred) || parse_words(seq, w, rmr_program_arity(self->program->p, pred))) return NULL;
+    if (check_pred(self, pred) || parse_values(self->program, pred, seq, w)) return NULL;
     rc = rmr_vm_complete_action(self->vm, pred, w);
     AFTER(self);
     return PyLong_FromLong(rc);
@@ -269,9 +367,8 @@ static PyObject *Machine_take_outputs(MachineObject *self, PyObject *noargs)
     if (!list) return NULL;
     for (i = 0; i < n; i++) {
         rmr_output o = rmr_vm_output(self->vm, i);
-        PyList_SET_ITEM(list, i, Py_BuildValue("(iiNk)", o.kind, (int)o.fact.pred,
-                                               words_tuple(o.fact.args, o.fact.arity),
-                                               (unsigned long)o.to));
+        PyList_SET_ITEM(list, i, Py_BuildValue("(iiN)", o.kind, (int)o.fact.pred,
+                                               values_tuple(self->program, o.fact.pred, o.fact.args)));
     }
     rmr_vm_clear_outputs(self->vm);
     return list;
@@ -336,7 +433,7 @@ static PyObject *Machine_facts(MachineObject *self, PyObject *args)
     list = PyList_New(0);
     if (!list) return NULL;
     while (rmr_vm_next_fact(self->vm, pred, &cursor, &v, &copies)) {
-        PyObject *one = Py_BuildValue("(NI)", words_tuple(v.args, v.arity), copies);
+        PyObject *one = Py_BuildValue("(NI)", values_tuple(self->program, pred, v.args), copies);
         if (!one || PyList_Append(list, one)) { Py_XDECREF(one); Py_DECREF(list); return NULL; }
         Py_DECREF(one);
     }
@@ -349,7 +446,7 @@ static PyObject *Machine_count(MachineObject *self, PyObject *args)
     PyObject *seq;
     rmr_word w[32];
     if (!PyArg_ParseTuple(args, "IO", &pred, &seq)) return NULL;
-    if (check_pred(self, pred) || parse_words(seq, w, rmr_program_arity(self->program->p, pred))) return NULL;
+    if (check_pred(self, pred) || parse_values(self->program, pred, seq, w)) return NULL;
     return PyLong_FromUnsignedLong(rmr_vm_count(self->vm, pred, w));
 }
 
@@ -359,7 +456,8 @@ static PyObject *Machine_fault(MachineObject *self, PyObject *noargs)
     (void)noargs;
     if (!f->code) Py_RETURN_NONE;
     return Py_BuildValue("(iiIiLLiN)", f->code, f->where, f->index, f->detail, (long long)f->value,
-                         (long long)f->time_ms, (int)f->pred, words_tuple(f->args, f->arity));
+                         (long long)f->time_ms, (int)f->pred,
+                         f->code == 202 ? values_tuple(self->program, f->pred, f->args) : PyTuple_New(0));
 }
 
 static PyObject *Machine_goal_open(MachineObject *self, PyObject *args)
