@@ -77,11 +77,28 @@ def test_cortex_m3_image_under_qemu_runs_like_the_fleet(path):
         assert fw["robots"][0]["facts"] == ref["robots"][0]["facts"]
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_cortex_m3_seeds_and_until(seed):
-    need("cortex-m3")
-    code, program = loaded(ROOT / "samples" / "countdown.rmr")
-    assert firmware(code, program, "cortex-m3", seed=seed, until_ms=0) == reference(program, seed, 0)
+RANDOM = """
+type action beep(robot, int).
+pick(R, 1). pick(R, 2). pick(R, 3). pick(R, 4). pick(R, 5).
+?chosen(R, 4).
+pick(R, X) -o chosen(R, X), beep(R, X).
+chosen(R, X), chosen(R, Y), X < Y -o chosen(R, Y).
+assert(chosen(R, X), !done(R), 2, beep(R, 0)).
+"""
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 12345])
+@pytest.mark.parametrize("mcu", ["native", "cortex-m3"])
+def test_seeds_and_until_give_the_fleet_s_draws(mcu, seed):
+    need(mcu)
+    from rmr.codegen.driver import compile_source
+    c = compile_source(RANDOM, "random.rmr")
+    assert c.ok
+    program = LoadedProgram(decode(c.bytecode))
+    for until in (0, 1500, None):
+        fw = firmware(c.bytecode, program, mcu, seed=seed, until_ms=until)
+        assert fw == reference(program, seed, until)
+    assert fw["robots"][0]["actions"] and fw["assertions"][0]["violated"] == 1
 
 
 def test_atmega328p_runs_the_moveto_sample_or_refuses_cleanly():
