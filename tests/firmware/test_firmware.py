@@ -98,7 +98,7 @@ def test_seeds_and_until_give_the_fleet_s_draws(mcu, seed):
     for until in (0, 1500, None):
         fw = firmware(c.bytecode, program, mcu, seed=seed, until_ms=until)
         assert fw == reference(program, seed, until)
-    assert fw["robots"][0]["actions"] and fw["assertions"][0]["violated"] == 1
+    assert fw["robots"][0]["facts"] == ["chosen(r1, 5)"] and fw["assertions"][0]["violated"] == 5
 
 
 def test_atmega328p_runs_the_moveto_sample_or_refuses_cleanly():
