@@ -9,6 +9,11 @@ The main loop is the thesis' (Fig. 3.6):
                           among the highest non-empty class, then uniformly
                           among that rule's (goal-deriving) matches.
 
+The satisfied rules and their matches are not searched for at selection:
+rmr/vm/matches.py keeps them up to date as facts enter and leave the store,
+so a firing costs what it changed, not the size of the store or the number
+of rules.
+
 Actions go to the host as NEW_ACTION outputs, facts owned by other robots as
 SEND outputs; the host inserts facts (`insert_fact`, action completion,
 messages) and retracts sensed ones (`retract_fact`), and drives time
@@ -24,27 +29,22 @@ Invariants the tests state as laws:
 
 from __future__ import annotations
 
-import bisect
 import heapq
-import itertools
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Iterable
 
 from rmr.codegen import ir
 from rmr.codegen.format import ENSURE_CONST
 from rmr.vm.code import constant_value
 from rmr.vm.errors import LoadError, VMFault, Where
-from rmr.vm.plan import MATCH, STORE, TEST, BodyPlan, CompPlan, Emit, Plans, plan_body, plan_head
+from rmr.vm.matches import Matching
+from rmr.vm.plan import MATCH, BodyPlan, CompPlan, Emit, Plans, plan_body, plan_head
 from rmr.vm.store import FactStore
 from rmr.vm.values import ArithmeticFault, Prng, format_fact
 
 DEFAULT_CAPACITY = 100_000
-DEFAULT_WORK_BUDGET = 5_000_000
+DEFAULT_WORK_BUDGET = 1_000_000
 WILD = object()                         # an argument not known before the firing
-
-
-def _stamps(entry) -> tuple:
-    return entry[0]
 
 
 # ------------------------------------------------------------------ the loaded program
@@ -55,10 +55,11 @@ class RulePlan:
     linear: bool
     body: BodyPlan
     head: list
-    goals: tuple[int, ...]
+    goals: tuple[int, ...]              # the goals its head may derive (the IR's)
     reads: tuple[int, ...]              # predicates of the body's own matches
     nregs: int
     where: Where
+    goal_set: frozenset = frozenset()
 
 
 @dataclass(slots=True)
@@ -104,7 +105,21 @@ class LoadedProgram:
             if not reads:
                 raise LoadError(f"{program.rule_name(rule.id)} matches no fact")
             self.rules.append(RulePlan(rule.id, rule.linear, body, head, rule.goals, reads,
-                                       rule.nregs, self._where(rule.id)))
+                                       rule.nregs, self._where(rule.id), frozenset(rule.goals)))
+        # pred -> [(rule, the numbers of its body patterns of pred)], rule-id order
+        self.readers: list[list[tuple[RulePlan, tuple[int, ...]]]] = [[] for _ in range(npred)]
+        # pred -> the rules with >= 2 consumed patterns of pred (copies matter to them)
+        self.copy_counting: list[list[RulePlan]] = [[] for _ in range(npred)]
+        self.rules_by_goal: dict[int, list[RulePlan]] = {}
+        for r in self.rules:
+            patterns = r.body.patterns
+            for pred in r.reads:
+                self.readers[pred].append(
+                    (r, tuple(k for k, p in enumerate(patterns) if p == pred)))
+                if sum(c for p, c in zip(patterns, r.body.consumes) if p == pred) >= 2:
+                    self.copy_counting[pred].append(r)
+            for g in r.goal_set:
+                self.rules_by_goal.setdefault(g, []).append(r)
         self.assertions = [
             AssertionPlan(a.id, a.start, a.finish, a.deadline_ms, a.deadline_reg,
                           plan_head(program, a.violation, frozenset(range(a.nregs)), plans),
@@ -186,13 +201,12 @@ class VM:
         self.work_budget = work_budget
         self.observe = observe
         self.store = FactStore(program.persistent, program.access)
+        self.matching = Matching(program, self.store, work_budget, self._goal_deriving,
+                                 self._arith_fault, self._budget_fault)
         self.now = 0
         self.firings = 0
         self.outbox: list[Output] = []
         self.fault: VMFault | None = None
-        self._work = 0
-        self._fired: list[set] = [set() for _ in program.rules]      # `:-` matches fired
-        self._cache: list[tuple | None] = [None] * len(program.rules)
         self.open_goals: dict[int, tuple] = {}                   # goal id -> its fact
         self._goals_by_pred: dict[int, dict[tuple, list[int]]] = {}
         self.assertion_counts = [AssertionCounts() for _ in program.assertions]
@@ -210,22 +224,27 @@ class VM:
                 fact = (self.robot, *args)
                 self.open_goals[gid] = fact
                 self._goals_by_pred.setdefault(pred, {}).setdefault(fact, []).append(gid)
-        for pred, owner, args in self.program.facts:
-            if owner is None or owner == self.robot:
-                self._insert(pred, (self.robot, *args), None)
+        try:
+            for pred, owner, args in self.program.facts:
+                if owner is None or owner == self.robot:
+                    self._insert(pred, (self.robot, *args), None)
+        except VMFault as fault:
+            self.fault = fault
+            raise
 
     # ---------------------------------------------------------------- the thesis' loop
 
     def compute_predicate(self) -> int:
-        """Fire rules until none is satisfied (quiescence); returns the firings."""
+        """Fire rules until none is satisfied (quiescence); returns the firings.
+        The work of an event (its inserts and these firings) ends here."""
         if self.fault:
             return 0
-        self._work = 0
         fired = 0
         try:
             while True:
                 choice = self.select_one_rule()
                 if choice is None:
+                    self.matching.work = 0
                     return fired
                 rule, frame, matched = choice
                 self.fire(rule, frame, matched)
@@ -237,177 +256,39 @@ class VM:
     run = compute_predicate
 
     def select_one_rule(self):
-        high, low = [], []
-        for rule in self.program.rules:
-            matches = self.matches(rule)
-            if not matches:
-                continue
-            goal_matches = self._goal_matches(rule, matches) if rule.goals else None
-            if goal_matches:
-                high.append((rule, goal_matches))
-            else:
-                low.append((rule, matches))
-        cls = high or low
+        """The rules with a goal-deriving match are the high class; if there are
+        none, every satisfied rule is (low). A rule of the class, uniformly in
+        rule-id order, then one of its (goal-deriving) matches, uniformly in
+        canonical order (rmr/vm/matches.py keeps both lists)."""
+        high = self.matching.goal_rules
+        cls = high or self.matching.rules
         if not cls:
             return None
-        rule, matches = cls[self._choose(len(cls))]
-        _, frame, matched = matches[self._choose(len(matches))]
+        rule = self.program.rules[cls[self._choose(len(cls))]]
+        matches = self.matching.of(rule, goal_deriving=bool(high))
+        frame, matched = matches[self._choose(len(matches))]
         return rule, frame, matched
 
     def _choose(self, n: int) -> int:
         return self.prng.below(n) if n > 1 else 0
 
-    # ---------------------------------------------------------------- matching
-
-    def matches(self, rule: RulePlan) -> list:
-        """All current matches of a rule body, as (stamps, frame, matched facts)
-        in nested-loop (= stamp-tuple) order; `:-` matches already fired are
-        left out.
-
-        Cached per rule. When the only changes to the relations the body reads
-        are new distinct facts, only the matches that use a new fact are
-        enumerated (semi-naive: for the first pattern k holding a new fact,
-        patterns before k take old facts, pattern k new ones) and merged in
-        by their stamps; any other change rebuilds the list."""
-        relations = self.store.relations
-        churn = tuple(relations[p].churn for p in rule.reads)
-        newest = self.store.stamp
-        cache = self._cache[rule.id]
-        if cache is not None and cache[0] == churn:
-            since, entries = cache[1], cache[2]
-            if since == newest:
-                return entries
-            fresh = [self._newest(relations[p]) > since for p in rule.body.patterns]
-            if any(fresh):
-                found: list = []
-                n = len(fresh)
-                for k in range(n):
-                    if fresh[k]:
-                        modes = (1,) * k + (2,) + (0,) * (n - k - 1)
-                        self._enumerate(rule, rule.body, [None] * rule.nregs, found, modes, since)
-                if not rule.linear:
-                    fired = self._fired[rule.id]
-                    found = [m for m in found if m[2] not in fired]
-                for entry in found:
-                    bisect.insort(entries, entry, key=_stamps)
-            self._cache[rule.id] = (churn, newest, entries)
-            return entries
-        found = []
-        self._enumerate(rule, rule.body, [None] * rule.nregs, found)
-        if not rule.linear:
-            fired = self._fired[rule.id]
-            found = [m for m in found if m[2] not in fired]
-        self._cache[rule.id] = (churn, newest, found)
-        return found
-
-    @staticmethod
-    def _newest(rel) -> int:
-        if not rel.facts:
-            return 0
-        return rel.stamps[next(reversed(rel.facts))]
-
-    def _forget_fired(self, rule: RulePlan, matched: tuple) -> None:
-        """Drop a fired `:-` match from the rule's cache (keeps it incremental)."""
-        cache = self._cache[rule.id]
-        if cache is None:
-            return
-        entries = cache[2]
-        relations = self.store.relations
-        key = tuple(relations[p].stamps.get(f, -1) for p, f in matched)
-        i = bisect.bisect_left(entries, key, key=_stamps)
-        if i < len(entries) and entries[i][2] == matched:
-            del entries[i]
-        else:
-            self._cache[rule.id] = None
-
-    def _enumerate(self, where, plan: BodyPlan, frame: list, out: list,
-                   modes: tuple | None = None, since: int = 0) -> None:
-        """Append every match of `plan` to `out`. `modes`, one per pattern:
-        0 any fact, 1 only facts stamped <= since, 2 only facts stamped after."""
-        steps = plan.steps
-        pattern_of = plan.pattern_of
-        relations = self.store.relations
-        n = len(steps)
-        matched: list = []
-        used: dict = {}
-        budget = self.work_budget
-
-        def walk(i: int) -> None:
-            while i < n:
-                step = steps[i]
-                kind = step[0]
-                if kind == MATCH:
-                    break
-                try:
-                    if kind == TEST:
-                        if not step[1](frame):
-                            return
-                    else:
-                        frame[step[2]] = step[1](frame)
-                except ArithmeticFault as e:
-                    raise self._arith_fault(e, where) from None
-                i += 1
-            if i == n:
-                stamps = tuple(relations[p].stamps[f] for p, f in matched)
-                out.append((stamps, frame.copy(), tuple(matched)))
-                return
-            _, pred, positions, key_parts, binds, checks, consume = steps[i]
-            rel = relations[pred]
-            key = tuple(frame[x] if is_reg else x for is_reg, x in key_parts)
-            candidates = rel.lookup(positions, key)
-            if not candidates:
-                return
-            if modes is not None and modes[pattern_of[i]]:
-                stamped = rel.stamps
-                if modes[pattern_of[i]] == 1:
-                    candidates = list(itertools.takewhile(
-                        lambda f: stamped[f] <= since, candidates))
-                else:
-                    candidates = list(itertools.takewhile(
-                        lambda f: stamped[f] > since, reversed(candidates)))
-                    candidates.reverse()
-                if not candidates:
-                    return
-            self._work += len(candidates)
-            if self._work > budget:
-                raise self._budget_fault(where)
-            for fact in candidates:
-                for pos, reg in binds:
-                    frame[reg] = fact[pos]
-                ok = True
-                for pos, reg in checks:
-                    if fact[pos] != frame[reg]:
-                        ok = False
-                        break
-                if not ok:
-                    continue
-                ident = (pred, fact)
-                if consume:
-                    taken = used.get(ident, 0)
-                    if taken >= rel.facts[fact]:
-                        continue
-                    used[ident] = taken + 1
-                matched.append(ident)
-                walk(i + 1)
-                matched.pop()
-                if consume:
-                    used[ident] = taken
-            for _, reg in binds:
-                frame[reg] = None
-
-        walk(0)
+    def matches(self, rule: RulePlan) -> list[tuple[list, tuple]]:
+        """A rule's current matches, (frame, matched facts) in canonical order."""
+        return list(self.matching.of(rule, goal_deriving=False))
 
     # ---------------------------------------------------------------- goals
 
-    def _goal_matches(self, rule: RulePlan, matches: list) -> list:
+    def _goal_deriving(self, rule: RulePlan, frame: list) -> bool:
+        """Firing this match would insert, here, a fact equal to an open goal
+        among the rule's `goals`."""
         if not any(g in self.open_goals for g in rule.goals):
-            return []
-        return [m for m in matches if self._derives_open_goal(rule.head, m[1])]
+            return False
+        return self._derives_open_goal(rule.head, frame, rule.goal_set)
 
-    def _derives_open_goal(self, head: list, frame: list) -> bool:
+    def _derives_open_goal(self, head: list, frame: list, goals: frozenset) -> bool:
         for item in head:
             if isinstance(item, CompPlan):
-                if self._derives_open_goal(item.head, frame):
+                if self._derives_open_goal(item.head, frame, goals):
                     return True
                 continue
             args = tuple(self._dry(c, regs, frame) for c, regs in item.args)
@@ -415,9 +296,9 @@ class VM:
                 continue
             if self.program.is_action[item.pred]:
                 for fact_pred, sources in self.program.ensures.get(item.pred, ()):
-                    if self._open_goal_like(fact_pred, _ensured(sources, args)):
+                    if self._open_goal_like(fact_pred, _ensured(sources, args), goals):
                         return True
-            elif self._open_goal_like(item.pred, args):
+            elif self._open_goal_like(item.pred, args, goals):
                 return True
         return False
 
@@ -430,21 +311,20 @@ class VM:
         except ArithmeticFault:
             return WILD
 
-    def _open_goal_like(self, pred: int, args: tuple) -> bool:
-        goals = self._goals_by_pred.get(pred)
-        if not goals:
+    def _open_goal_like(self, pred: int, args: tuple, goals: frozenset) -> bool:
+        open_here = self._goals_by_pred.get(pred)
+        if not open_here:
             return False
         if WILD not in args:
-            return args in goals
-        return any(all(a is WILD or a == g for a, g in zip(args, goal)) for goal in goals)
+            return any(g in goals for g in open_here.get(args, ()))
+        return any(all(a is WILD or a == v for a, v in zip(args, goal))
+                   and any(g in goals for g in gids) for goal, gids in open_here.items())
 
     # ---------------------------------------------------------------- firing
 
     def fire(self, rule: RulePlan, frame: list, matched: tuple) -> None:
         self.firings += 1
-        self._work += 1
-        if self._work > self.work_budget:
-            raise self._budget_fault(rule)
+        self.matching.charge(rule)
         if self.observe:
             self.observe("fire", rule=rule.where.name, line=rule.where.line,
                          match=[self.program.fact_text(p, f) for p, f in matched])
@@ -452,8 +332,7 @@ class VM:
             if consume:
                 self._remove(pred, fact)
         if not rule.linear:
-            self._fired[rule.id].add(matched)
-            self._forget_fired(rule, matched)
+            self.matching.fired_once(rule, matched)
         derived: list = []
         self._derive(rule, rule.head, frame, derived)
         for kind, pred, args in derived:
@@ -469,7 +348,7 @@ class VM:
                 out.append((item.kind, item.pred, args))
                 continue
             found: list = []
-            self._enumerate(where, item.body, frame.copy(), found)
+            self.matching.enumerate(where, item.body, frame.copy(), found)
             for _, inner, matched in found:
                 if any(consume and self.store.count(p, f) == 0
                        for (p, f), consume in zip(matched, item.body.consumes)):
@@ -505,16 +384,21 @@ class VM:
                           f"{self.program.fact_text(pred, fact)} would exceed the capacity "
                           f"of {self.capacity} facts", self.robot,
                           where or Where("a fact from the host"), self.now)
-        if not self.store.add(pred, fact):
+        copies = self.store.add(pred, fact)
+        if not copies:
             return                           # a persistent fact already known
         if self.observe:
             self.observe("insert", fact=self.program.fact_text(pred, fact))
         goals = self._goals_by_pred.get(pred)
         if goals and fact in goals:
-            for gid in goals.pop(fact):
+            closed = goals.pop(fact)
+            for gid in closed:
                 del self.open_goals[gid]
             if self.observe:
                 self.observe("goal_reached", fact=self.program.fact_text(pred, fact))
+            for gid in closed:
+                self.matching.goal_closed(gid)
+        self.matching.inserted(pred, fact, copies == 1)
         if pred in self.program.by_finish:
             self._finish_assertions(pred, fact)
         if pred in self.program.by_start:
@@ -522,9 +406,11 @@ class VM:
 
     def _remove(self, pred: int, fact: tuple) -> None:
         assert not self.program.persistent[pred], "persistent facts are never removed"
-        self.store.remove(pred, fact)
+        stamp = self.store.relations[pred].stamps[fact]
+        left = self.store.remove(pred, fact)
         if self.observe:
             self.observe("remove", fact=self.program.fact_text(pred, fact))
+        self.matching.removed(pred, stamp, left == 0)
 
     # ---------------------------------------------------------------- host API
 
@@ -545,10 +431,14 @@ class VM:
                           f"{self.program.fact_text(pred, tuple(args))}", self.robot,
                           None, self.now)
         fact = tuple(args)
-        if self.store.count(pred, fact):
+        if not self.store.count(pred, fact):
+            return False
+        try:
             self._remove(pred, fact)
-            return True
-        return False
+        except VMFault as fault:
+            self.fault = fault
+            raise
+        return True
 
     def complete_action(self, pred: int, args: tuple) -> None:
         """An action finished: insert what its declaration `ensures`."""

@@ -39,14 +39,17 @@ def view(vm: VM, checked) -> Oracle:
                if g[0] in vm.open_goals]
     for rule in vm.program.rules:
         src = vm.program.ir.rules[rule.id].source
-        o.fired[src] = {tuple((names[p], f) for p, f in m) for m in vm._fired[rule.id]}
+        o.fired[src] = {tuple((names[p], f) for p, f in m) for m in vm.matching.fired[rule.id]}
     return o
 
 
 def steps(checked, loaded, seed, check=None):
     """Step the VM firing by firing; `check(vm, rule, frame, matched, before)` per firing."""
     vm = VM(loaded, "r1", seed, observe=lambda *a, **k: None)
-    vm.start(0)
+    try:
+        vm.start(0)
+    except VMFault:
+        return vm, False
     for _ in range(MAX_FIRINGS):
         try:
             choice = vm.select_one_rule()
@@ -125,12 +128,12 @@ def test_a_linear_firing_removes_exactly_its_matched_facts_and_adds_exactly_its_
 def test_a_goal_deriving_rule_is_never_passed_over_for_a_lower_one(text, seed):
     checked, loaded = prepare(text)
     vm = VM(loaded, "r1", seed)
-    vm.start(0)
+    try:
+        vm.start(0)
+    except VMFault:
+        return
     for _ in range(MAX_FIRINGS):
-        try:
-            choice = vm.select_one_rule()
-        except VMFault:
-            return
+        choice = vm.select_one_rule()
         if choice is None:
             break
         rule, frame, matched = choice
@@ -233,16 +236,29 @@ def test_a_confluent_program_ends_in_the_same_state_with_or_without_loss(conflue
 
 @LAW
 @given(text=program(), seed=st.integers(0, 2**32))
-def test_incremental_match_caches_equal_a_rebuild(text, seed):
+def test_maintained_matches_are_a_full_enumeration_in_canonical_order(text, seed):
+    """After every firing each rule's maintained matches are exactly what the
+    oracle's scan finds (minus fired `:-` matches), in the same order; its
+    goal-deriving ones and the two rule sets agree too."""
     checked, loaded = prepare(text)
+    names = loaded.names
 
     def check(vm, rule, frame, matched, before, events):
+        o = view(vm, checked)
+        satisfied, high = [], []
         for r in vm.program.rules:
-            try:
-                cached = [(m[1], m[2]) for m in vm.matches(r)]
-            except VMFault:
-                return
-            vm._cache[r.id] = None
-            assert cached == [(m[1], m[2]) for m in vm.matches(r)]
+            source = loaded.ir.rules[r.id].source
+            ast_rule = checked.rules[source]
+            expected = [m for m in o.matches(ast_rule.body, ast_rule.linear)
+                        if ast_rule.linear or m[1] not in o.fired[source]]
+            got = vm.matching.of(r, goal_deriving=False)
+            assert [tuple((names[p], f) for p, f in m) for _, m in got] == \
+                [m[1] for m in expected]
+            goal = [m[1] for m in expected if o.goals and o._derives_goal(ast_rule.head, m[0])]
+            assert [tuple((names[p], f) for p, f in m)
+                    for _, m in vm.matching.of(r, goal_deriving=True)] == goal
+            satisfied += [r.id] if expected else []
+            high += [r.id] if goal else []
+        assert list(vm.matching.rules) == satisfied and list(vm.matching.goal_rules) == high
 
     steps(checked, loaded, seed, check)

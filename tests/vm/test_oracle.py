@@ -20,9 +20,9 @@ MAX_FIRINGS = 40
 
 def vm_steps(loaded: LoadedProgram, seed: int):
     vm = VM(loaded, "r1", seed)
-    vm.start(0)
     log = []
     try:
+        vm.start(0)
         for _ in range(MAX_FIRINGS):
             choice = vm.select_one_rule()
             if choice is None:

@@ -1,0 +1,284 @@
+"""Incremental matching: every rule's current matches, kept up to date at the
+moment a fact enters or leaves the store (docs/runtime.md, "Matching").
+
+The VM's select_one_rule only reads what this module maintains:
+
+    rules         ids of the rules with >= 1 match, in rule-id order
+    goal_rules    ids of the rules with >= 1 goal-deriving match
+    of(rule, goal_deriving)
+                  that rule's matches (all, or the goal-deriving ones) in
+                  canonical order, with i-th access in O(log n)
+
+Canonical order of a rule's matches: lexicographic order of their stamp
+tuples (one stamp per body pattern; a distinct fact's stamp is given when its
+first copy arrives and never reused) — the order a nested-loop scan over
+stamp-ordered tables enumerates them in.
+
+Invariants, after every insert, remove, firing and goal closing:
+* a rule's entries are exactly the matches a full enumeration of its body over
+  the current store finds, minus the `:-` matches that already fired;
+* a rule's goal keys are exactly its entries whose firing derives an open goal
+  listed in the rule's `goals`;
+* `by_stamp[s]` holds exactly the keys of the rule's entries that use the fact
+  stamped s; `rules` / `goal_rules` hold exactly the rules whose entries / goal
+  keys are non-empty.
+
+Updates (the same in the C VM, rmr/vm/c):
+* first copy of f arrives: for each rule reading pred(f), in rule-id order, for
+  each body pattern k of pred(f), left to right, the body is enumerated as the
+  plan says with pattern k restricted to f and earlier patterns of pred(f)
+  excluding f — so each new match is found once, at the first pattern using f;
+* another copy arrives or a copy other than the last leaves: only rules with
+  >= 2 consumed patterns of pred(f) can change (copies bound how often one
+  fact is consumed); they are rebuilt by a full enumeration;
+* the last copy leaves: the matches using it are dropped (reverse index);
+* a `:-` match fires: it is recorded and dropped;
+* a goal closes: the goal keys of the rules listing it are re-checked
+  (goals only close, so a flag only ever goes from true to false).
+
+Work (the E203 budget): candidates examined at every pattern lookup (after
+the restriction above) in joins, rebuilds and comprehensions, plus 1 per
+firing (`charge`). The VM resets `work` at quiescence.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+from sortedcontainers import SortedDict, SortedList
+
+from rmr.vm.plan import MATCH, TEST, BodyPlan
+from rmr.vm.values import ArithmeticFault
+
+
+class RuleMatches:
+    """One rule's maintained matches."""
+    __slots__ = ("entries", "goal_keys", "by_stamp")
+
+    def __init__(self) -> None:
+        self.entries = SortedDict()        # stamp tuple -> (frame, matched), canonical order
+        self.goal_keys = SortedList()      # stamp tuples of the goal-deriving entries
+        self.by_stamp: dict[int, set] = {}  # stamp -> keys of the entries using that fact
+
+
+class Matches:
+    """A rule's matches (all, or its goal-deriving ones) in canonical order:
+    `len` and the i-th (frame, matched facts) in O(log n)."""
+    __slots__ = ("_entries", "_keys")
+
+    def __init__(self, entries: SortedDict, keys) -> None:
+        self._entries = entries
+        self._keys = keys
+
+    def __len__(self) -> int:
+        return len(self._keys)
+
+    def __getitem__(self, i: int) -> tuple[list, tuple]:
+        return self._entries[self._keys[i]]
+
+    def __iter__(self):
+        for key in self._keys:
+            yield self._entries[key]
+
+
+class Matching:
+    def __init__(self, program, store, budget: int,
+                 derives_goal: Callable[[object, list], bool],
+                 arith_fault: Callable, budget_fault: Callable) -> None:
+        self.program = program
+        self.relations = store.relations
+        self.budget = budget
+        self.work = 0
+        self.derives_goal = derives_goal        # (rule, frame) -> goal-deriving?
+        self.arith_fault = arith_fault          # (ArithmeticFault, where) -> VMFault
+        self.budget_fault = budget_fault        # (where) -> VMFault
+        self.sets = [RuleMatches() for _ in program.rules]
+        self.fired: list[set] = [set() for _ in program.rules]    # `:-` matches fired
+        self.rules = SortedList()
+        self.goal_rules = SortedList()
+
+    # ---------------------------------------------------------------- selection's view
+
+    def of(self, rule, goal_deriving: bool) -> Matches:
+        ms = self.sets[rule.id]
+        return Matches(ms.entries, ms.goal_keys if goal_deriving else ms.entries.keys())
+
+    # ---------------------------------------------------------------- store events
+
+    def inserted(self, pred: int, fact: tuple, first_copy: bool) -> None:
+        """A copy of `fact` was added to the store (`fact`: the stored object)."""
+        if first_copy:
+            for rule, patterns in self.program.readers[pred]:
+                for k in patterns:
+                    found: list = []
+                    self.enumerate(rule, rule.body, [None] * rule.nregs, found, (k, pred, fact))
+                    for entry in found:
+                        self._add(rule, entry)
+        else:
+            for rule in self.program.copy_counting[pred]:
+                self.rebuild(rule)
+
+    def removed(self, pred: int, stamp: int, last_copy: bool) -> None:
+        """A copy of the fact stamped `stamp` left the store."""
+        if last_copy:
+            for rule, _ in self.program.readers[pred]:
+                ms = self.sets[rule.id]
+                keys = ms.by_stamp.pop(stamp, None)
+                if keys:
+                    for key in keys:
+                        self._drop(rule.id, ms, key)
+        else:
+            for rule in self.program.copy_counting[pred]:
+                self.rebuild(rule)
+
+    def fired_once(self, rule, matched: tuple) -> None:
+        """A `:-` match fired: it never fires again."""
+        self.fired[rule.id].add(matched)
+        key = tuple(self.relations[p].stamps[f] for p, f in matched)
+        ms = self.sets[rule.id]
+        if key in ms.entries:
+            self._drop(rule.id, ms, key)
+
+    def goal_closed(self, gid: int) -> None:
+        for rule in self.program.rules_by_goal.get(gid, ()):
+            ms = self.sets[rule.id]
+            if not ms.goal_keys:
+                continue
+            for key in [k for k in ms.goal_keys if not self.derives_goal(rule, ms.entries[k][0])]:
+                ms.goal_keys.remove(key)
+            if not ms.goal_keys:
+                self.goal_rules.remove(rule.id)
+
+    def rebuild(self, rule) -> None:
+        ms = self.sets[rule.id]
+        if ms.entries:
+            self.rules.remove(rule.id)
+        if ms.goal_keys:
+            self.goal_rules.remove(rule.id)
+        self.sets[rule.id] = RuleMatches()
+        found: list = []
+        self.enumerate(rule, rule.body, [None] * rule.nregs, found)
+        for entry in found:
+            self._add(rule, entry)
+
+    def _add(self, rule, entry: tuple) -> None:
+        key, frame, matched = entry
+        if not rule.linear and matched in self.fired[rule.id]:
+            return
+        ms = self.sets[rule.id]
+        if not ms.entries:
+            self.rules.add(rule.id)
+        ms.entries[key] = (frame, matched)
+        by_stamp = ms.by_stamp
+        for s in key:
+            keys = by_stamp.get(s)
+            if keys is None:
+                by_stamp[s] = {key}
+            else:
+                keys.add(key)
+        if rule.goals and self.derives_goal(rule, frame):
+            if not ms.goal_keys:
+                self.goal_rules.add(rule.id)
+            ms.goal_keys.add(key)
+
+    def _drop(self, rid: int, ms: RuleMatches, key: tuple) -> None:
+        del ms.entries[key]
+        for s in key:
+            keys = ms.by_stamp.get(s)
+            if keys is not None:
+                keys.discard(key)
+                if not keys:
+                    del ms.by_stamp[s]
+        if ms.goal_keys and key in ms.goal_keys:
+            ms.goal_keys.remove(key)
+            if not ms.goal_keys:
+                self.goal_rules.remove(rid)
+        if not ms.entries:
+            self.rules.remove(rid)
+
+    # ---------------------------------------------------------------- work
+
+    def charge(self, where) -> None:
+        """One firing."""
+        self.work += 1
+        if self.work > self.budget:
+            raise self.budget_fault(where)
+
+    # ---------------------------------------------------------------- the plan, run
+
+    def enumerate(self, where, plan: BodyPlan, frame: list, out: list,
+                  only: tuple | None = None) -> None:
+        """Append every match of `plan` to `out` as (stamp tuple, frame, matched
+        facts), in canonical order. `only` = (k, pred, f): pattern k takes only
+        f, earlier patterns of pred never f (the join of a newly arrived f)."""
+        steps = plan.steps
+        pattern_of = plan.pattern_of
+        relations = self.relations
+        n = len(steps)
+        matched: list = []
+        used: dict = {}
+        budget = self.budget
+        if only is not None:
+            only_k, only_pred, only_fact = only
+        else:
+            only_k = only_pred = only_fact = None
+
+        def walk(i: int) -> None:
+            while i < n:
+                step = steps[i]
+                kind = step[0]
+                if kind == MATCH:
+                    break
+                try:
+                    if kind == TEST:
+                        if not step[1](frame):
+                            return
+                    else:
+                        frame[step[2]] = step[1](frame)
+                except ArithmeticFault as e:
+                    raise self.arith_fault(e, where) from None
+                i += 1
+            if i == n:
+                out.append((tuple([relations[p].stamps[f] for p, f in matched]),
+                            frame.copy(), tuple(matched)))
+                return
+            _, pred, positions, key_parts, binds, checks, consume = steps[i]
+            rel = relations[pred]
+            candidates = rel.lookup(positions,
+                                    tuple([frame[x] if is_reg else x for is_reg, x in key_parts]))
+            if pred == only_pred:
+                k = pattern_of[i]
+                if k == only_k:
+                    candidates = (only_fact,) if only_fact in candidates else ()
+                elif k < only_k and only_fact in candidates:
+                    candidates = [c for c in candidates if c != only_fact]
+            if not candidates:
+                return
+            self.work += len(candidates)
+            if self.work > budget:
+                raise self.budget_fault(where)
+            for fact in candidates:
+                for pos, reg in binds:
+                    frame[reg] = fact[pos]
+                ok = True
+                for pos, reg in checks:
+                    if fact[pos] != frame[reg]:
+                        ok = False
+                        break
+                if not ok:
+                    continue
+                ident = (pred, fact)
+                if consume:
+                    taken = used.get(ident, 0)
+                    if taken >= rel.facts[fact]:
+                        continue
+                    used[ident] = taken + 1
+                matched.append(ident)
+                walk(i + 1)
+                matched.pop()
+                if consume:
+                    used[ident] = taken
+            for _, reg in binds:
+                frame[reg] = None
+
+        walk(0)
