@@ -8,6 +8,7 @@ scripted host) cross-built for a microcontroller and run under its emulator.
 from __future__ import annotations
 
 import json
+import math
 import sys
 import tempfile
 from pathlib import Path
@@ -86,8 +87,8 @@ def run(program, mcu, seed, until, profile, capacity, work_budget, as_json, cons
     from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET
 
     renderer = Renderer(color=not as_json and sys.stderr.isatty())
-    if seed < 0:
-        raise RunError("E207", "--seed is a non-negative integer")
+    if until is not None and not math.isfinite(until):
+        raise RunError("E207", "--until is a time in seconds, a finite number >= 0")
     until_ms, cap, budget = _limits({}, until, capacity, work_budget, profile or DEFAULT_PROFILE)
     code, loaded = _program(program, renderer)
     fw = run_image(code, loaded, mcu, seed=seed, until_ms=until_ms, capacity=cap or DEFAULT_CAPACITY,

@@ -135,6 +135,9 @@ def test_cli_refusals_are_coded():
     assert r.returncode == 1 and "E207" in r.stderr
     r = rmr("firmware", "run", "samples/countdown.rmr", "--mcu", "pdp11")
     assert r.returncode == 2
+    for until in ("nan", "inf", "-1"):
+        r = rmr("firmware", "run", "samples/countdown.rmr", "--mcu", "cortex-m3", "--until", until)
+        assert r.returncode == 1 and "E207" in r.stderr
 
 
 def test_cli_size_reports_the_vm_core():
