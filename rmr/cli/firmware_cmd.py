@@ -18,7 +18,7 @@ import click
 from rmr.cli.run_cmd import RunError, _limits, _report_faults, compile_source, print_summary
 from rmr.diagnostics.render import Renderer
 
-MCU_NAMES = ("cortex-m3", "atmega328p", "atmega2560")
+MCU_NAMES = ("cortex-m3", "atmega328p", "atmega1284p")
 
 
 def _program(path: str, renderer: Renderer):

@@ -70,14 +70,15 @@ MCUS: dict[str, Mcu] = {
         "gcc-avr avr-libc simavr",
         ("-DRMR_VERIFY_NO_MESSAGES",)),
 }
-# The same AVR core with 256 KB flash and 8 KB RAM (Arduino Mega): where an
-# image too large for the ATmega328P still runs, to measure what it needs.
-MCUS["atmega2560"] = Mcu(
-    "atmega2560", "avr-gcc", "avr-size",
-    tuple(f.replace("atmega328p", "atmega2560") for f in MCUS["atmega328p"].cflags),
-    ("-mmcu=atmega2560", "-Wl,--gc-sections"),
-    "port_avr.c", 256 * 1024, 8 * 1024, 5 * 1024, 8, 8,
-    ("simavr", "-m", "atmega2560", "-f", "16000000"),
+# The same AVR core with 128 KB flash and 16 KB RAM: where an image too
+# large for the ATmega328P still runs, to check the 8-bit build and to
+# measure what it needs.
+MCUS["atmega1284p"] = Mcu(
+    "atmega1284p", "avr-gcc", "avr-size",
+    tuple(f.replace("atmega328p", "atmega1284p") for f in MCUS["atmega328p"].cflags),
+    ("-mmcu=atmega1284p", "-Wl,--gc-sections"),
+    "port_avr.c", 128 * 1024, 16 * 1024, 12 * 1024 + 512, 8, 8,
+    ("simavr", "-m", "atmega1284p", "-f", "16000000"),
     "gcc-avr avr-libc simavr",
     ("-DRMR_VERIFY_NO_MESSAGES",))
 # The same image as a desktop process (tests: the host's logic without an

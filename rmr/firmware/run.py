@@ -92,7 +92,7 @@ def emulate(mcu: Mcu, elf: Path, timeout: float = 120.0) -> Console:
     console = Console(raw=text)
     for raw in text.splitlines():
         s = _ANSI.sub("", raw).strip()
-        if mcu.name == "atmega328p" and s.endswith("."):
+        if mcu.emulator[:1] == ("simavr",) and s.endswith("."):
             s = s[:-1]                            # simavr shows the newline as '.'
         parts = s.split()
         if parts and len(parts[0]) == 1 and parts[0] in "MLRADWEHFSNXK":
@@ -126,6 +126,15 @@ def _fault(program: LoadedProgram, words: _Words, f: list[int], capacity: int, w
 def result_of(program: LoadedProgram, console: Console, seed: int, capacity: int,
               work_budget: int) -> RunResult:
     """The fleet's RunResult for robot r1, from the image's console."""
+    try:
+        return _result_of(program, console, seed, capacity, work_budget)
+    except (ValueError, IndexError, KeyError) as e:
+        raise FirmwareError("E119", f"the firmware's console is unreadable ({e}):\n"
+                                    f"{console.raw.strip()[-1500:]}") from None
+
+
+def _result_of(program: LoadedProgram, console: Console, seed: int, capacity: int,
+               work_budget: int) -> RunResult:
     words = _Words(program)
     load = console.tagged("L")
     if load:
@@ -223,4 +232,8 @@ def run_image(code: bytes, program: LoadedProgram, mcu_name: str, seed: int = 0,
                 memory["stack"] = int(stack[-1][0])
         memory["map"] = map_sizes(where / "image.map") if (where / "image.map").exists() else {}
         memory["image"] = size_of(mcu, [elf])
+        free = mcu.ram - memory["image"].ram
+        if memory.get("stack", 0) >= free - 16:       # the painted gap is gone: it overflowed
+            raise FirmwareError("E117", f"the stack ({memory['stack']} bytes) overran the "
+                                        f"{free} bytes of RAM the image leaves free on the {mcu.name}")
         return FirmwareRun(result, console, elf if out_dir else Path(elf.name), memory)
