@@ -308,36 +308,62 @@ static int found(walker *w)
     return 0;
 }
 
+/* The guards from step i to the next MATCH (or the end): 0 and *next, or
+ * -1 (a guard failed) or a fault code. Kept out of walk() so its stack is
+ * not on every level of the recursion. */
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static int guards(walker *w, uint32_t i, uint32_t *next)
+{
+    const body *b = w->b;
+    for (; i < b->nsteps && b->steps[i].kind != S_MATCH; i++) {
+        const step *s = &b->steps[i];
+        rmr_word stack[RMRB_MAX_STACK];
+        uint32_t sp = 0;
+        int64_t value = 0;
+        int rc = rmr_eval(w->vm->p, s->code, s->ncode, w->frame, stack, &sp, &value);
+        if (rc) return rmr_raise(w->vm, RMR_E_ARITH, w->where, w->index, rc, value);
+        if (s->kind == S_TEST) { if (!stack[0]) return -1; }
+        else w->frame[s->reg] = stack[0];
+    }
+    *next = i;
+    return 0;
+}
+
+#if defined(__GNUC__)
+__attribute__((noinline))
+#endif
+static bucket *lookup(walker *w, const step *s, int *f_in)
+{
+    rmr_word key[32];
+    bucket *bk;
+    uint32_t j;
+    for (j = 0; j < s->nkey; j++) key[j] = s->key[j].is_reg ? w->frame[s->key[j].reg] : s->key[j].word;
+    bk = rmr_store_bucket(w->vm, s->pred, s->index, key);
+    *f_in = bk && w->f && s->pred == w->f->pred && rmr_store_in_bucket(w->vm, w->f, s->index, key);
+    return bk;
+}
+
 static int walk(walker *w, uint32_t i)
 {
     rmr_vm *vm = w->vm;
     const body *b = w->b;
     const step *s;
-    rmr_word key[32];
     bucket *bk;
     fact *c;
     const fact *only = NULL, *skip = NULL;
     uint32_t n, j, pat;
     size_t loff;
-    int rc;
-    for (; i < b->nsteps && b->steps[i].kind != S_MATCH; i++) {
-        rmr_word stack[RMRB_MAX_STACK];
-        uint32_t sp = 0;
-        int64_t value = 0;
-        s = &b->steps[i];
-        rc = rmr_eval(vm->p, s->code, s->ncode, w->frame, stack, &sp, &value);
-        if (rc) return rmr_raise(vm, RMR_E_ARITH, w->where, w->index, rc, value);
-        if (s->kind == S_TEST) { if (!stack[0]) return 0; }
-        else w->frame[s->reg] = stack[0];
-    }
+    int rc, in;
+    rc = guards(w, i, &i);
+    if (rc) return rc < 0 ? 0 : rc;
     if (i == b->nsteps) return found(w);
     s = &b->steps[i];
-    for (j = 0; j < s->nkey; j++) key[j] = s->key[j].is_reg ? w->frame[s->key[j].reg] : s->key[j].word;
-    bk = rmr_store_bucket(vm, s->pred, s->index, key);
+    bk = lookup(w, s, &in);
     pat = s->pattern;
     n = bk ? bk->size : 0;
     if (w->f && s->pred == w->f->pred) {
-        int in = bk && rmr_store_in_bucket(vm, w->f, s->index, key);
         if (pat == w->k) { n = in; only = w->f; }
         else if (pat < w->k) { n -= (uint32_t)in; skip = w->f; }
     }
