@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -90,3 +91,26 @@ def test_installed_rmr_runs_a_sample_on_a_fleet(installed, tmp_path):
     r = run_installed(installed, code, tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert json.loads(r.stdout) == [["location(r1, t)"], ["location(r2, t)"]]
+
+
+def test_installed_firmware_builds_and_runs_an_image(installed, tmp_path):
+    """The firmware's C sources (rmr/firmware, rmr/vm/c) ship: an image builds from them."""
+    code = (
+        "import os, shutil\n"
+        f"os.environ['RMR_FIRMWARE_CACHE'] = {str(tmp_path / 'cache')!r}\n"
+        "from importlib import resources\n"
+        "from rmr.codegen.driver import compile_file\n"
+        "from rmr.codegen.decode import decode\n"
+        "from rmr.vm.machine import LoadedProgram\n"
+        "from rmr.firmware import build\n"
+        "from rmr.firmware.run import run_image\n"
+        "assert str(build.HERE).startswith(os.environ['PYTHONPATH'])\n"
+        "assert (build.HERE / 'cm3.ld').is_file() and len(build.vm_sources()) >= 2\n"
+        "if shutil.which('gcc'):\n"
+        "    c = compile_file(str(resources.files('rmr.samples') / 's_to_t_moveto.rmr'))\n"
+        "    fw = run_image(c.bytecode, LoadedProgram(decode(c.bytecode)), 'native')\n"
+        "    print(fw.result.robots[0].facts)\n")
+    r = run_installed(installed, code, tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    if shutil.which("gcc"):
+        assert "location(r1, t)" in r.stdout
