@@ -29,6 +29,7 @@ Invariants the tests state as laws:
 
 from __future__ import annotations
 
+import gc
 import heapq
 from dataclasses import dataclass
 from typing import Callable, Iterable
@@ -43,7 +44,7 @@ from rmr.vm.store import FactStore
 from rmr.vm.values import ArithmeticFault, Prng, format_fact
 
 DEFAULT_CAPACITY = 100_000
-DEFAULT_WORK_BUDGET = 1_000_000
+DEFAULT_WORK_BUDGET = 500_000
 WILD = object()                         # an argument not known before the firing
 
 
@@ -78,6 +79,18 @@ class LoadedProgram:
     """A verified IR program prepared for execution; shared by a fleet's VMs."""
 
     def __init__(self, program: ir.Program) -> None:
+        # plans hold no reference cycles: pause the cyclic GC while they are
+        # built (with a large program's AST and IR alive, its collections made
+        # loading 20,000 rules super-linear)
+        paused = gc.isenabled()
+        gc.disable()
+        try:
+            self._load(program)
+        finally:
+            if paused:
+                gc.enable()
+
+    def _load(self, program: ir.Program) -> None:
         self.ir = program
         npred = len(program.predicates)
         self.names = [program.predicate_name(p) for p in range(npred)]
@@ -260,20 +273,20 @@ class VM:
         none, every satisfied rule is (low). A rule of the class, uniformly in
         rule-id order, then one of its (goal-deriving) matches, uniformly in
         canonical order (rmr/vm/matches.py keeps both lists)."""
-        high = self.matching.goal_rules
-        cls = high or self.matching.rules
+        high, satisfied = self.matching.satisfied_rules()
+        cls = high or satisfied
         if not cls:
             return None
         rule = self.program.rules[cls[self._choose(len(cls))]]
         matches = self.matching.of(rule, goal_deriving=bool(high))
-        frame, matched = matches[self._choose(len(matches))]
+        _, frame, matched = matches[self._choose(len(matches))]
         return rule, frame, matched
 
     def _choose(self, n: int) -> int:
         return self.prng.below(n) if n > 1 else 0
 
-    def matches(self, rule: RulePlan) -> list[tuple[list, tuple]]:
-        """A rule's current matches, (frame, matched facts) in canonical order."""
+    def matches(self, rule: RulePlan) -> list[tuple[tuple, list, tuple]]:
+        """A rule's current matches, (stamps, frame, matched facts) in canonical order."""
         return list(self.matching.of(rule, goal_deriving=False))
 
     # ---------------------------------------------------------------- goals
@@ -324,7 +337,7 @@ class VM:
 
     def fire(self, rule: RulePlan, frame: list, matched: tuple) -> None:
         self.firings += 1
-        self.matching.charge(rule)
+        self.matching.charge(rule)                 # work += 1
         if self.observe:
             self.observe("fire", rule=rule.where.name, line=rule.where.line,
                          match=[self.program.fact_text(p, f) for p, f in matched])
@@ -342,7 +355,7 @@ class VM:
         for item in head:
             if isinstance(item, Emit):
                 try:
-                    args = tuple(c(frame) for c, _ in item.args)
+                    args = tuple([c(frame) for c, _ in item.args])
                 except ArithmeticFault as e:
                     raise self._arith_fault(e, where) from None
                 out.append((item.kind, item.pred, args))

@@ -3,8 +3,10 @@ moment a fact enters or leaves the store (docs/runtime.md, "Matching").
 
 The VM's select_one_rule only reads what this module maintains:
 
-    rules         ids of the rules with >= 1 match, in rule-id order
-    goal_rules    ids of the rules with >= 1 goal-deriving match
+    satisfied_rules()
+                  (ids of the rules with >= 1 goal-deriving match,
+                   ids of the rules with >= 1 match), each in rule-id order
+                  with i-th access in O(log n) (`Ordered`)
     of(rule, goal_deriving)
                   that rule's matches (all, or the goal-deriving ones) in
                   canonical order, with i-th access in O(log n)
@@ -17,11 +19,11 @@ stamp-ordered tables enumerates them in.
 Invariants, after every insert, remove, firing and goal closing:
 * a rule's entries are exactly the matches a full enumeration of its body over
   the current store finds, minus the `:-` matches that already fired;
-* a rule's goal keys are exactly its entries whose firing derives an open goal
+* a rule's goal entries are exactly its entries whose firing derives an open goal
   listed in the rule's `goals`;
 * `by_stamp[s]` holds exactly the keys of the rule's entries that use the fact
-  stamped s; `rules` / `goal_rules` hold exactly the rules whose entries / goal
-  keys are non-empty.
+  stamped s; `rules` / `goal_rules` hold exactly the rules whose entries /
+  goal entries are non-empty.
 
 Updates (the same in the C VM, rmr/vm/c):
 * first copy of f arrives: for each rule reading pred(f), in rule-id order, for
@@ -33,7 +35,7 @@ Updates (the same in the C VM, rmr/vm/c):
   fact is consumed); they are rebuilt by a full enumeration;
 * the last copy leaves: the matches using it are dropped (reverse index);
 * a `:-` match fires: it is recorded and dropped;
-* a goal closes: the goal keys of the rules listing it are re-checked
+* a goal closes: the goal entries of the rules listing it are re-checked
   (goals only close, so a flag only ever goes from true to false).
 
 Work (the E203 budget): candidates examined at every pattern lookup (after
@@ -43,42 +45,73 @@ firing (`charge`). The VM resets `work` at quiescence.
 
 from __future__ import annotations
 
+from bisect import bisect_left, insort
 from typing import Callable
 
-from sortedcontainers import SortedDict, SortedList
+from sortedcontainers import SortedList
 
 from rmr.vm.plan import MATCH, TEST, BodyPlan
 from rmr.vm.values import ArithmeticFault
 
 
-class RuleMatches:
-    """One rule's maintained matches."""
-    __slots__ = ("entries", "goal_keys", "by_stamp")
+class Ordered:
+    """A sorted sequence with insert, delete and i-th access in O(log n): a
+    plain list while small (bisect in C, cheap memmove), a SortedList once it
+    has more than LARGE items."""
+    __slots__ = ("items",)
+    LARGE = 2048
 
     def __init__(self) -> None:
-        self.entries = SortedDict()        # stamp tuple -> (frame, matched), canonical order
-        self.goal_keys = SortedList()      # stamp tuples of the goal-deriving entries
-        self.by_stamp: dict[int, set] = {}  # stamp -> keys of the entries using that fact
+        self.items: list | SortedList = []
 
+    def add(self, x) -> None:
+        items = self.items
+        if type(items) is list:
+            insort(items, x)
+            if len(items) > self.LARGE:
+                self.items = SortedList(items)
+        else:
+            items.add(x)
 
-class Matches:
-    """A rule's matches (all, or its goal-deriving ones) in canonical order:
-    `len` and the i-th (frame, matched facts) in O(log n)."""
-    __slots__ = ("_entries", "_keys")
+    def remove(self, x) -> None:
+        """`x` must be present."""
+        items = self.items
+        if type(items) is list:
+            del items[bisect_left(items, x)]
+        else:
+            items.remove(x)
 
-    def __init__(self, entries: SortedDict, keys) -> None:
-        self._entries = entries
-        self._keys = keys
+    def __contains__(self, x) -> bool:
+        items = self.items
+        if type(items) is list:
+            i = bisect_left(items, x)
+            return i < len(items) and items[i] == x
+        return x in items
 
     def __len__(self) -> int:
-        return len(self._keys)
+        return len(self.items)
 
-    def __getitem__(self, i: int) -> tuple[list, tuple]:
-        return self._entries[self._keys[i]]
+    def __getitem__(self, i: int):
+        return self.items[i]
 
     def __iter__(self):
-        for key in self._keys:
-            yield self._entries[key]
+        return iter(self.items)
+
+
+class RuleMatches:
+    """One rule's maintained matches (made when its first match appears).
+    A match is the entry (stamp tuple, frame, matched facts); entries are
+    ordered by their stamp tuples, which are unique within a rule."""
+    __slots__ = ("entries", "order", "goal", "by_stamp")
+
+    def __init__(self, goals: bool) -> None:
+        self.entries: dict[tuple, tuple] = {}   # stamp tuple -> entry
+        self.order = Ordered()                  # the entries, canonical order
+        # the goal-deriving entries, canonical order (a rule with no goals has none)
+        self.goal = Ordered() if goals else ()
+        # stamp -> keys of the entries using that fact; None for a one-pattern
+        # body, whose only key using the fact stamped s is (s,)
+        self.by_stamp: dict[int, set] | None = None
 
 
 class Matching:
@@ -92,16 +125,25 @@ class Matching:
         self.derives_goal = derives_goal        # (rule, frame) -> goal-deriving?
         self.arith_fault = arith_fault          # (ArithmeticFault, where) -> VMFault
         self.budget_fault = budget_fault        # (where) -> VMFault
-        self.sets = [RuleMatches() for _ in program.rules]
-        self.fired: list[set] = [set() for _ in program.rules]    # `:-` matches fired
-        self.rules = SortedList()
-        self.goal_rules = SortedList()
+        self.sets: list[RuleMatches | None] = [None] * len(program.rules)
+        self.fired: dict[int, set] = {}         # rule id -> its `:-` matches that fired
+        self.rules = Ordered()                  # ids of the rules with a match
+        self.goal_rules = Ordered()             # ids of the rules with a goal-deriving match
 
     # ---------------------------------------------------------------- selection's view
 
-    def of(self, rule, goal_deriving: bool) -> Matches:
+    def satisfied_rules(self) -> tuple[list | SortedList, list | SortedList]:
+        """(the rules with a goal-deriving match, the rules with a match), ids."""
+        return self.goal_rules.items, self.rules.items
+
+    def of(self, rule, goal_deriving: bool) -> list | SortedList:
+        """The rule's matches, or its goal-deriving ones, in canonical order:
+        entries (stamp tuple, frame, matched facts)."""
         ms = self.sets[rule.id]
-        return Matches(ms.entries, ms.goal_keys if goal_deriving else ms.entries.keys())
+        if ms is None:
+            return []
+        ordered = ms.goal if goal_deriving else ms.order
+        return ordered.items if ordered else []
 
     # ---------------------------------------------------------------- store events
 
@@ -123,6 +165,12 @@ class Matching:
         if last_copy:
             for rule, _ in self.program.readers[pred]:
                 ms = self.sets[rule.id]
+                if ms is None or not ms.entries:
+                    continue
+                if ms.by_stamp is None:
+                    if (stamp,) in ms.entries:
+                        self._drop(rule.id, ms, (stamp,))
+                    continue
                 keys = ms.by_stamp.pop(stamp, None)
                 if keys:
                     for key in keys:
@@ -133,29 +181,30 @@ class Matching:
 
     def fired_once(self, rule, matched: tuple) -> None:
         """A `:-` match fired: it never fires again."""
-        self.fired[rule.id].add(matched)
+        self.fired.setdefault(rule.id, set()).add(matched)
         key = tuple(self.relations[p].stamps[f] for p, f in matched)
         ms = self.sets[rule.id]
-        if key in ms.entries:
+        if ms is not None and key in ms.entries:
             self._drop(rule.id, ms, key)
 
     def goal_closed(self, gid: int) -> None:
         for rule in self.program.rules_by_goal.get(gid, ()):
             ms = self.sets[rule.id]
-            if not ms.goal_keys:
+            if ms is None or not ms.goal:
                 continue
-            for key in [k for k in ms.goal_keys if not self.derives_goal(rule, ms.entries[k][0])]:
-                ms.goal_keys.remove(key)
-            if not ms.goal_keys:
+            for entry in [e for e in ms.goal if not self.derives_goal(rule, e[1])]:
+                ms.goal.remove(entry)
+            if not ms.goal:
                 self.goal_rules.remove(rule.id)
 
     def rebuild(self, rule) -> None:
         ms = self.sets[rule.id]
-        if ms.entries:
-            self.rules.remove(rule.id)
-        if ms.goal_keys:
-            self.goal_rules.remove(rule.id)
-        self.sets[rule.id] = RuleMatches()
+        if ms is not None:
+            if ms.entries:
+                self.rules.remove(rule.id)
+            if ms.goal:
+                self.goal_rules.remove(rule.id)
+            self.sets[rule.id] = None
         found: list = []
         self.enumerate(rule, rule.body, [None] * rule.nregs, found)
         for entry in found:
@@ -163,35 +212,43 @@ class Matching:
 
     def _add(self, rule, entry: tuple) -> None:
         key, frame, matched = entry
-        if not rule.linear and matched in self.fired[rule.id]:
+        if not rule.linear and matched in self.fired.get(rule.id, ()):
             return
         ms = self.sets[rule.id]
+        if ms is None:
+            ms = self.sets[rule.id] = RuleMatches(bool(rule.goals))
+            if len(key) > 1:
+                ms.by_stamp = {}
         if not ms.entries:
             self.rules.add(rule.id)
-        ms.entries[key] = (frame, matched)
+        ms.entries[key] = entry
+        ms.order.add(entry)
         by_stamp = ms.by_stamp
-        for s in key:
-            keys = by_stamp.get(s)
-            if keys is None:
-                by_stamp[s] = {key}
-            else:
-                keys.add(key)
+        if by_stamp is not None:
+            for s in key:
+                keys = by_stamp.get(s)
+                if keys is None:
+                    by_stamp[s] = {key}
+                else:
+                    keys.add(key)
         if rule.goals and self.derives_goal(rule, frame):
-            if not ms.goal_keys:
+            if not ms.goal:
                 self.goal_rules.add(rule.id)
-            ms.goal_keys.add(key)
+            ms.goal.add(entry)
 
     def _drop(self, rid: int, ms: RuleMatches, key: tuple) -> None:
-        del ms.entries[key]
-        for s in key:
-            keys = ms.by_stamp.get(s)
-            if keys is not None:
-                keys.discard(key)
-                if not keys:
-                    del ms.by_stamp[s]
-        if ms.goal_keys and key in ms.goal_keys:
-            ms.goal_keys.remove(key)
-            if not ms.goal_keys:
+        entry = ms.entries.pop(key)
+        ms.order.remove(entry)
+        if ms.by_stamp is not None:
+            for s in key:
+                keys = ms.by_stamp.get(s)
+                if keys is not None:
+                    keys.discard(key)
+                    if not keys:
+                        del ms.by_stamp[s]
+        if ms.goal and entry in ms.goal:
+            ms.goal.remove(entry)
+            if not ms.goal:
                 self.goal_rules.remove(rid)
         if not ms.entries:
             self.rules.remove(rid)
@@ -242,10 +299,13 @@ class Matching:
                 out.append((tuple([relations[p].stamps[f] for p, f in matched]),
                             frame.copy(), tuple(matched)))
                 return
-            _, pred, positions, key_parts, binds, checks, consume = steps[i]
+            _, pred, positions, key_parts, binds, checks, counted = steps[i]
             rel = relations[pred]
-            candidates = rel.lookup(positions,
-                                    tuple([frame[x] if is_reg else x for is_reg, x in key_parts]))
+            if positions:
+                candidates = rel.indexes[positions].get(
+                    tuple([frame[x] if is_reg else x for is_reg, x in key_parts]), ())
+            else:
+                candidates = rel.facts
             if pred == only_pred:
                 k = pattern_of[i]
                 if k == only_k:
@@ -268,7 +328,7 @@ class Matching:
                 if not ok:
                     continue
                 ident = (pred, fact)
-                if consume:
+                if counted:
                     taken = used.get(ident, 0)
                     if taken >= rel.facts[fact]:
                         continue
@@ -276,7 +336,7 @@ class Matching:
                 matched.append(ident)
                 walk(i + 1)
                 matched.pop()
-                if consume:
+                if counted:
                     used[ident] = taken
             for _, reg in binds:
                 frame[reg] = None

@@ -19,8 +19,10 @@ MATCH, TEST, STORE = 0, 1, 2
 
 @dataclass(slots=True)
 class BodyPlan:
-    # (MATCH, pred, positions, key_parts, binds, checks, consume)
+    # (MATCH, pred, positions, key_parts, binds, checks, counted)
     # (TEST, closure) / (STORE, closure, reg)
+    # counted: the pattern is consumed and so is another pattern of its
+    # predicate in this body, so a fact's copies bound how often it is used
     steps: list
     consumes: tuple[bool, ...]             # per MATCH step, in order
     bound: frozenset                       # registers bound once the body matched
@@ -80,6 +82,9 @@ def plan_body(program: ir.Program, items, outer: frozenset, plans: Plans) -> Bod
                 steps.append((STORE, closure, item.bind))
                 bound.add(item.bind)
     patterns = tuple(s[1] for s in steps if s[0] == MATCH)
+    consumed = [p for p, c in zip(patterns, consumes) if c]
+    steps = [s[:6] + (s[6] and consumed.count(s[1]) >= 2,) if s[0] == MATCH else s
+             for s in steps]
     pattern_of, k = [], 0
     for s in steps:
         pattern_of.append(k if s[0] == MATCH else -1)

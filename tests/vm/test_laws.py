@@ -39,7 +39,7 @@ def view(vm: VM, checked) -> Oracle:
                if g[0] in vm.open_goals]
     for rule in vm.program.rules:
         src = vm.program.ir.rules[rule.id].source
-        o.fired[src] = {tuple((names[p], f) for p, f in m) for m in vm.matching.fired[rule.id]}
+        o.fired[src] = {tuple((names[p], f) for p, f in m) for m in vm.matching.fired.get(rule.id, ())}
     return o
 
 
@@ -252,13 +252,14 @@ def test_maintained_matches_are_a_full_enumeration_in_canonical_order(text, seed
             expected = [m for m in o.matches(ast_rule.body, ast_rule.linear)
                         if ast_rule.linear or m[1] not in o.fired[source]]
             got = vm.matching.of(r, goal_deriving=False)
-            assert [tuple((names[p], f) for p, f in m) for _, m in got] == \
+            assert [tuple((names[p], f) for p, f in m) for _, _, m in got] == \
                 [m[1] for m in expected]
             goal = [m[1] for m in expected if o.goals and o._derives_goal(ast_rule.head, m[0])]
             assert [tuple((names[p], f) for p, f in m)
-                    for _, m in vm.matching.of(r, goal_deriving=True)] == goal
+                    for _, _, m in vm.matching.of(r, goal_deriving=True)] == goal
             satisfied += [r.id] if expected else []
             high += [r.id] if goal else []
-        assert list(vm.matching.rules) == satisfied and list(vm.matching.goal_rules) == high
+        goal_rules, rules = vm.matching.satisfied_rules()
+        assert list(rules) == satisfied and list(goal_rules) == high
 
     steps(checked, loaded, seed, check)
