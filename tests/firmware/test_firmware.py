@@ -12,12 +12,16 @@ import subprocess
 import sys
 
 import pytest
+from hypothesis import given, settings
 
 from rmr.codegen.decode import decode
+from rmr.codegen.encode import encode
 from rmr.firmware.build import MCUS, FirmwareError, emulator_missing, toolchain_missing
 from rmr.firmware.run import run_image
 from rmr.fleet.fleet import Fleet, FleetConfig, FleetError
+from rmr.vm.errors import LoadError
 from rmr.vm.machine import LoadedProgram
+from tests.codegen.irgen import ir_programs
 from tests.codegen.support import ROOT, compile_rel
 
 SAMPLES = sorted((ROOT / "samples").glob("*.rmr"))
@@ -190,3 +194,25 @@ def test_E119_an_image_without_a_final_report(tmp_path):
     with pytest.raises(FirmwareError) as e:
         emulate(MCUS["native"], silent)
     assert e.value.code == "E119" and "without a final report" in e.value.message
+
+
+@settings(max_examples=25)
+@given(ir_programs().map(encode))
+def test_native_image_runs_generated_programs_like_the_fleet(code):
+    """The host's event order (actions, self-sends, timers, faults) on random programs."""
+    need("native")
+    try:
+        program = LoadedProgram(decode(code))
+    except LoadError:
+        return
+    try:
+        ref = Fleet(program, FleetConfig(robots=("r1",), until_ms=5000, capacity=512,
+                                         work_budget=20000)).run().as_json()
+    except FleetError as e:
+        ref = e.code
+    try:
+        fw = run_image(code, program, "native", until_ms=5000, capacity=512,
+                       work_budget=20000).result.as_json()
+    except FleetError as e:
+        fw = e.code
+    assert fw == ref
