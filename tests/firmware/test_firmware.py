@@ -215,4 +215,9 @@ def test_native_image_runs_generated_programs_like_the_fleet(code):
                        work_budget=20000).result.as_json()
     except FleetError as e:
         fw = e.code
+    if isinstance(fw, dict) and fw["robots"][0].get("error", {}).get("code") == "E231":
+        # the firmware's arena is fixed (1 MB here), the fleet's VM grows: outputs piling up
+        # within one event can exhaust it first; then it stops earlier, never later
+        assert fw["robots"][0]["firings"] <= ref["robots"][0]["firings"]
+        return
     assert fw == ref
