@@ -65,11 +65,21 @@ static const rmr_program *prog;
 
 /* ---------------------------------------------------------------- console */
 
-static char line[16 + 12 * (RMR_HOST_ARITY + 8)];
+/* The console line being built; written out in pieces when it fills up, so
+ * a line of any length arrives whole. */
+static char line[64];
 static uint32_t pos;
 
-static void put_str(const char *s) { while (*s && pos + 1 < sizeof line) line[pos++] = *s++; }
-static void put_char(char c) { if (pos + 1 < sizeof line) line[pos++] = c; }
+static void put_char(char c) {
+    if (pos + 2 >= sizeof line) {
+        line[pos] = 0;
+        rmr_port_write(line);
+        pos = 0;
+    }
+    line[pos++] = c;
+}
+
+static void put_str(const char *s) { while (*s) put_char(*s++); }
 
 static void put_dec(int64_t v) {
     char buf[24];

@@ -221,3 +221,17 @@ def test_native_image_runs_generated_programs_like_the_fleet(code):
         assert fw["robots"][0]["firings"] <= ref["robots"][0]["firings"]
         return
     assert fw == ref
+
+
+@pytest.mark.parametrize("mcu", ["native", "cortex-m3", "atmega1284p"])
+def test_wide_facts_cross_the_console_whole(mcu):
+    """A fact of 12 words prints as one console line longer than the host's buffer."""
+    need(mcu)
+    from rmr.codegen.driver import compile_source
+    c = compile_source("big(R, -1111111, 2222222, 3333333, 4444444, 5555555, 6666666, 7777777, "
+                       "8888888, 9999999, 1.5, true).\n", "big.rmr")
+    program = LoadedProgram(decode(c.bytecode))
+    fw = firmware(c.bytecode, program, mcu)
+    assert fw == reference(program)
+    assert fw["robots"][0]["facts"] == ["big(r1, -1111111, 2222222, 3333333, 4444444, 5555555, 6666666, "
+                                        "7777777, 8888888, 9999999, 1.5, true)"]
