@@ -146,7 +146,11 @@ def objects(mcu: Mcu) -> tuple[list[Path], list[Path]]:
     for p in sorted(srcs + list(VM_C.glob("*.h")) + list(HERE.glob("*.h"))):
         h.update(p.name.encode() + b"\0" + p.read_bytes())
     out = cache_root() / mcu.name / h.hexdigest()[:16]
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError:                     # no writable cache: build in a fresh temporary directory
+        import tempfile
+        out = Path(tempfile.mkdtemp(prefix=f"rmr-fw-{mcu.name}-"))
     objs = []
     for src in srcs:
         obj = out / (src.stem + ".o")
