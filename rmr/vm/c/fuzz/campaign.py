@@ -70,7 +70,11 @@ def run(seconds: int, seed: int, out: Path, extra=()) -> subprocess.CompletedPro
     cmd = [str(exe), f"-seed={seed}", f"-max_total_time={seconds}", "-max_len=65536", "-timeout=10",
            "-rss_limit_mb=1024", "-print_final_stats=1", f"-artifact_prefix={artifacts}/", *extra,
            str(work), str(corpus)]
-    return subprocess.run(cmd, capture_output=True, text=True)
+    r = subprocess.run(cmd, capture_output=True, text=True)
+    if r.returncode and "LeakSanitizer has encountered a fatal error" in r.stderr:
+        # LSan cannot run here (no ptrace in some containers): fuzz on without the leak check
+        r = subprocess.run([cmd[0], "-detect_leaks=0", *cmd[1:]], capture_output=True, text=True)
+    return r
 
 
 def stats(stderr: str) -> dict[str, int]:
@@ -86,12 +90,13 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seconds", type=int, default=int(os.environ.get("FUZZ_SECONDS", "3600")))
     ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--runs", type=int, default=0, help="stop after this many executions (0: time only)")
     ap.add_argument("--out", type=Path, default=ROOT / "build" / "fuzz")
     args = ap.parse_args()
     if shutil.which("clang") is None:
         print("campaign: clang is not installed (apt-get install clang)", file=sys.stderr)
         return 2
-    r = run(args.seconds, args.seed, args.out)
+    r = run(args.seconds, args.seed, args.out, [f"-runs={args.runs}"] if args.runs else [])
     tail = [line for line in r.stderr.splitlines() if line.startswith(("stat::", "Done", "==", "SUMMARY"))]
     print("\n".join(tail))
     s = stats(r.stderr)
