@@ -22,7 +22,9 @@ Workloads:
                   (`:-` rules, once per match), on one robot
 
 `us/firing` is microseconds per firing; `x countdown` divides it by the
-same engine's countdown cost per firing (the first countdown row).
+same engine's countdown cost per firing (the first countdown row). A run
+shorter than a second is repeated (up to 5 runs, until they add up to a
+second) and the fastest counts.
 
 RMR time is process CPU time of start, host inserts and the run to
 quiescence (compilation and loading excluded; for countdown+idle the idle
@@ -228,6 +230,13 @@ def measure(loads: list[Workload], engines: list[str], clips: bool, out=_print) 
         measured = run_clips(w.clips, w.clips_setup) if clips else None
         for eng in engines:
             firings, seconds = w.run(eng)
+            total, runs = seconds, 1
+            while total < 1.0 and runs < 5:
+                again, more = w.run(eng)
+                assert again == firings, (w.name, eng, again, firings)
+                seconds = min(seconds, more)
+                total += more
+                runs += 1
             if w.expected is not None and firings != w.expected:
                 raise SystemExit(f"{w.name} on {eng}: {firings} firings, expected {w.expected}")
             row = Row(w.name, eng, firings, seconds)

@@ -286,7 +286,7 @@ class VM:
         return self.prng.below(n) if n > 1 else 0
 
     def matches(self, rule: RulePlan) -> list[tuple[tuple, list, tuple]]:
-        """A rule's current matches, (stamps, frame, matched facts) in canonical order."""
+        """A rule's current matches, (key, frame, matched facts) in canonical order."""
         return list(self.matching.of(rule, goal_deriving=False))
 
     # ---------------------------------------------------------------- goals

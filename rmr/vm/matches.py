@@ -100,17 +100,18 @@ class Ordered:
 
 class RuleMatches:
     """One rule's maintained matches (made when its first match appears).
-    A match is the entry (stamp tuple, frame, matched facts); entries are
-    ordered by their stamp tuples, which are unique within a rule."""
+    A match is the entry (key, frame, matched facts), the key its stamp tuple
+    — or, for a one-pattern body, its one stamp (same order, cheaper to
+    compare); entries are ordered by key, which is unique within a rule."""
     __slots__ = ("entries", "order", "goal", "by_stamp")
 
     def __init__(self, goals: bool) -> None:
-        self.entries: dict[tuple, tuple] = {}   # stamp tuple -> entry
+        self.entries: dict = {}                 # key -> entry
         self.order = Ordered()                  # the entries, canonical order
         # the goal-deriving entries, canonical order (a rule with no goals has none)
         self.goal = Ordered() if goals else ()
         # stamp -> keys of the entries using that fact; None for a one-pattern
-        # body, whose only key using the fact stamped s is (s,)
+        # body, whose only key using the fact stamped s is s
         self.by_stamp: dict[int, set] | None = None
 
 
@@ -138,7 +139,7 @@ class Matching:
 
     def of(self, rule, goal_deriving: bool) -> list | SortedList:
         """The rule's matches, or its goal-deriving ones, in canonical order:
-        entries (stamp tuple, frame, matched facts)."""
+        entries (key, frame, matched facts)."""
         ms = self.sets[rule.id]
         if ms is None:
             return []
@@ -168,8 +169,8 @@ class Matching:
                 if ms is None or not ms.entries:
                     continue
                 if ms.by_stamp is None:
-                    if (stamp,) in ms.entries:
-                        self._drop(rule.id, ms, (stamp,))
+                    if stamp in ms.entries:
+                        self._drop(rule.id, ms, stamp)
                     continue
                 keys = ms.by_stamp.pop(stamp, None)
                 if keys:
@@ -183,6 +184,8 @@ class Matching:
         """A `:-` match fired: it never fires again."""
         self.fired.setdefault(rule.id, set()).add(matched)
         key = tuple(self.relations[p].stamps[f] for p, f in matched)
+        if len(key) == 1:
+            key = key[0]
         ms = self.sets[rule.id]
         if ms is not None and key in ms.entries:
             self._drop(rule.id, ms, key)
@@ -217,7 +220,7 @@ class Matching:
         ms = self.sets[rule.id]
         if ms is None:
             ms = self.sets[rule.id] = RuleMatches(bool(rule.goals))
-            if len(key) > 1:
+            if type(key) is tuple:
                 ms.by_stamp = {}
         if not ms.entries:
             self.rules.add(rule.id)
@@ -236,7 +239,7 @@ class Matching:
                 self.goal_rules.add(rule.id)
             ms.goal.add(entry)
 
-    def _drop(self, rid: int, ms: RuleMatches, key: tuple) -> None:
+    def _drop(self, rid: int, ms: RuleMatches, key) -> None:
         entry = ms.entries.pop(key)
         ms.order.remove(entry)
         if ms.by_stamp is not None:
@@ -265,8 +268,9 @@ class Matching:
 
     def enumerate(self, where, plan: BodyPlan, frame: list, out: list,
                   only: tuple | None = None) -> None:
-        """Append every match of `plan` to `out` as (stamp tuple, frame, matched
-        facts), in canonical order. `only` = (k, pred, f): pattern k takes only
+        """Append every match of `plan` to `out` as (key, frame, matched facts)
+        in canonical order (key: the stamp tuple, or the one stamp).
+        `only` = (k, pred, f): pattern k takes only
         f, earlier patterns of pred never f (the join of a newly arrived f)."""
         steps = plan.steps
         pattern_of = plan.pattern_of
@@ -296,8 +300,12 @@ class Matching:
                     raise self.arith_fault(e, where) from None
                 i += 1
             if i == n:
-                out.append((tuple([relations[p].stamps[f] for p, f in matched]),
-                            frame.copy(), tuple(matched)))
+                if len(matched) == 1:
+                    p, f = matched[0]
+                    key = relations[p].stamps[f]
+                else:
+                    key = tuple([relations[p].stamps[f] for p, f in matched])
+                out.append((key, frame.copy(), tuple(matched)))
                 return
             _, pred, positions, key_parts, binds, checks, counted = steps[i]
             rel = relations[pred]
