@@ -379,3 +379,36 @@ def test_host_symbols_outside_the_string_table_round_trip():
     vm.compute_predicate()
     assert vm.facts() == ["b(robot_seven, never_named)"]
     assert json.dumps(vm.facts())
+
+
+# ------------------------------------------------------------------ fleets: random seeds and radios
+
+FLEET_SAMPLES = ["relay.rmr", "token_ring.rmr", "s_to_t.rmr", "comprehension.rmr",
+                 "time_assertion.rmr", "countdown.rmr", "shapes.rmr"]
+
+
+def fleet_run(kind: str, path: Path, seed: int, loss: float, latency: int, robots: int):
+    from rmr.codegen.encode import encode as enc
+    from rmr.fleet.fleet import Fleet, FleetConfig, FleetError
+    from rmr.fleet.network import NetworkConfig
+    from rmr.typecheck import check_file
+
+    program = engine.load_program(kind, enc(lower(check_file(str(path)))))
+    trace: list = []
+    config = FleetConfig(robots=tuple(f"r{i}" for i in range(1, robots + 1)), seed=seed,
+                         network=NetworkConfig(latency_ms=latency, loss=loss), until_ms=60_000)
+    try:
+        result = Fleet(program, config, trace.append).run()
+    except FleetError as e:
+        return ("fleet error", e.code)
+    return result.as_json(), trace
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(name=st.sampled_from(FLEET_SAMPLES), seed=st.integers(0, 2**32),
+       loss=st.sampled_from([0.0, 0.2, 0.5]), latency=st.integers(0, 40),
+       robots=st.integers(4, 7))
+def test_fleets_run_the_same_on_both_engines(name, seed, loss, latency, robots):
+    path = ROOT / "samples" / name
+    assert fleet_run("c", path, seed, loss, latency, robots) == \
+        fleet_run("py", path, seed, loss, latency, robots)
