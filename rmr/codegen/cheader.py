@@ -58,6 +58,7 @@ def header() -> str:
         out.append(f"#define RMRB_{name} 0x{getattr(fmt, name):02X}u")
     out += ["", "/* sections: index into rmrb_header.sections */"]
     out += [f"#define RMRB_SECTION_{s.name} {s.id}u /* {s.meaning} */" for s in fmt.SECTIONS]
+    out.append("#define RMRB_SECTION_NAMES " + ", ".join(f'"{s.name}"' for s in fmt.SECTIONS))
     out += ["", "/* opcodes */"]
     for o in fmt.OPCODES:
         operand = f" [{o.operand}]" if o.operand else ""

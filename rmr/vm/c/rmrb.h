@@ -64,6 +64,7 @@
 #define RMRB_SECTION_DEBUG_FACTS 16u /* one span per initial fact */
 #define RMRB_SECTION_DEBUG_STRINGS 17u /* strings used only by the debug sections */
 #define RMRB_SECTION_DEBUG_DATA 18u /* arrays referenced from the debug tables */
+#define RMRB_SECTION_NAMES "PREDICATES", "RULES", "CONSTANTS", "STRINGS", "ACTIONS", "ENSURES", "GOALS", "ASSERTIONS", "FACTS", "CODE", "DATA", "DEBUG_FILES", "DEBUG_PREDICATES", "DEBUG_RULES", "DEBUG_ASSERTIONS", "DEBUG_GOALS", "DEBUG_FACTS", "DEBUG_STRINGS", "DEBUG_DATA"
 
 /* opcodes */
 #define RMRB_OP_MATCH 0x01u /* match a local fact of pred (A&1: consume it); arity pattern words follow [A:flags B:pred] */

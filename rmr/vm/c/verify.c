@@ -32,8 +32,9 @@ enum { S_PRED = RMRB_SECTION_PREDICATES, S_RULES = RMRB_SECTION_RULES, S_CONST =
        S_DFACTS = RMRB_SECTION_DEBUG_FACTS, S_DSTR = RMRB_SECTION_DEBUG_STRINGS,
        S_DDATA = RMRB_SECTION_DEBUG_DATA, S_HEADER = 0xFF };
 
-#define HEADER_FIXED 20u          /* fmt.HEADER.size: the fields before the directory */
-#define DIR_ENTRY 12u
+#define HEADER_FIXED ((uint32_t)offsetof(rmrb_header, sections))   /* the fields before the directory */
+#define DIR_ENTRY ((uint32_t)sizeof(rmrb_section))
+#define AT(field) ((uint32_t)offsetof(rmrb_header, field))
 
 typedef struct {
     const uint8_t *buf;
@@ -61,10 +62,7 @@ static const char *section_name(unsigned s) {
     (void)s;
     return "";
 #else
-    static const char *const names[RMRB_SECTION_COUNT] = {
-        "PREDICATES", "RULES", "CONSTANTS", "STRINGS", "ACTIONS", "ENSURES", "GOALS", "ASSERTIONS",
-        "FACTS", "CODE", "DATA", "DEBUG_FILES", "DEBUG_PREDICATES", "DEBUG_RULES", "DEBUG_ASSERTIONS",
-        "DEBUG_GOALS", "DEBUG_FACTS", "DEBUG_STRINGS", "DEBUG_DATA"};
+    static const char *const names[RMRB_SECTION_COUNT] = {RMRB_SECTION_NAMES};
     return s < RMRB_SECTION_COUNT ? names[s] : "HEADER";
 #endif
 }
@@ -107,25 +105,25 @@ uint32_t rmr_crc32(const uint8_t *buf, uint32_t len, uint32_t skip) {
 static int header(V *v, uint32_t *flags_out) {
     const uint8_t *d = v->buf;
     uint32_t len = v->len, version, flags, header_size, nsec, size, end, s;
-    if (len < 4 || d[0] != 'R' || d[1] != 'M' || d[2] != 'R' || d[3] != 'B')
+    if (len < 4 || rd32(v, AT(magic)) != RMRB_MAGIC)
         return fail(v, 100, S_HEADER, 0, MSG("not an RMR bytecode file (magic is not RMRB)"));
     if (len < HEADER_FIXED)
         return fail(v, 102, S_HEADER, len, MSG("file is shorter than the header"));
-    version = rd16(v, 4);
-    flags = rd16(v, 6);
-    header_size = rd16(v, 8);
-    nsec = rd16(v, 10);
-    size = rd32(v, 12);
+    version = rd16(v, AT(version));
+    flags = rd16(v, AT(flags));
+    header_size = rd16(v, AT(header_size));
+    nsec = rd16(v, AT(section_count));
+    size = rd32(v, AT(file_size));
     if (version != RMRB_VERSION)
-        return fail(v, 101, S_HEADER, 4, MSG("format version is not the one this VM reads"));
+        return fail(v, 101, S_HEADER, AT(version), MSG("format version is not the one this VM reads"));
     if (flags & ~RMRB_FLAG_DEBUG)
-        return fail(v, 102, S_HEADER, 6, MSG("unknown header flags"));
+        return fail(v, 102, S_HEADER, AT(flags), MSG("unknown header flags"));
     if (nsec != RMRB_SECTION_COUNT)
-        return fail(v, 102, S_HEADER, 10, MSG("wrong number of sections"));
+        return fail(v, 102, S_HEADER, AT(section_count), MSG("wrong number of sections"));
     if (header_size != RMRB_HEADER_SIZE)
-        return fail(v, 102, S_HEADER, 8, MSG("wrong header size"));
+        return fail(v, 102, S_HEADER, AT(header_size), MSG("wrong header size"));
     if (size != len)
-        return fail(v, 102, S_HEADER, 12, MSG("header size field differs from the file size (truncated?)"));
+        return fail(v, 102, S_HEADER, AT(file_size), MSG("header size field differs from the file size (truncated?)"));
     if (len < RMRB_HEADER_SIZE)
         return fail(v, 102, S_HEADER, len, MSG("file ends inside the section directory"));
     if (rmr_crc32(d, len, RMRB_CRC_OFFSET) != rd32(v, RMRB_CRC_OFFSET))
@@ -133,7 +131,8 @@ static int header(V *v, uint32_t *flags_out) {
     end = RMRB_HEADER_SIZE;
     for (s = 0; s < RMRB_SECTION_COUNT; s++) {
         uint32_t at = HEADER_FIXED + s * DIR_ENTRY;
-        uint32_t off = rd32(v, at), count = rd32(v, at + 4), nbytes = rd32(v, at + 8);
+        uint32_t off = rd32(v, at + offsetof(rmrb_section, offset)), count = rd32(v, at + offsetof(rmrb_section, count));
+        uint32_t nbytes = rd32(v, at + offsetof(rmrb_section, size));
         uint32_t rs = rmrb_section_table[s].row_size;
         if (off % 4 || nbytes % 4)
             return fail(v, 104, s, at, MSG("directory entry: offset or size not 4-aligned"));
@@ -542,14 +541,16 @@ static int strings(const V *v) {
     TRY(rows(v, S_STR));
     for (i = 0; i < n; i++) {
         uint32_t at = row_at(v, S_STR, i);
-        TRY(text(v, S_DATA, rd32(v, at), rd32(v, at + 4), S_STR, at));
+        TRY(text(v, S_DATA, rd32(v, at + offsetof(rmrb_strings, offset)),
+                 rd32(v, at + offsetof(rmrb_strings, length)), S_STR, at));
     }
     for (i = 1; i < n; i++) {
-        uint32_t ai = row_at(v, S_STR, i), li = rd32(v, ai + 4);
+        uint32_t ai = row_at(v, S_STR, i), li = rd32(v, ai + offsetof(rmrb_strings, length));
         for (j = 0; j < i; j++) {
             uint32_t aj = row_at(v, S_STR, j);
-            if (rd32(v, aj + 4) == li
-                && memcmp(v->buf + v->off[S_DATA] + rd32(v, ai), v->buf + v->off[S_DATA] + rd32(v, aj), li) == 0)
+            if (rd32(v, aj + offsetof(rmrb_strings, length)) == li
+                && memcmp(v->buf + v->off[S_DATA] + rd32(v, ai + offsetof(rmrb_strings, offset)),
+                          v->buf + v->off[S_DATA] + rd32(v, aj + offsetof(rmrb_strings, offset)), li) == 0)
                 return fail(v, 105, S_STR, ai, MSG("duplicate string"));
         }
     }
@@ -560,7 +561,7 @@ static int constants(const V *v) {
     uint32_t i;
     TRY(rows(v, S_CONST));
     for (i = 0; i < v->count[S_CONST]; i++) {
-        uint32_t at = row_at(v, S_CONST, i), t = rd8(v, at), word = rd32(v, at + offsetof(rmrb_constants, word));
+        uint32_t at = row_at(v, S_CONST, i), t = rd8(v, at + offsetof(rmrb_constants, type)), word = rd32(v, at + offsetof(rmrb_constants, word));
         if (t >= RMRB_TYPE_COUNT)
             return fail(v, 106, S_CONST, at, MSG("constant of an unknown type code"));
         if ((RMRB_TYPE_NAMED_MASK >> t & 1u) && word >= v->count[S_STR])
@@ -577,7 +578,8 @@ static int predicates(const V *v) {
     uint32_t i;
     TRY(rows(v, S_PRED));
     for (i = 0; i < v->count[S_PRED]; i++) {
-        uint32_t at = row_at(v, S_PRED, i), arity = rd8(v, at), flags = rd8(v, at + 1);
+        uint32_t at = row_at(v, S_PRED, i), arity = rd8(v, at + offsetof(rmrb_predicates, arity));
+        uint32_t flags = rd8(v, at + offsetof(rmrb_predicates, flags));
         uint32_t iface = rd16(v, at + offsetof(rmrb_predicates, interface));
         int has_iface = (flags & RMRB_PRED_INTERFACE) != 0;
         if (arity < 1 || arity > RMRB_MAX_ARITY)
@@ -601,14 +603,15 @@ static int actions(const V *v) {
     if (v->count[S_ACT] != nact)
         return fail(v, 105, S_ACT, v->off[S_ACT], MSG("ACTIONS rows do not match the action predicates"));
     for (k = 0; k < nact; k++, want++) {
-        uint32_t at = row_at(v, S_ACT, k), pred = rd16(v, at), n = rd16(v, at + 2), first = rd32(v, at + 4), e;
+        uint32_t at = row_at(v, S_ACT, k), pred = rd16(v, at + offsetof(rmrb_actions, pred)), e;
+        uint32_t n = rd16(v, at + offsetof(rmrb_actions, nensures)), first = rd32(v, at + offsetof(rmrb_actions, first_ensure));
         while (!pred_is_action(v, want)) want++;
         if (pred != want)
             return fail(v, 105, S_ACT, at, MSG("ACTIONS row for the wrong predicate"));
         if (first != next_ensure || !fits(first, n, nens))
             return fail(v, 105, S_ACT, at, MSG("ENSURES rows out of order or range"));
         for (e = first; e < first + n; e++) {
-            uint32_t eat = row_at(v, S_ENS, e), fact = rd16(v, eat), base, j, arity;
+            uint32_t eat = row_at(v, S_ENS, e), fact = rd16(v, eat + offsetof(rmrb_ensures, fact)), base, j, arity;
             TRY(pred_at(v, fact, S_ENS, eat, 0));
             arity = pred_arity(v, fact);
             TRY(array(v, S_DATA, 2, rd32(v, eat + offsetof(rmrb_ensures, args)), arity, S_ENS, eat, &base));
@@ -630,17 +633,20 @@ static int actions(const V *v) {
     return 0;
 }
 
-/* decode.ground: GOALS and FACTS rows */
+/* decode.ground: GOALS and FACTS rows (one layout) */
+typedef char facts_like_goals[(sizeof(rmrb_facts) == sizeof(rmrb_goals) && offsetof(rmrb_facts, owner) ==
+                               offsetof(rmrb_goals, owner) && offsetof(rmrb_facts, args) == offsetof(rmrb_goals, args)) ? 1 : -1];
 static int ground(const V *v, unsigned s) {
     uint32_t i;
     TRY(rows(v, s));
     for (i = 0; i < v->count[s]; i++) {
-        uint32_t at = row_at(v, s, i), pred = rd16(v, at), owner = rd16(v, at + 2), base, j, arity;
+        uint32_t at = row_at(v, s, i), pred = rd16(v, at + offsetof(rmrb_goals, pred)), base, j, arity;
+        uint32_t owner = rd16(v, at + offsetof(rmrb_goals, owner));   /* FACTS rows have the GOALS layout */
         TRY(pred_at(v, pred, s, at, 0));
         if (owner != RMRB_NONE16 && (owner >= v->count[S_CONST] || const_type(v, owner) != RMRB_TYPE_ROBOT))
             return fail(v, 105, s, at, MSG("owner is not a robot constant"));
         arity = pred_arity(v, pred);
-        TRY(array(v, S_DATA, 2, rd32(v, at + 4), arity - 1, s, at, &base));
+        TRY(array(v, S_DATA, 2, rd32(v, at + offsetof(rmrb_goals, args)), arity - 1, s, at, &base));
         for (j = 0; j + 1 < arity; j++) {
             uint32_t k = rd16(v, base + 2 * j);
             if (k >= v->count[S_CONST] || const_type(v, k) != pred_type(v, pred, j + 1))
@@ -707,7 +713,8 @@ static int assertions(const V *v) {
     TRY(rows(v, S_ASSERT));
     for (i = 0; i < v->count[S_ASSERT]; i++) {
         uint32_t at = row_at(v, S_ASSERT, i);
-        uint32_t flags = rd8(v, at), dreg = rd8(v, at + 1), nregs = rd8(v, at + 2);
+        uint32_t flags = rd8(v, at + offsetof(rmrb_assertions, flags));
+        uint32_t dreg = rd8(v, at + offsetof(rmrb_assertions, deadline_reg)), nregs = rd8(v, at + offsetof(rmrb_assertions, nregs));
         uint32_t dms = rd32(v, at + offsetof(rmrb_assertions, deadline_ms));
         uint32_t toff = rd32(v, at + offsetof(rmrb_assertions, reg_types));
         uint32_t base[3], len[3], k, index;
@@ -797,14 +804,17 @@ static int debug(const V *v) {
     TRY(rows(v, S_DSTR));
     for (i = 0; i < v->count[S_DSTR]; i++) {
         uint32_t at = row_at(v, S_DSTR, i);
-        TRY(text(v, S_DDATA, rd32(v, at), rd32(v, at + 4), S_DSTR, at));
+        TRY(text(v, S_DDATA, rd32(v, at + offsetof(rmrb_debug_strings, offset)),
+                 rd32(v, at + offsetof(rmrb_debug_strings, length)), S_DSTR, at));
     }
     TRY(rows(v, S_DFILES));
     for (i = 0; i < v->count[S_DFILES]; i++)
-        TRY(dstring(v, rd32(v, row_at(v, S_DFILES, i)), S_DFILES, row_at(v, S_DFILES, i)));
+        TRY(dstring(v, rd32(v, row_at(v, S_DFILES, i) + offsetof(rmrb_debug_files, name)), S_DFILES,
+                    row_at(v, S_DFILES, i)));
     TRY(counted(v, S_DPRED, v->count[S_PRED]));
     for (i = 0; i < v->count[S_DPRED]; i++)
-        TRY(dstring(v, rd32(v, row_at(v, S_DPRED, i)), S_DPRED, row_at(v, S_DPRED, i)));
+        TRY(dstring(v, rd32(v, row_at(v, S_DPRED, i) + offsetof(rmrb_debug_predicates, name)), S_DPRED,
+                    row_at(v, S_DPRED, i)));
     TRY(debug_items(v, S_DRULES, S_RULES));
     TRY(debug_items(v, S_DASSERT, S_ASSERT));
     for (k = 0; k < 2; k++) {
