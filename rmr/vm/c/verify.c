@@ -299,7 +299,7 @@ static int p_match(Parser *p) {
     arity = pred_arity(p->v, b);
     for (j = 0; j < arity; j++) {
         TRY(take(p, &op, &a, &b));
-        if (op < RMRB_OP_P_BIND || op > RMRB_OP_P_ANY) {
+        if (rmrb_opinfo_table[op].group != RMRB_GROUP_PATTERN || op == RMRB_OP_MATCH) {   /* P_BIND ... P_ANY */
             p->i--;
             return p_fail(p, 107, MSG("expected an argument pattern"));
         }
