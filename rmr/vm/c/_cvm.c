@@ -276,7 +276,7 @@ static int Machine_init(MachineObject *self, PyObject *args, PyObject *kw)
     cfg.trace_ctx = self;
     cfg.more = more;
     cfg.more_ctx = self;
-    size = rmr_vm_size(program->p, 64);
+    size = rmr_vm_size(program->p, 16);   /* more comes from `more` as the store grows */
     self->limit = (size_t)limit;
     if (self->limit && size > self->limit) size = self->limit;
     self->taken = size;

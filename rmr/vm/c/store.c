@@ -28,9 +28,9 @@ static void *bump(rmr_vm *vm, size_t n)
 {
     void *r;
     if ((size_t)(vm->end - vm->cur) < n) {
-        size_t want = n > 65536 ? n : 65536;
+        size_t want = n > 4096 ? n : 4096;        /* blocks grow with the VM: half what it holds */
         char *blk;
-        if (vm->used > want * 4) want = vm->used / 4 > n ? vm->used / 4 : n;
+        if (vm->used / 2 > want) want = vm->used / 2;
         want = (want + 7u) & ~(size_t)7u;
         blk = vm->cfg.more ? vm->cfg.more(vm->cfg.more_ctx, want) : NULL;
         if (!blk) return NULL;
