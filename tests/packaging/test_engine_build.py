@@ -49,6 +49,7 @@ RUN_C = ("import sys\n"
          "main()\n")
 
 
+@pytest.mark.skipif(not (shutil.which("cc") or shutil.which("gcc")), reason="no C compiler")
 def test_an_install_with_a_compiler_has_the_c_engine(tmp_path):
     target = install(tmp_path)
     out = run_installed(target, ENGINE, tmp_path)
