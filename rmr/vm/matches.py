@@ -104,15 +104,35 @@ class RuleMatches:
     — or, for a one-pattern body, its one stamp (same order, cheaper to
     compare); entries are ordered by key, which is unique within a rule."""
     __slots__ = ("entries", "order", "goal", "by_stamp")
+    # (ordered by key alone: comparing keys is cheaper than comparing entries)
 
     def __init__(self, goals: bool) -> None:
         self.entries: dict = {}                 # key -> entry
-        self.order = Ordered()                  # the entries, canonical order
-        # the goal-deriving entries, canonical order (a rule with no goals has none)
+        self.order = Ordered()                  # the entries' keys, canonical order
+        # the goal-deriving entries' keys, canonical order (a rule with no goals has none)
         self.goal = Ordered() if goals else ()
         # stamp -> keys of the entries using that fact; None for a one-pattern
         # body, whose only key using the fact stamped s is s
         self.by_stamp: dict[int, set] | None = None
+
+
+class Matches:
+    """A rule's matches (or goal-deriving ones) in canonical order: `len`, and
+    the i-th entry (key, frame, matched facts) in O(log n)."""
+    __slots__ = ("entries", "keys")
+
+    def __init__(self, entries: dict, keys) -> None:
+        self.entries = entries
+        self.keys = keys
+
+    def __len__(self) -> int:
+        return len(self.keys)
+
+    def __getitem__(self, i: int) -> tuple:
+        return self.entries[self.keys[i]]
+
+    def __iter__(self):
+        return (self.entries[k] for k in self.keys)
 
 
 class Matching:
@@ -137,14 +157,14 @@ class Matching:
         """(the rules with a goal-deriving match, the rules with a match), ids."""
         return self.goal_rules.items, self.rules.items
 
-    def of(self, rule, goal_deriving: bool) -> list | SortedList:
+    def of(self, rule, goal_deriving: bool) -> Matches | list:
         """The rule's matches, or its goal-deriving ones, in canonical order:
         entries (key, frame, matched facts)."""
         ms = self.sets[rule.id]
         if ms is None:
             return []
         ordered = ms.goal if goal_deriving else ms.order
-        return ordered.items if ordered else []
+        return Matches(ms.entries, ordered.items) if ordered else []
 
     # ---------------------------------------------------------------- store events
 
@@ -195,8 +215,8 @@ class Matching:
             ms = self.sets[rule.id]
             if ms is None or not ms.goal:
                 continue
-            for entry in [e for e in ms.goal if not self.derives_goal(rule, e[1])]:
-                ms.goal.remove(entry)
+            for key in [k for k in ms.goal if not self.derives_goal(rule, ms.entries[k][1])]:
+                ms.goal.remove(key)
             if not ms.goal:
                 self.goal_rules.remove(rule.id)
 
@@ -225,7 +245,7 @@ class Matching:
         if not ms.entries:
             self.rules.add(rule.id)
         ms.entries[key] = entry
-        ms.order.add(entry)
+        ms.order.add(key)
         by_stamp = ms.by_stamp
         if by_stamp is not None:
             for s in key:
@@ -237,11 +257,11 @@ class Matching:
         if rule.goals and self.derives_goal(rule, frame):
             if not ms.goal:
                 self.goal_rules.add(rule.id)
-            ms.goal.add(entry)
+            ms.goal.add(key)
 
     def _drop(self, rid: int, ms: RuleMatches, key) -> None:
-        entry = ms.entries.pop(key)
-        ms.order.remove(entry)
+        del ms.entries[key]
+        ms.order.remove(key)
         if ms.by_stamp is not None:
             for s in key:
                 keys = ms.by_stamp.get(s)
@@ -249,8 +269,8 @@ class Matching:
                     keys.discard(key)
                     if not keys:
                         del ms.by_stamp[s]
-        if ms.goal and entry in ms.goal:
-            ms.goal.remove(entry)
+        if ms.goal and key in ms.goal:
+            ms.goal.remove(key)
             if not ms.goal:
                 self.goal_rules.remove(rid)
         if not ms.entries:
