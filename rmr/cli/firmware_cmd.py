@@ -154,10 +154,28 @@ def measure(code: bytes, loaded, mcu_name: str) -> dict:
         except FirmwareError as e:
             report["fits"] = False
             report["error"] = f"error[{e.code}]: {e.message}"
+            if mcu.name == "atmega328p" and e.code == "E117":
+                report["larger_avr"] = _on_larger_avr(code, loaded)
             return report
     report["fits"] = True
     report["linked"] = {k: vars(v) for k, v in linked.items()}
     return report
+
+
+def _on_larger_avr(code: bytes, loaded) -> dict:
+    """What the same 8-bit build needs at run time, measured on the ATmega1284P."""
+    from rmr.firmware.build import MCUS, FirmwareError, emulator_missing
+    from rmr.firmware.run import run_image
+    if emulator_missing(MCUS["atmega1284p"]):
+        return {"error": emulator_missing(MCUS["atmega1284p"])}
+    try:
+        fw = run_image(code, loaded, "atmega1284p", timeout=300)
+    except FirmwareError as e:
+        return {"error": f"error[{e.code}]: {e.message}"}
+    fw.memory.pop("map", None)
+    image = fw.memory.pop("image")
+    return {"image": vars(image), "run": fw.memory,
+            "fault": fw.result.robots[0].fault.code if fw.result.robots[0].fault else None}
 
 
 CORE = ("verify", "program", "store", "match", "exec", "vm")
@@ -207,3 +225,13 @@ def print_size(r: dict, program: str) -> None:
                       + (f", stack high-water {run['stack']} bytes" if "stack" in run else ""))
     if r.get("note"):
         console.print(r["note"])
+    big = r.get("larger_avr")
+    if big:
+        if "run" in big:
+            run = big["run"]
+            console.print(f"the same build on an ATmega1284P (16 KB RAM): program plan {run['plan']} bytes, "
+                          f"VM fixed part {run['vm_fixed']} bytes, VM memory used {run['used']} bytes, "
+                          f"~{run['bytes_per_fact']} bytes per stored fact, stack {run.get('stack', '?')} bytes"
+                          + (f"; the VM stopped with {big['fault']}" if big.get("fault") else ""))
+        else:
+            console.print(f"the same build on an ATmega1284P: {big['error']}")

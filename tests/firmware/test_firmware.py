@@ -235,3 +235,17 @@ def test_wide_facts_cross_the_console_whole(mcu):
     assert fw == reference(program)
     assert fw["robots"][0]["facts"] == ["big(r1, -1111111, 2222222, 3333333, 4444444, 5555555, 6666666, "
                                         "7777777, 8888888, 9999999, 1.5, true)"]
+
+
+def test_cli_size_on_the_atmega328p_says_what_is_missing():
+    need("atmega328p", emulator=False)
+    r = rmr("firmware", "size", "samples/countdown.rmr", "--mcu", "atmega328p", "--json")
+    assert r.returncode == 0, r.stderr
+    (report,) = json.loads(r.stdout)
+    core = sum(report["objects"][k]["text"] for k in ("verify", "exec", "match", "program", "store"))
+    if report["fits"]:
+        assert report["image"]["text"] + report["image"]["data"] <= report["flash"]
+    else:
+        assert "E117" in report["error"] and "flash short by" in report["error"] and core > 0
+        if shutil.which("simavr"):       # then measured on the larger AVR
+            assert report["larger_avr"]["run"]["plan"] > 0
