@@ -62,7 +62,8 @@ MCUS: dict[str, Mcu] = {
         "atmega328p", "avr-gcc", "avr-size",
         ("-Os", "-std=gnu99", "-mmcu=atmega328p", "-ffunction-sections", "-fdata-sections",
          "-fno-common", "-mcall-prologues", "-fno-inline-small-functions",
-         "-fno-inline-functions-called-once",    # the smallest code avr-gcc makes of the core
+         "-fno-inline-functions-called-once", "-mstrict-X", "-fno-tree-loop-optimize",
+         "-fno-move-loop-invariants",            # the smallest code avr-gcc 5 makes of the core
          "-fno-ivopts"),                         # gnu99: tables in flash (__flash); avr-gcc 5 ICEs with ivopts
         ("-mmcu=atmega328p", "-Wl,--gc-sections"),
         "port_avr.c", 32 * 1024, 2 * 1024, 640, 6, 6,
