@@ -8,6 +8,7 @@ scripted host) cross-built for a microcontroller and run under its emulator.
 from __future__ import annotations
 
 import json
+import math
 import sys
 import tempfile
 from pathlib import Path
@@ -17,7 +18,7 @@ import click
 from rmr.cli.run_cmd import RunError, _limits, _report_faults, compile_source, print_summary
 from rmr.diagnostics.render import Renderer
 
-MCU_NAMES = ("cortex-m3", "atmega328p", "atmega2560")
+MCU_NAMES = ("cortex-m3", "atmega328p", "atmega1284p")
 
 
 def _program(path: str, renderer: Renderer):
@@ -86,8 +87,8 @@ def run(program, mcu, seed, until, profile, capacity, work_budget, as_json, cons
     from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET
 
     renderer = Renderer(color=not as_json and sys.stderr.isatty())
-    if seed < 0:
-        raise RunError("E207", "--seed is a non-negative integer")
+    if until is not None and not math.isfinite(until):
+        raise RunError("E207", "--until is a time in seconds, a finite number >= 0")
     until_ms, cap, budget = _limits({}, until, capacity, work_budget, profile or DEFAULT_PROFILE)
     code, loaded = _program(program, renderer)
     fw = run_image(code, loaded, mcu, seed=seed, until_ms=until_ms, capacity=cap or DEFAULT_CAPACITY,
@@ -153,10 +154,28 @@ def measure(code: bytes, loaded, mcu_name: str) -> dict:
         except FirmwareError as e:
             report["fits"] = False
             report["error"] = f"error[{e.code}]: {e.message}"
+            if mcu.name == "atmega328p" and e.code == "E117":
+                report["larger_avr"] = _on_larger_avr(code, loaded)
             return report
     report["fits"] = True
     report["linked"] = {k: vars(v) for k, v in linked.items()}
     return report
+
+
+def _on_larger_avr(code: bytes, loaded) -> dict:
+    """What the same 8-bit build needs at run time, measured on the ATmega1284P."""
+    from rmr.firmware.build import MCUS, FirmwareError, emulator_missing
+    from rmr.firmware.run import run_image
+    if emulator_missing(MCUS["atmega1284p"]):
+        return {"error": emulator_missing(MCUS["atmega1284p"])}
+    try:
+        fw = run_image(code, loaded, "atmega1284p", timeout=300)
+    except FirmwareError as e:
+        return {"error": f"error[{e.code}]: {e.message}"}
+    fw.memory.pop("map", None)
+    image = fw.memory.pop("image")
+    return {"image": vars(image), "run": fw.memory,
+            "fault": fw.result.robots[0].fault.code if fw.result.robots[0].fault else None}
 
 
 CORE = ("verify", "program", "store", "match", "exec", "vm")
@@ -206,3 +225,13 @@ def print_size(r: dict, program: str) -> None:
                       + (f", stack high-water {run['stack']} bytes" if "stack" in run else ""))
     if r.get("note"):
         console.print(r["note"])
+    big = r.get("larger_avr")
+    if big:
+        if "run" in big:
+            run = big["run"]
+            console.print(f"the same build on an ATmega1284P (16 KB RAM): program plan {run['plan']} bytes, "
+                          f"VM fixed part {run['vm_fixed']} bytes, VM memory used {run['used']} bytes, "
+                          f"~{run['bytes_per_fact']} bytes per stored fact, stack {run.get('stack', '?')} bytes"
+                          + (f"; the VM stopped with {big['fault']}" if big.get("fault") else ""))
+        else:
+            console.print(f"the same build on an ATmega1284P: {big['error']}")

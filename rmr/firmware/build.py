@@ -62,7 +62,8 @@ MCUS: dict[str, Mcu] = {
         "atmega328p", "avr-gcc", "avr-size",
         ("-Os", "-std=gnu99", "-mmcu=atmega328p", "-ffunction-sections", "-fdata-sections",
          "-fno-common", "-mcall-prologues", "-fno-inline-small-functions",
-         "-fno-inline-functions-called-once",    # the smallest code avr-gcc makes of the core
+         "-fno-inline-functions-called-once", "-mstrict-X", "-fno-tree-loop-optimize",
+         "-fno-move-loop-invariants",            # the smallest code avr-gcc 5 makes of the core
          "-fno-ivopts"),                         # gnu99: tables in flash (__flash); avr-gcc 5 ICEs with ivopts
         ("-mmcu=atmega328p", "-Wl,--gc-sections"),
         "port_avr.c", 32 * 1024, 2 * 1024, 640, 6, 6,
@@ -70,14 +71,15 @@ MCUS: dict[str, Mcu] = {
         "gcc-avr avr-libc simavr",
         ("-DRMR_VERIFY_NO_MESSAGES",)),
 }
-# The same AVR core with 256 KB flash and 8 KB RAM (Arduino Mega): where an
-# image too large for the ATmega328P still runs, to measure what it needs.
-MCUS["atmega2560"] = Mcu(
-    "atmega2560", "avr-gcc", "avr-size",
-    tuple(f.replace("atmega328p", "atmega2560") for f in MCUS["atmega328p"].cflags),
-    ("-mmcu=atmega2560", "-Wl,--gc-sections"),
-    "port_avr.c", 256 * 1024, 8 * 1024, 5 * 1024, 8, 8,
-    ("simavr", "-m", "atmega2560", "-f", "16000000"),
+# The same AVR core with 128 KB flash and 16 KB RAM: where an image too
+# large for the ATmega328P still runs, to check the 8-bit build and to
+# measure what it needs.
+MCUS["atmega1284p"] = Mcu(
+    "atmega1284p", "avr-gcc", "avr-size",
+    tuple(f.replace("atmega328p", "atmega1284p") for f in MCUS["atmega328p"].cflags),
+    ("-mmcu=atmega1284p", "-Wl,--gc-sections"),
+    "port_avr.c", 128 * 1024, 16 * 1024, 12 * 1024 + 512, 8, 8,
+    ("simavr", "-m", "atmega1284p", "-f", "16000000"),
     "gcc-avr avr-libc simavr",
     ("-DRMR_VERIFY_NO_MESSAGES",))
 # The same image as a desktop process (tests: the host's logic without an
@@ -145,7 +147,11 @@ def objects(mcu: Mcu) -> tuple[list[Path], list[Path]]:
     for p in sorted(srcs + list(VM_C.glob("*.h")) + list(HERE.glob("*.h"))):
         h.update(p.name.encode() + b"\0" + p.read_bytes())
     out = cache_root() / mcu.name / h.hexdigest()[:16]
-    out.mkdir(parents=True, exist_ok=True)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError:                     # no writable cache: build in a fresh temporary directory
+        import tempfile
+        out = Path(tempfile.mkdtemp(prefix=f"rmr-fw-{mcu.name}-"))
     objs = []
     for src in srcs:
         obj = out / (src.stem + ".o")

@@ -12,12 +12,16 @@ import subprocess
 import sys
 
 import pytest
+from hypothesis import given, settings
 
 from rmr.codegen.decode import decode
+from rmr.codegen.encode import encode
 from rmr.firmware.build import MCUS, FirmwareError, emulator_missing, toolchain_missing
 from rmr.firmware.run import run_image
 from rmr.fleet.fleet import Fleet, FleetConfig, FleetError
+from rmr.vm.errors import LoadError
 from rmr.vm.machine import LoadedProgram
+from tests.codegen.irgen import ir_programs
 from tests.codegen.support import ROOT, compile_rel
 
 SAMPLES = sorted((ROOT / "samples").glob("*.rmr"))
@@ -77,11 +81,28 @@ def test_cortex_m3_image_under_qemu_runs_like_the_fleet(path):
         assert fw["robots"][0]["facts"] == ref["robots"][0]["facts"]
 
 
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_cortex_m3_seeds_and_until(seed):
-    need("cortex-m3")
-    code, program = loaded(ROOT / "samples" / "countdown.rmr")
-    assert firmware(code, program, "cortex-m3", seed=seed, until_ms=0) == reference(program, seed, 0)
+RANDOM = """
+type action beep(robot, int).
+pick(R, 1). pick(R, 2). pick(R, 3). pick(R, 4). pick(R, 5).
+?chosen(R, 4).
+pick(R, X) -o chosen(R, X), beep(R, X).
+chosen(R, X), chosen(R, Y), X < Y -o chosen(R, Y).
+assert(chosen(R, X), !done(R), 2, beep(R, 0)).
+"""
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 12345])
+@pytest.mark.parametrize("mcu", ["native", "cortex-m3"])
+def test_seeds_and_until_give_the_fleet_s_draws(mcu, seed):
+    need(mcu)
+    from rmr.codegen.driver import compile_source
+    c = compile_source(RANDOM, "random.rmr")
+    assert c.ok
+    program = LoadedProgram(decode(c.bytecode))
+    for until in (0, 1500, None):
+        fw = firmware(c.bytecode, program, mcu, seed=seed, until_ms=until)
+        assert fw == reference(program, seed, until)
+    assert fw["robots"][0]["facts"] == ["chosen(r1, 5)"] and fw["assertions"][0]["violated"] == 5
 
 
 def test_atmega328p_runs_the_moveto_sample_or_refuses_cleanly():
@@ -93,6 +114,29 @@ def test_atmega328p_runs_the_moveto_sample_or_refuses_cleanly():
         assert e.code == "E117" and "does not fit" in e.message
     else:
         assert fw == reference(program)
+
+
+@pytest.mark.parametrize("path", SAMPLES, ids=lambda p: p.name)
+def test_avr_image_under_simavr_runs_like_the_fleet_where_it_fits(path):
+    """The 8-bit build (16-bit int and pointers) on the ATmega1284P, 16 KB RAM:
+    the fleet's result, or a clean refusal when the plan or the VM's data do not fit."""
+    need("atmega1284p")
+    code, program = loaded(path)
+    ref = reference(program)
+    if path.stem in AVR_FITS:
+        assert firmware(code, program, "atmega1284p") == ref
+        return
+    try:
+        fw = firmware(code, program, "atmega1284p")
+    except FirmwareError as e:
+        assert e.code == "E117"
+        return
+    if isinstance(fw, dict) and fw["robots"][0].get("error", {}).get("code") == "E231":
+        return                          # the VM's arena ran out: a clean fault, reported as such
+    assert fw == ref
+
+
+AVR_FITS = {"countdown", "uniform_circle"}     # plan + VM data within the 1284P's 12.5 KB pool
 
 
 def rmr(*args):
@@ -118,6 +162,9 @@ def test_cli_refusals_are_coded():
     assert r.returncode == 1 and "E207" in r.stderr
     r = rmr("firmware", "run", "samples/countdown.rmr", "--mcu", "pdp11")
     assert r.returncode == 2
+    for until in ("nan", "inf", "-1"):
+        r = rmr("firmware", "run", "samples/countdown.rmr", "--mcu", "cortex-m3", "--until", until)
+        assert r.returncode == 1 and "E207" in r.stderr
 
 
 def test_cli_size_reports_the_vm_core():
@@ -147,3 +194,58 @@ def test_E119_an_image_without_a_final_report(tmp_path):
     with pytest.raises(FirmwareError) as e:
         emulate(MCUS["native"], silent)
     assert e.value.code == "E119" and "without a final report" in e.value.message
+
+
+@settings(max_examples=25)
+@given(ir_programs().map(encode))
+def test_native_image_runs_generated_programs_like_the_fleet(code):
+    """The host's event order (actions, self-sends, timers, faults) on random programs."""
+    need("native")
+    try:
+        program = LoadedProgram(decode(code))
+    except LoadError:
+        return
+    try:
+        ref = Fleet(program, FleetConfig(robots=("r1",), until_ms=5000, capacity=512,
+                                         work_budget=20000)).run().as_json()
+    except FleetError as e:
+        ref = e.code
+    try:
+        fw = run_image(code, program, "native", until_ms=5000, capacity=512,
+                       work_budget=20000).result.as_json()
+    except FleetError as e:
+        fw = e.code
+    if isinstance(fw, dict) and fw["robots"][0].get("error", {}).get("code") == "E231":
+        # the firmware's arena is fixed (1 MB here), the fleet's VM grows: outputs piling up
+        # within one event can exhaust it first; then it stops earlier, never later
+        assert fw["robots"][0]["firings"] <= ref["robots"][0]["firings"]
+        return
+    assert fw == ref
+
+
+@pytest.mark.parametrize("mcu", ["native", "cortex-m3", "atmega1284p"])
+def test_wide_facts_cross_the_console_whole(mcu):
+    """A fact of 12 words prints as one console line longer than the host's buffer."""
+    need(mcu)
+    from rmr.codegen.driver import compile_source
+    c = compile_source("big(R, -1111111, 2222222, 3333333, 4444444, 5555555, 6666666, 7777777, "
+                       "8888888, 9999999, 1.5, true).\n", "big.rmr")
+    program = LoadedProgram(decode(c.bytecode))
+    fw = firmware(c.bytecode, program, mcu)
+    assert fw == reference(program)
+    assert fw["robots"][0]["facts"] == ["big(r1, -1111111, 2222222, 3333333, 4444444, 5555555, 6666666, "
+                                        "7777777, 8888888, 9999999, 1.5, true)"]
+
+
+def test_cli_size_on_the_atmega328p_says_what_is_missing():
+    need("atmega328p", emulator=False)
+    r = rmr("firmware", "size", "samples/countdown.rmr", "--mcu", "atmega328p", "--json")
+    assert r.returncode == 0, r.stderr
+    (report,) = json.loads(r.stdout)
+    core = sum(report["objects"][k]["text"] for k in ("verify", "exec", "match", "program", "store"))
+    if report["fits"]:
+        assert report["image"]["text"] + report["image"]["data"] <= report["flash"]
+    else:
+        assert "E117" in report["error"] and "flash short by" in report["error"] and core > 0
+        if shutil.which("simavr"):       # then measured on the larger AVR
+            assert report["larger_avr"]["run"]["plan"] > 0
