@@ -15,7 +15,7 @@ from pathlib import Path
 
 import click
 
-from rmr.cli.run_cmd import RunError, _limits, _report_faults, compile_source, print_summary
+from rmr.cli.run_cmd import RunError, _limits, _report_faults, compile_source, report_result
 from rmr.diagnostics.render import Renderer
 
 MCU_NAMES = ("cortex-m3", "atmega328p", "atmega1284p")
@@ -87,7 +87,7 @@ def run(program, mcu, seed, until, profile, capacity, work_budget, as_json, cons
     from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET
 
     renderer = Renderer(color=not as_json and sys.stderr.isatty())
-    if until is not None and not math.isfinite(until):
+    if until is not None and not (math.isfinite(until) and until >= 0):
         raise RunError("E207", "--until is a time in seconds, a finite number >= 0")
     until_ms, cap, budget = _limits({}, until, capacity, work_budget, profile or DEFAULT_PROFILE)
     code, loaded = _program(program, renderer)
@@ -95,10 +95,7 @@ def run(program, mcu, seed, until, profile, capacity, work_budget, as_json, cons
                    work_budget=budget or DEFAULT_WORK_BUDGET)
     if console:
         click.echo(fw.console.raw, err=True)
-    if as_json:
-        click.echo(json.dumps(fw.result.as_json(), ensure_ascii=False))
-    else:
-        print_summary(fw.result, loaded, until_ms)
+    report_result(fw.result, loaded, until_ms, as_json, show_all=False)   # as `rmr run` reports
     return _report_faults(fw.result, renderer)
 
 

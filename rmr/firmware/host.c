@@ -261,9 +261,10 @@ static void run_event(const event *e) {
 
 /* ---------------------------------------------------------------- main */
 
-static void final_report(rmr_ms end_ms) {
-    uint32_t p, a, npreds = rmr_program_npreds(prog);
+static void final_report(rmr_ms end_ms, int hit_limit) {
+    uint32_t p, a, g, npreds = rmr_program_npreds(prog);
     uint32_t na = rd32(rmr_image_code + 20 + 12 * RMRB_SECTION_ASSERTIONS + 4);
+    uint32_t ng = rd32(rmr_image_code + 20 + 12 * RMRB_SECTION_GOALS + 4);
     for (p = 0; p < npreds; p++) {
         const void *cursor = NULL;
         rmr_fact_view f;
@@ -279,8 +280,11 @@ static void final_report(rmr_ms end_ms) {
         rmr_vm_assertion_counts(vm, a, &met, &violated, &armed);
         begin('S'); put_dec(a); put_dec(met); put_dec(violated); put_dec(armed); end_line();
     }
+    for (g = 0; g < ng; g++) {           /* G id open: the goals still open at the end */
+        if (rmr_vm_goal_open(vm, g)) { begin('G'); put_dec(g); end_line(); }
+    }
     begin('N'); put_dec((int64_t)rmr_vm_firings(vm)); put_dec(events_run); put_dec(end_ms);
-    put_dec((int64_t)rmr_vm_memory_used(vm));
+    put_dec((int64_t)rmr_vm_memory_used(vm)); put_dec(hit_limit);
     end_line();
     if (rmr_port_stack_used()) { begin('K'); put_dec((int64_t)rmr_port_stack_used()); end_line(); }
 }
@@ -339,7 +343,9 @@ int main(void) {
         run_event(&e);
     }
     i = next_event();
-    final_report(rmr_image_cfg.until_ms < 0 || i < 0 ? now : rmr_image_cfg.until_ms);
+    /* as the fleet: stopped at --until with events still pending is hitting the limit */
+    final_report(rmr_image_cfg.until_ms < 0 || i < 0 ? now : rmr_image_cfg.until_ms,
+                 rmr_image_cfg.until_ms >= 0 && i >= 0);
     rmr_port_exit(0);
     return 0;
 }

@@ -15,7 +15,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from rmr.firmware.build import MCUS, FirmwareError, HostSettings, Mcu, emulator_missing, link, map_sizes, size_of
-from rmr.fleet.fleet import Fleet, FleetConfig, RobotReport, RunResult, unimplemented_warning
+from rmr.fleet.fleet import (Fleet, FleetConfig, RobotReport, RunResult, goal_report,
+                             unimplemented_warning)
 from rmr.fleet.network import NetworkStats
 from rmr.fleet.world import DEFAULT_WORLD
 from rmr.vm.errors import VMFault, Where
@@ -95,7 +96,7 @@ def emulate(mcu: Mcu, elf: Path, timeout: float = 120.0) -> Console:
         if mcu.emulator[:1] == ("simavr",) and s.endswith("."):
             s = s[:-1]                            # simavr shows the newline as '.'
         parts = s.split()
-        if parts and len(parts[0]) == 1 and parts[0] in "MLRADWEHFSNXK":
+        if parts and len(parts[0]) == 1 and parts[0] in "MLRADWEHFSNXKG":
             console.lines.append(parts)
     if not console.tagged("N") and not console.tagged("L") and not console.tagged("H"):
         raise FirmwareError("E119", f"the {mcu.name} image stopped without a final report "
@@ -145,7 +146,7 @@ def _result_of(program: LoadedProgram, console: Console, seed: int, capacity: in
     limit = console.tagged("H")
     if limit:
         raise FirmwareError("E117", f"the firmware host's {limit[0][0]} limit was exceeded")
-    actions, warnings, warned, fault = [], [], set(), None
+    actions, warnings, warned, fault, unimplemented = [], [], set(), None, []
     moveto = program.pred_by_name.get("moveto")
     for parts in console.lines:
         tag, rest = parts[0], parts[1:]
@@ -157,6 +158,7 @@ def _result_of(program: LoadedProgram, console: Console, seed: int, capacity: in
                 name = program.names[pred]
                 if name not in warned:
                     warned.add(name)
+                    unimplemented.append(name)
                     warnings.append(unimplemented_warning(name, Fleet.HOST_NAME))
         elif tag == "W":
             pred = int(rest[1])
@@ -183,10 +185,12 @@ def _result_of(program: LoadedProgram, console: Console, seed: int, capacity: in
         met, violated, pending = counts.get(a.id, (0, 0, 0))
         assertions.append({"assertion": a.where.name, "line": a.where.line, "text": a.where.text,
                            "met": met, "violated": violated, "pending": pending})
-    firings, events, end_ms, _ = (int(x) for x in console.tagged("N")[-1][:4])
-    robot = RobotReport(ROBOT, facts, actions, firings, fault)
+    firings, events, end_ms, _, hit_limit = (int(x) for x in console.tagged("N")[-1][:5])
+    open_goals = {int(g[0]) for g in console.tagged("G")}
+    robot = RobotReport(ROBOT, facts, actions, firings, fault,
+                        goal_report(program, ROBOT, open_goals))
     return RunResult(seed, [robot], assertions, NetworkStats().as_dict(), end_ms, warnings, events,
-                     [fault] if fault else [])
+                     [fault] if fault else [], unimplemented, bool(hit_limit))
 
 
 def strip_debug(code: bytes) -> bytes:

@@ -467,13 +467,18 @@ class Fleet:
                          self.warnings, self.events, self.faults, list(self.unimplemented))
 
     def _goals(self, vm: VM) -> list[dict]:
-        """This robot's goals in program order: reached once a matching fact was derived."""
-        out = []
-        for gid, pred, owner, args in self.program.goals:
-            if owner is None or owner == vm.robot:
-                out.append({"goal": self.program.fact_text(pred, (vm.robot, *args)),
-                            "reached": gid not in vm.open_goals})
-        return out
+        return goal_report(self.program, vm.robot, vm.open_goals)
+
+
+def goal_report(program, robot: str, open_goals) -> list[dict]:
+    """A robot's goals in program order: reached once a matching fact was
+    derived (`open_goals`: the ids still open)."""
+    out = []
+    for gid, pred, owner, args in program.goals:
+        if owner is None or owner == robot:
+            out.append({"goal": program.fact_text(pred, (robot, *args)),
+                        "reached": gid not in open_goals})
+    return out
 
 
 def run_fleet(program: LoadedProgram, config: FleetConfig, trace: Trace | None = None) -> RunResult:
