@@ -56,10 +56,11 @@ from rmr.vm.values import ArithmeticFault
 
 class Ordered:
     """A sorted sequence with insert, delete and i-th access in O(log n): a
-    plain list while small (bisect in C, cheap memmove), a SortedList once it
-    has more than LARGE items."""
+    plain list while small (bisect and memmove in C), a SortedList once it
+    has more than LARGE items. (Measured on pending jobs: the plain list is
+    faster up to about 64,000 matches, its memmove linear beyond.)"""
     __slots__ = ("items",)
-    LARGE = 2048
+    LARGE = 32_768
 
     def __init__(self) -> None:
         self.items: list | SortedList = []

@@ -15,15 +15,18 @@ from tests.vm.support import compile_text, run, single
 JOBS = "type job(robot, int).\njob(R, I) -o done(R, I).\n"
 
 
-def test_pending_jobs_are_drawn_uniformly_in_canonical_order():
-    """K jobs, more than a plain list holds before it becomes a SortedList:
-    firing i draws below(jobs left) and takes that job in stamp order."""
-    k = 3 * Ordered.LARGE
+def test_pending_jobs_are_drawn_uniformly_in_canonical_order(monkeypatch):
+    """K jobs, more than a plain list holds before it becomes a SortedList
+    (its limit lowered to 256 here): firing i draws below(jobs left) and
+    takes that job in stamp order."""
+    monkeypatch.setattr(Ordered, "LARGE", 256)
+    k = 1500
     fired = []
     vm = single(JOBS, seed=7,
                 observe=lambda kind, **f: fired.append(f["match"][0]) if kind == "fire" else None)
     for i in range(k):
         vm.insert_fact("job", ("r1", i))
+    assert type(vm.matching.sets[0].order.items) is not list       # the SortedList path
     assert vm.compute_predicate() == k
     prng, left, expected = Prng(7), list(range(k)), []
     while left:
