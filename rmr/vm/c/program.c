@@ -373,12 +373,58 @@ static int plan(planner *pl, rmr_program *p, const uint8_t *code, uint32_t len)
     return pl->err;
 }
 
+/* What palloc takes for n bytes. */
+static size_t A(size_t n) { return n ? (n + 7u) & ~(size_t)7u : 8u; }
+
+/* Planning memory of a body in words [pc, end): what plan_body allocates,
+ * counted by the same scan (index positions: at most one copy per MATCH). */
+static size_t body_bytes(const rmrb_predicates *prow, const uint32_t *pc, const uint32_t *end)
+{
+    const uint32_t *q;
+    size_t n = 0, npat = 0, extra = 0;
+    for (q = pc; q < end;) {
+        if (RMRB_INSTR_OP(*q) == RMRB_OP_MATCH) {
+            uint32_t arity = prow[RMRB_INSTR_B(*q)].arity;
+            extra += A(sizeof(key_part) * arity) + 2 * A(sizeof(pos_reg) * arity) + A(arity);
+            q += 1 + arity;
+            npat++;
+        } else {
+            while (q < end && RMRB_INSTR_OP(*q) != RMRB_OP_TEST && RMRB_INSTR_OP(*q) != RMRB_OP_STORE) q++;
+            q++;
+        }
+        n++;
+    }
+    if (!n) n = 1;
+    if (!npat) npat = 1;
+    return A(sizeof(body)) + A(sizeof(step) * n) + A(npat) + A(2 * npat) + extra;
+}
+
+static size_t head_bytes(const rmrb_predicates *prow, const uint32_t *pc, const uint32_t *end)
+{
+    const uint32_t *q;
+    size_t n = 0, total = 0;
+    for (q = pc; q < end; q = item_end(q, end)) {
+        const uint32_t *e = item_end(q, end);
+        if (RMRB_INSTR_OP(*q) == RMRB_OP_COMP) {
+            const uint32_t *doo = q + 1;
+            while (doo < e && RMRB_INSTR_OP(*doo) != RMRB_OP_COMP_DO) doo++;
+            total += body_bytes(prow, q + 1, doo) + A(sizeof(head)) + head_bytes(prow, doo + 1, e - 1);
+        }
+        n++;
+    }
+    return total + A(sizeof(head_item) * (n ? n : 1));
+}
+
 size_t rmr_program_size(const uint8_t *code, uint32_t len, rmr_fault *err)
 {
     rmr_verify_error ve;
     int rc = rmr_verify(code, len, &ve);
-    size_t words, n;
-    uint32_t np, nr, na, ng;
+    const rmrb_predicates *prow;
+    const rmrb_rules *rrow;
+    const rmrb_assertions *arow;
+    const uint32_t *words;
+    size_t n, npat = 0;
+    uint32_t np, nr, na, ng, i;
     if (rc) {
         if (err) {
             memset(err, 0, sizeof *err);
@@ -388,20 +434,36 @@ size_t rmr_program_size(const uint8_t *code, uint32_t len, rmr_fault *err)
         }
         return 0;
     }
-    words = section_count(code, RMRB_SECTION_CODE);
+    prow = section(code, RMRB_SECTION_PREDICATES);
+    rrow = section(code, RMRB_SECTION_RULES);
+    arow = section(code, RMRB_SECTION_ASSERTIONS);
+    words = section(code, RMRB_SECTION_CODE);
     np = section_count(code, RMRB_SECTION_PREDICATES);
     nr = section_count(code, RMRB_SECTION_RULES);
     na = section_count(code, RMRB_SECTION_ASSERTIONS);
     ng = section_count(code, RMRB_SECTION_GOALS);
-    /* an upper bound: every code word yields at most one step, one head item,
-     * one body, one key part, two position pairs, one trigger; plus the
-     * fixed rows, the index positions and 8 bytes of alignment per allocation */
-    n = sizeof(rmr_program) + 64;
-    n += (size_t)np * (sizeof(pred_plan) + RMR_MAX_INDEXES * 40 + 5 * 8 + 2 * (ng + 2 * na + nr));
-    n += (size_t)nr * (sizeof(rule_plan) + 64);
-    n += (size_t)na * (sizeof(assertion_plan) + 64);
-    n += words * (sizeof(step) + sizeof(head_item) + sizeof(body) + sizeof(head) + sizeof(key_part)
-                  + 2 * sizeof(pos_reg) + sizeof(trigger) * 1 + 3 + 8 * 10);
+    /* exactly what plan() allocates, with the per-predicate lists bounded by
+     * the totals (every pattern a trigger, every rule a rebuild) */
+    n = A(sizeof(rmr_program)) + A(sizeof(pred_plan) * (np ? np : 1))
+        + A(sizeof(rule_plan) * (nr ? nr : 1)) + A(sizeof(assertion_plan) * (na ? na : 1));
+    for (i = 0; i < nr; i++) {
+        const uint32_t *b = words + rrow[i].body, *h = words + rrow[i].head;
+        const uint32_t *q;
+        n += body_bytes(prow, b, b + rrow[i].body_len) + head_bytes(prow, h, h + rrow[i].head_len);
+        for (q = b; q < b + rrow[i].body_len;) {
+            if (RMRB_INSTR_OP(*q) == RMRB_OP_MATCH) { npat++; q += 1 + prow[RMRB_INSTR_B(*q)].arity; }
+            else q++;
+        }
+    }
+    for (i = 0; i < na; i++) {
+        const uint32_t *v = words + arow[i].violation;
+        n += head_bytes(prow, v, v + arow[i].violation_len);
+    }
+    /* per predicate: triggers (one per pattern in all), rebuild rules (at most
+     * one per pattern), goals, assertion starts and finishes; each list at
+     * least one entry, rounded to 8 */
+    n += (size_t)np * (5 * 8 + sizeof(trigger) + 4 * 2) + sizeof(trigger) * npat + 2 * npat
+         + 2 * (size_t)ng + 4 * (size_t)na;
     return n;
 }
 
