@@ -253,6 +253,9 @@ def prepare_rename(an: Analysis, pos: T.Position) -> T.Range | None:
         info = _predicate(an, sym.name)
         if info is None or info.from_prelude:
             return None
+        if info.decl is not None and not _may_edit(an, info.decl.span.file):
+            raise FeatureError(f"`{sym.name}` is declared in {_shown(an, info.decl.span.file)}, "
+                               "which this rename may not change")
     return _tok_range(an, sym.token)
 
 
@@ -280,14 +283,38 @@ def rename(an: Analysis, pos: T.Position, new_name: str) -> T.WorkspaceEdit | No
         raise FeatureError(f"`{sym.name}` is declared by the stdlib prelude and cannot be renamed")
     if new_name in an.checked.predicates:
         raise FeatureError(f"`{new_name}` is already a predicate of this program")
+    if info.decl is not None and not _may_edit(an, info.decl.span.file):
+        raise FeatureError(f"`{sym.name}` is declared in {_shown(an, info.decl.span.file)}, which "
+                           "this rename may not change; rename it there, or declare your own")
     prelude = {m.path for m in an.checked.modules if m.is_prelude}
     changes: dict[str, list[T.TextEdit]] = {}
     for r in an.checked.references:
         if r.name == sym.name and r.span.file not in prelude:
+            if not _may_edit(an, r.span.file):
+                raise FeatureError(f"`{sym.name}` is also used in {_shown(an, r.span.file)}, "
+                                   "which this rename may not change")
             loc = _location(an, r.span)
             if loc is not None:
                 changes.setdefault(loc.uri, []).append(T.TextEdit(loc.range, new_name))
     return T.WorkspaceEdit(changes=changes)
+
+
+def _may_edit(an: Analysis, file: str) -> bool:
+    """Never the stdlib (in a pip install it is inside site-packages); else
+    what the server allows (open documents and the workspace)."""
+    from rmr.typecheck import stdlib_dir
+    real, std = os.path.realpath(file), os.path.realpath(stdlib_dir())
+    if real == std or real.startswith(std + os.sep):
+        return False
+    return an.editable(file)
+
+
+def _shown(an: Analysis, file: str) -> str:
+    from rmr.typecheck import stdlib_dir
+    real, std = os.path.realpath(file), os.path.realpath(stdlib_dir())
+    if real.startswith(std + os.sep):
+        return f"the stdlib module `{os.path.basename(file)}`"
+    return f"`{file}` (outside the workspace)"
 
 
 # ------------------------------------------------------------------ completion

@@ -71,6 +71,15 @@ def _missing_dot(an, d):
     return [_action(an, d, "Insert `.`", [_insert(an, d.span.start, ".")])]
 
 
+@fixes("E004")
+def _missing_dot_at_end(an, d):
+    """The last statement of the file has no `.` (mid-file, E007 says so)."""
+    expected, _, found = d.message.partition(", found ")
+    if found != "the end of the file" or "`.`" not in expected:
+        return []
+    return [_action(an, d, "Insert `.` at the end of the statement", [_insert(an, d.span.start, ".")])]
+
+
 @fixes("W005")
 def _singleton(an, d):
     name = _span_text(an, d)

@@ -30,6 +30,8 @@ from lsprotocol import types as T
 from pygls.exceptions import JsonRpcException, JsonRpcInvalidParams
 from pygls.lsp.server import LanguageServer
 from pygls.protocol import LanguageServerProtocol, lsp_method
+from pygls.protocol.json_rpc import (JsonRPCNotification, JsonRPCRequestMessage,
+                                     JsonRPCResponseMessage, ResponseErrorMessage)
 from pygls.uris import from_fs_path, to_fs_path
 
 from rmr import __version__
@@ -124,7 +126,7 @@ class RmrProtocol(LanguageServerProtocol):
             caps = params.get("capabilities") if isinstance(params, dict) else None
             self.offered_offset_encoding = caps.get("offsetEncoding") if isinstance(caps, dict) else None
         try:
-            message = super().structure_message(raw)
+            message = self._structure(raw)
         except Exception as e:              # noqa: BLE001 - reported to the client
             if has_id and "method" in raw:
                 self._reply_error(msg_id, -32602, f"invalid params for `{method}`: "
@@ -136,6 +138,17 @@ class RmrProtocol(LanguageServerProtocol):
             self._reply_error(msg_id, -32602, "a position's line or character is outside 0..2^31-1")
             return
         super().handle_message(message)
+
+    def _structure(self, data: dict):
+        """pygls' `structure_message`, without its traceback in the log."""
+        conv = self._converter
+        if "id" in data:
+            if "error" in data:
+                return conv.structure(data, ResponseErrorMessage)
+            if "method" in data:
+                return conv.structure(data, self.get_message_type(data["method"]) or JsonRPCRequestMessage)
+            return conv.structure(data, self._result_types.pop(data["id"], None) or JsonRPCResponseMessage)
+        return conv.structure(data, self.get_message_type(data.get("method", "")) or JsonRPCNotification)
 
     def _token_ok(self, raw) -> bool:
         params = raw.get("params")
