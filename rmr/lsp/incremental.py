@@ -282,9 +282,8 @@ def reuse_check(checked: CheckedProgram, old_chunks, new_chunks, program: A.Prog
     """The previous check result carried over an edit that changed nothing
     the checker sees (layout, comments, spacing), or None: then check again.
     Every span of the edited chunks maps to its counterpart."""
-    def sig(chunks):
-        return ([(t.type, t.value) for c in chunks for t in c.tokens],
-                [x.text for c in chunks for x in c.comments])
+    def sig(chunks):        # comments matter only as doc comments, which the pairing compares
+        return [(t.type, t.value) for c in chunks for t in c.tokens]
     if sig(old_chunks) != sig(new_chunks):
         return None
     spans: dict[Span, Span] = {}

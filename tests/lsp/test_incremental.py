@@ -1,0 +1,111 @@
+"""Incremental analysis is an optimisation only: after any sequence of edits
+it gives exactly the diagnostics, symbols, folding ranges and semantic
+tokens (in every encoding) of a full analysis of the same text."""
+
+from __future__ import annotations
+
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from rmr.lsp import features as F
+from rmr.lsp.analysis import Analysis, analyze
+from rmr.lsp.incremental import IncrementalAnalysis
+from rmr.lsp.positions import ENCODINGS, LineIndex
+from rmr.typecheck.checker import check_program
+from tests.fmt.programs import programs
+from tests.lsp.conftest import FIXTURES
+from tests.lsp.test_edit_fuzz import SNIPPETS
+
+PATH = str(FIXTURES / "incremental.rmr")
+URI = (FIXTURES / "incremental.rmr").as_uri()
+
+
+def check(program, diags):
+    return check_program(program, diags)
+
+
+def full_and_incremental_agree(inc: IncrementalAnalysis, text: str, encoding: str):
+    assert inc.doc.text == text
+    inc.analyse(check)
+    full = analyze(text, PATH, URI, encoding=encoding)
+    got = inc.own_diagnostics()
+    assert [(d.code, d.message, d.span, d.notes) for d in got] == \
+        [(d.code, d.message, d.span, d.notes) for d in full.diagnostics]
+    assert inc.semantic_data(encoding) == F.semantic_tokens(full).data
+    program, checked = inc.real_view()
+    view = Analysis(URI, PATH, text, LineIndex(text, encoding), program, checked, got)
+    assert F.document_symbols(view) == F.document_symbols(full)
+    assert F.folding_ranges(view) == F.folding_ranges(full)
+    assert F.diagnostics(view) == F.diagnostics(full)
+    index = inc.index(encoding)
+    for off in range(0, len(text) + 1, max(1, len(text) // 7)):
+        p = full.index.position(off)
+        assert index.position(off) == p and index.offset(p) == full.index.offset(p)
+
+
+@st.composite
+def sessions(draw):
+    text = draw(programs())
+    steps = []
+    length = len(text)
+    for _ in range(draw(st.integers(1, 10))):
+        if draw(st.booleans()) or length == 0:
+            at = draw(st.integers(0, length))
+            new = draw(SNIPPETS)
+            steps.append((at, at, new))
+            length += len(new)
+        else:
+            a = draw(st.integers(0, length))
+            b = draw(st.integers(a, min(length, a + 40)))
+            new = draw(st.sampled_from(["", " ", "\n", "\n\n", "x"]))
+            steps.append((a, b, new))
+            length += len(new) - (b - a)
+        steps.append(draw(st.booleans()))          # analyse here, or edit on first
+    return text, steps, draw(st.sampled_from(ENCODINGS))
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+@given(sessions())
+def test_incremental_analysis_equals_full_analysis(case):
+    text, steps, encoding = case
+    inc = IncrementalAnalysis(PATH, text)
+    full_and_incremental_agree(inc, text, encoding)
+    for step in steps:
+        if step is True:
+            full_and_incremental_agree(inc, text, encoding)
+        elif step is False:
+            continue
+        else:
+            a, b, new = step
+            text = text[:a] + new + text[b:]
+            inc.edit(a, b, new)
+    full_and_incremental_agree(inc, text, encoding)
+
+
+def test_layout_edits_reuse_the_check_and_real_edits_do_not():
+    text = "".join(f"p{i}(R, N), N > {i} -o p{i + 1}(R, N).\n" for i in range(40)) + "p0(r1, 3).\n"
+    inc = IncrementalAnalysis(PATH, text)
+    first = inc.analyse(check)
+    assert not first.reused
+    mid = text.index("p20(")
+    chunk_ids = [id(c) for c in inc.doc.chunks]
+    inc.edit(mid, mid, "  ")                         # spacing only
+    assert inc.analyse(check).reused
+    # Only the edited chunk was re-parsed; the others are the same objects.
+    assert sum(id(c) not in chunk_ids for c in inc.doc.chunks) == 1
+    inc.edit(mid, mid, "// note\n")                  # a comment
+    assert inc.analyse(check).reused
+    inc.edit(mid, mid + 2, "q")                      # a token
+    assert not inc.analyse(check).reused
+    full_and_incremental_agree(inc, inc.doc.text, "utf-16")
+
+
+def test_an_unterminated_comment_reaches_to_the_end_and_back():
+    text = "".join(f"p{i}(R) -o p{i + 1}(R).\n" for i in range(30)) + "p0(r1).\n"
+    inc = IncrementalAnalysis(PATH, text)
+    mid = text.index("p10(")
+    for a, b, new in [(mid, mid, "/* "), (mid, mid + 3, ""), (mid, mid, '"'), (mid, mid + 1, ""),
+                      (len(text) - 1, len(text), ""), (0, 0, "\n\n")]:
+        text = text[:a] + new + text[b:]
+        inc.edit(a, b, new)
+        full_and_incremental_agree(inc, text, "utf-8")
