@@ -291,7 +291,14 @@ def summarize_fig44(rows: list[dict]) -> list[dict]:
     return out
 
 
-def plot_fig44(rows: list[dict], out: Path) -> None:
+# Two series that can coincide (the same counts, or the same estimates) are
+# drawn as a wide pale band underneath and a thin line with small markers on
+# top: where they agree the band shows around the line, so neither hides.
+UNDER = dict(lw=6, alpha=0.35, markersize=10, zorder=2)
+OVER = dict(lw=1.5, markersize=4, zorder=3)
+
+
+def figure_fig44(rows: list[dict]):
     plt = _pyplot()
     summary = summarize_fig44(rows)
 
@@ -309,17 +316,24 @@ def plot_fig44(rows: list[dict], out: Path) -> None:
     ax[0].set(title="Fig. 4.4(a) hull algorithm (CV), DT vs UDG", xlabel="robots",
               ylabel="messages (mean over placements)")
     ax[0].legend(fontsize=8)
-    for algorithm, colour in (("CV", "tab:green"), ("AR", "tab:purple")):
+    # CV and AR send the same link messages on DT: CV is the band, AR the line on it
+    for algorithm, colour, style in (("CV", "tab:green", UNDER), ("AR", "tab:purple", OVER)):
         ax[1].loglog(*series("DT", algorithm, "mean_deliveries"), "o-", color=colour,
-                     label=f"{algorithm}: link messages")
+                     label=f"{algorithm}: link messages", **style)
         ax[1].loglog(*series("DT", algorithm, "mean_entries"), "^:", color=colour,
-                     label=f"{algorithm}: total size (entries)")
-    ax[1].set(title="Fig. 4.4(b) CV vs AR on DT", xlabel="robots", ylabel="count")
+                     label=f"{algorithm}: total size (entries)", **OVER)
+    ax[1].set(title="Fig. 4.4(b) CV vs AR on DT", xlabel="robots",
+              ylabel="messages, or entries carried (mean over placements)")
     ax[1].legend(fontsize=8)
     fig.tight_layout()
+    return fig
+
+
+def plot_fig44(rows: list[dict], out: Path) -> None:
+    fig = figure_fig44(rows)
     fig.savefig(out / "fig4.4.png", dpi=130)
-    plt.close(fig)
-    write_csv(summary, out / "fig4.4_summary.csv")
+    _pyplot().close(fig)
+    write_csv(summarize_fig44(rows), out / "fig4.4_summary.csv")
 
 
 def summarize_formation(rows: list[dict]) -> list[dict]:
@@ -380,28 +394,40 @@ def _plot_quality(plt, summary: list[dict], panels, path: Path, title: str | Non
     plt.close(fig)
 
 
-def plot_fm(rows: list[dict], out: Path) -> None:
+def figure_fm(rows: list[dict]):
     plt = _pyplot()
     fig, ax = plt.subplots(1, 3, figsize=(14, 4.2))
+    # l = 10 and l = 32 bitmaps give the same estimates while n is small (n = 10):
+    # l = 32 is the band, l = 10 the line on it
     for n, colour in ((10, "tab:orange"), (100, "tab:green"), (1000, "tab:blue")):
-        for l, style in ((32, "o-"), (10, "x:")):
+        for l, style, kw in ((32, "o-", UNDER), (10, "x:", OVER)):
             sel = sorted((r for r in rows if r["n"] == n and r["l"] == l and r["alpha"] == 0.05),
                          key=lambda r: r["k"])
             ks = [r["k"] for r in sel]
-            ax[0].loglog(ks, [r["log2_spread"] for r in sel], style, color=colour, label=f"n={n}, l={l}")
-            ax[1].semilogx(ks, [r["coverage"] for r in sel], style, color=colour, label=f"n={n}, l={l}")
-            ax[2].semilogx(ks, [r["log2_bias"] for r in sel], style, color=colour, label=f"n={n}, l={l}")
+            label = f"n={n}, l={l}"
+            ax[0].loglog(ks, [r["log2_spread"] for r in sel], style, color=colour, label=label, **kw)
+            ax[1].semilogx(ks, [r["coverage"] for r in sel], style, color=colour, label=label, **kw)
+            ax[2].semilogx(ks, [r["log2_bias"] for r in sel], style, color=colour, label=label, **kw)
     ks = sorted({r["k"] for r in rows})
-    ax[0].loglog(ks, [SIGMA_INFINITY / math.sqrt(k) for k in ks], "k-", lw=2, label="1.12/√k")
-    ax[0].set(title="spread of log2 n̂", xlabel="k")
+    ax[0].loglog(ks, [SIGMA_INFINITY / math.sqrt(k) for k in ks], "k-", lw=1.2, label="1.12/√k",
+                 zorder=4)
+    ax[0].set(title="spread of log2 n̂", xlabel="k (bitmaps)",
+              ylabel="standard deviation of log2 n̂")
     ax[1].axhline(0.95, color="k", lw=1, ls=":")
-    ax[1].set(title="Pr[|n̂−n| ≤ β(k)n], Theorem 4.3.1 at α=5 %", xlabel="k", ylim=(0, 1.02))
-    ax[2].set(title="bias of log2 n̂", xlabel="k")
+    ax[1].set(title="Pr[|n̂−n| ≤ β(k)n], Theorem 4.3.1 at α=5 %", xlabel="k (bitmaps)",
+              ylabel="fraction of runs within β(k)·n", ylim=(0, 1.02))
+    ax[2].axhline(0.0, color="k", lw=0.8, ls=":")
+    ax[2].set(title="bias of log2 n̂", xlabel="k (bitmaps)", ylabel="mean of log2 n̂ − log2 n")
     for a in ax:
         a.legend(fontsize=7)
     fig.tight_layout()
+    return fig
+
+
+def plot_fm(rows: list[dict], out: Path) -> None:
+    fig = figure_fm(rows)
     fig.savefig(out / "fm.png", dpi=130)
-    plt.close(fig)
+    _pyplot().close(fig)
 
 
 PLOTS = {"fig4.4": plot_fig44, "formation": plot_formation, "fm": plot_fm, "natives": plot_natives}
