@@ -13,6 +13,7 @@ import click
 
 from rmr.diagnostics import Diagnostic
 from rmr.diagnostics.render import Renderer
+from rmr.diagnostics.render import console as terminal
 from rmr.parser.ast import Span
 
 
@@ -239,15 +240,6 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
     return report.status(result, until_ms, _report_faults(result, renderer))
 
 
-def _console(stderr: bool = False):
-    """A rich console for tables and progress; NO_COLOR set: no escape codes at all."""
-    from rich.console import Console
-
-    from rmr.diagnostics.render import no_color
-    return Console(highlight=False, soft_wrap=True, stderr=stderr,
-                   **({"color_system": None} if no_color() else {}))
-
-
 class _Progress:
     """A rich progress bar on stderr, shown once a run has taken 2 s."""
 
@@ -265,7 +257,7 @@ class _Progress:
             from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
             self._bar = Progress(TextColumn("simulating"), BarColumn(),
                                  TextColumn("{task.fields[t]:.1f} s simulated"),
-                                 TimeElapsedColumn(), console=_console(stderr=True),
+                                 TimeElapsedColumn(), console=terminal(stderr=True),
                                  transient=True)
             self._bar.start()
             self._task = self._bar.add_task("run", total=limit_s, t=0.0)
@@ -277,7 +269,7 @@ class _Progress:
 
 
 def print_physical_summary(result, sc, view_path) -> None:
-    console = _console()
+    console = terminal()
     radio = result.radio
     console.print(f"scenario {sc.name}: makespan {result.makespan:g} s, deadlines "
                   f"{result.deadlines_met} met / {result.deadlines_missed} missed, "
@@ -305,7 +297,7 @@ SCREENFUL = 20          # robot rows shown before the rest are aggregated (--all
 def print_summary(result, program, until, show_all: bool = False) -> None:
     from rich.table import Table
 
-    console = _console()
+    console = terminal()
     limit = " (stopped at the time limit)" if getattr(result, "hit_limit", False) else ""
     robots = Table(title=f"fleet of {len(result.robots)} robot(s), seed {result.seed}, "
                          f"virtual time {result.time_ms / 1000:g} s{limit}")

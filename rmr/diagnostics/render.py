@@ -41,6 +41,14 @@ def no_color() -> bool:
     return bool(os.environ.get("NO_COLOR"))
 
 
+def console(stderr: bool = False):
+    """A rich console for tables and progress bars: colour and styles on a
+    terminal, none at all (no escape codes) when NO_COLOR is set."""
+    from rich.console import Console
+    return Console(highlight=False, soft_wrap=True, stderr=stderr,
+                   **({"color_system": None} if no_color() else {}))
+
+
 class Renderer:
     """Human-readable output. `sources` maps a file to its text (falls back
     to reading the file), so unsaved text can be shown too. `color` is a

@@ -239,10 +239,12 @@ def experiment_jobs(name: str, quick: bool) -> tuple[Callable, list]:
 def run_jobs(function: Callable, jobs: list, workers: int, label: str) -> list[dict]:
     from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
                                TimeElapsedColumn, TimeRemainingColumn)
+
+    from rmr.diagnostics.render import console
     rows: list[dict] = []
     columns = (TextColumn(f"[bold]{label}"), BarColumn(), MofNCompleteColumn(),
                TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns) as progress:
+    with Progress(*columns, console=console(stderr=True)) as progress:
         task = progress.add_task(label, total=len(jobs))
         if workers <= 1:
             for job in jobs:

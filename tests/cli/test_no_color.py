@@ -1,6 +1,6 @@
 """NO_COLOR (https://no-color.org) is honoured by every command that colours
 its output when it writes to a terminal: the diagnostics printer of rmrc
-check / compile and rmr run, and rmr run's tables. The commands run on a
+check / compile and rmr run, rmr run's tables and rmr experiment's progress. The commands run on a
 pseudo-terminal, so without NO_COLOR they do colour (the control case)."""
 
 from __future__ import annotations
@@ -24,7 +24,7 @@ WARN = "location(R, s).\nlocation(R, L), ready(R) -o moveto(R, t).\n"
 def on_a_terminal(args: list[str], env: dict) -> bytes:
     """Run with stdout and stderr on one pseudo-terminal; everything it printed."""
     master, slave = pty.openpty()
-    p = subprocess.Popen([sys.executable, "-m", *args], stdin=subprocess.DEVNULL, stdout=slave,
+    p = subprocess.Popen([sys.executable, *args], stdin=subprocess.DEVNULL, stdout=slave,
                          stderr=slave, env=env, cwd=ROOT)
     os.close(slave)
     out = b""
@@ -53,15 +53,18 @@ def files(tmp_path_factory):
     return d
 
 
+PROGRESS = ("import time; from rmr.formation.experiments import run_jobs; "
+            "run_jobs(lambda j: (time.sleep(0.3), [])[1], [1, 2, 3], 1, 'jobs')")
 COMMANDS = [
-    ["rmr.cli.rmrc", "check", "{d}/bad.rmr"],
-    ["rmr.cli.rmrc", "compile", "{d}/bad.rmr", "-o", "{d}/bad.rmrb"],
-    ["rmr.cli.rmr", "run", "{d}/bad.rmr"],
-    ["rmr.cli.rmr", "run", "{d}/warn.rmr", "--robots", "2"],      # a table and a warning
+    ["-m", "rmr.cli.rmrc", "check", "{d}/bad.rmr"],
+    ["-m", "rmr.cli.rmrc", "compile", "{d}/bad.rmr", "-o", "{d}/bad.rmrb"],
+    ["-m", "rmr.cli.rmr", "run", "{d}/bad.rmr"],
+    ["-m", "rmr.cli.rmr", "run", "{d}/warn.rmr", "--robots", "2"],   # a table and a warning
+    ["-c", PROGRESS],                             # rmr experiment's progress bar
 ]
 
 
-@pytest.mark.parametrize("command", COMMANDS, ids=lambda c: " ".join(c[1:3]))
+@pytest.mark.parametrize("command", COMMANDS, ids=lambda c: " ".join(c[1:4])[:40])
 def test_no_color_means_no_escape_codes(files, command):
     args = [a.format(d=files) for a in command]
     env = {k: v for k, v in os.environ.items() if k not in ("NO_COLOR", "FORCE_COLOR", "TERM")}
@@ -70,7 +73,8 @@ def test_no_color_means_no_escape_codes(files, command):
     assert ESC.search(coloured), coloured[:400]
     plain = on_a_terminal(args, {**env, "NO_COLOR": "1"})
     assert not ESC.search(plain), plain[:400]
-    assert ESC.sub(b"", coloured).replace(b"\r", b"").split() == \
-        plain.replace(b"\r", b"").split()                         # the same text otherwise
+    if command[0] == "-m":                         # the same text otherwise
+        assert ESC.sub(b"", coloured).replace(b"\r", b"").split() == \
+            plain.replace(b"\r", b"").split()
     empty = on_a_terminal(args, {**env, "NO_COLOR": ""})           # empty: not set (the spec)
     assert ESC.search(empty)
