@@ -1,27 +1,44 @@
-"""Language-server latency: time from a `didChange` to the
-`publishDiagnostics` for that version, on generated 1,000- and 10,000-line
-documents, with `rmr lsp` in a subprocess (as an editor runs it).
+"""Language-server latency, with `rmr lsp --debounce-ms 0` in a subprocess
+(as an editor runs it) on generated documents of 1,000, 10,000 and 20,000
+lines: the time from a `didChange` to the `publishDiagnostics` for that
+version, and of a semantic-tokens delta request after it. The median of 10
+edits in the middle of the document.
 
-    .venv/bin/python bench/bench_lsp.py [--lines 1000 10000] [--edits 20] [--debounce-ms 150]
+    .venv/bin/python bench/bench_lsp.py [--lines 1000 10000 20000] [--edits 10]
+                                        [--baseline REV] [--quick]
 
-The figure includes the server's debounce (the quiet time it waits after an
-edit); the run with `--debounce-ms 0` is the analysis itself (parse, check,
-diagnostics to LSP). Also timed: semantic tokens and a hover, per request.
+Two kinds of edit are timed:
+- `layout`: insert a space at the start of the middle line, then remove it
+  (what most keystrokes between tokens are; the targets of issue #13 are
+  for these): re-lexes and re-parses one chunk, the check is carried over;
+- `token`: change a number in the middle rule, then change it back: the
+  chunk is re-parsed and the whole program is checked again.
+
+`--baseline REV` also measures the server of git revision REV (extracted
+with `git archive` into a temporary directory) in the same command, so the
+before/after ratio is measured on the same machine at the same time.
+Also printed: the line-length case of issue #11 (H3), semantic tokens of
+one 70 KB line, in process.
 """
 
 from __future__ import annotations
 
 import argparse
 import asyncio
+import json
+import os
 import random
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from lsprotocol import types as T
-from pytest_lsp import ClientServerConfig, client_capabilities
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGETS = {("layout", "change", 1000): 30, ("layout", "change", 10000): 100,
+           ("layout", "change", 20000): 100, ("layout", "tokens", 10000): 30}
 
 
 def generate(lines: int, seed: int = 1) -> str:
@@ -49,93 +66,197 @@ def generate(lines: int, seed: int = 1) -> str:
     return "\n".join(out[:lines]) + "\n"
 
 
-async def measure(text: str, edits: int, debounce_ms: int) -> dict[str, list[float]]:
-    server = [sys.executable, "-m", "rmr.cli.rmr", "lsp", "--debounce-ms", str(debounce_ms)]
-    client = await ClientServerConfig(server_command=server).start()
+def _pos(text: str, offset: int) -> T.Position:
+    line = text.count("\n", 0, offset)
+    return T.Position(line, offset - (text.rfind("\n", 0, offset) + 1))     # ASCII text
+
+
+class Client:
+    """A bare JSON-RPC client on the server's pipes: the time measured is the
+    server's (and the pipe's), not a client library's parsing."""
+
+    def __init__(self, proc):
+        self.proc = proc
+        self.ids = 0
+        self.waiting: dict[int, asyncio.Future] = {}
+        self.published: dict[int, asyncio.Future] = {}     # version -> when it arrived
+        self.task = asyncio.ensure_future(self._read())
+
+    @classmethod
+    async def start(cls, cmd, env):
+        proc = await asyncio.create_subprocess_exec(*cmd, env=env, stdin=asyncio.subprocess.PIPE,
+                                                    stdout=asyncio.subprocess.PIPE,
+                                                    limit=1 << 26)
+        return cls(proc)
+
+    async def _read(self):
+        out = self.proc.stdout
+        while True:
+            length = None
+            while True:
+                line = await out.readline()
+                if not line:
+                    return
+                if line.lower().startswith(b"content-length:"):
+                    length = int(line.split(b":")[1])
+                elif line.strip() == b"" and length is not None:
+                    break
+            msg = json.loads(await out.readexactly(length))
+            now = time.perf_counter()
+            if msg.get("method") == "textDocument/publishDiagnostics":
+                fut = self.published.get(msg["params"].get("version"))
+                if fut is not None and not fut.done():
+                    fut.set_result(now)
+            elif "id" in msg and "method" not in msg:
+                fut = self.waiting.pop(msg["id"], None)
+                if fut is not None:
+                    fut.set_result(msg)
+
+    def send(self, msg):
+        body = json.dumps(msg).encode()
+        self.proc.stdin.write(b"Content-Length: %d\r\n\r\n" % len(body) + body)
+
+    def notify(self, method, params):
+        self.send({"jsonrpc": "2.0", "method": method, "params": params})
+
+    async def request(self, method, params):
+        self.ids += 1
+        fut = self.waiting[self.ids] = asyncio.get_running_loop().create_future()
+        self.send({"jsonrpc": "2.0", "id": self.ids, "method": method, "params": params})
+        return await asyncio.wait_for(fut, 300)
+
+    def expect(self, version: int) -> asyncio.Future:
+        fut = self.published[version] = asyncio.get_running_loop().create_future()
+        return fut
+
+    async def stop(self):
+        try:
+            await self.request("shutdown", None)
+            self.notify("exit", None)
+            await asyncio.wait_for(self.proc.wait(), 10)
+        except (asyncio.TimeoutError, ConnectionError):
+            self.proc.kill()
+        self.task.cancel()
+
+
+def _pos(text: str, offset: int) -> dict:
+    line = text.count("\n", 0, offset)
+    return {"line": line, "character": offset - (text.rfind("\n", 0, offset) + 1)}   # ASCII text
+
+
+async def measure(server_cmd: list[str], env: dict, text: str, edits: int,
+                  kind: str) -> dict[str, list[float]]:
+    client = await Client.start(server_cmd, env)
+    times: dict[str, list[float]] = {"open": [], "change": [], "tokens": [], "hover": []}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.rmr"
         path.write_text(text)
-        await client.initialize_session(T.InitializeParams(
-            capabilities=client_capabilities("visual-studio-code"), root_uri=Path(tmp).as_uri()))
+        await client.request("initialize", {"processId": None, "rootUri": Path(tmp).as_uri(),
+                                            "capabilities": {"textDocument": {"semanticTokens": {
+                                                "requests": {"full": {"delta": True}},
+                                                "tokenTypes": [], "tokenModifiers": [],
+                                                "formats": ["relative"]}}}})
+        client.notify("initialized", {})
         uri = path.as_uri()
-
-        async def published(waiter, version: int) -> float:
-            """When the diagnostics of `version` arrived."""
-            while True:
-                params = await asyncio.wait_for(waiter, 120)
-                if params.version == version:
-                    return time.perf_counter()
-                waiter = client.wait_for_notification(T.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
-
-        times: dict[str, list[float]] = {"open": [], "change": [], "tokens": [], "hover": []}
-        waiter = client.wait_for_notification(T.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
+        ident = {"uri": uri}
+        arrived = client.expect(1)
         t0 = time.perf_counter()
-        client.text_document_did_open(T.DidOpenTextDocumentParams(T.TextDocumentItem(uri, "rmr", 1, text)))
-        times["open"].append(await published(waiter, 1) - t0)
-        lines = text.count("\n")
-        line = lines // 2
+        client.notify("textDocument/didOpen", {"textDocument": {
+            "uri": uri, "languageId": "rmr", "version": 1, "text": text}})
+        times["open"].append(await asyncio.wait_for(arrived, 300) - t0)
+        first = await client.request("textDocument/semanticTokens/full", {"textDocument": ident})
+        result_id = first["result"].get("resultId")
+        middle = text.index("\n", len(text) // 2) + 1
+        number = text.index("N > ", middle) + 4          # a number in a rule after the middle
         version = 1
         for k in range(edits):
             version += 1
-            # Alternately insert a space in the middle of the document and remove it.
-            rng = (T.Range(T.Position(line, 0), T.Position(line, 0)) if k % 2 == 0
-                   else T.Range(T.Position(line, 0), T.Position(line, 1)))
-            change = T.TextDocumentContentChangePartial(rng, " " if k % 2 == 0 else "")
-            waiter = client.wait_for_notification(T.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS)
+            if kind == "layout":
+                p = _pos(text, middle)
+                rng, new = (({"start": p, "end": p}, " ") if k % 2 == 0 else
+                            ({"start": p, "end": {"line": p["line"], "character": 1}}, ""))
+            else:
+                p = _pos(text, number)
+                rng = {"start": p, "end": {"line": p["line"], "character": p["character"] + 1}}
+                new = "9" if k % 2 == 0 else text[number]
+            arrived = client.expect(version)
             t0 = time.perf_counter()
-            client.text_document_did_change(T.DidChangeTextDocumentParams(
-                T.VersionedTextDocumentIdentifier(version, uri), [change]))
-            times["change"].append(await published(waiter, version) - t0)
+            client.notify("textDocument/didChange", {
+                "textDocument": {"uri": uri, "version": version},
+                "contentChanges": [{"range": rng, "text": new}]})
+            times["change"].append(await asyncio.wait_for(arrived, 300) - t0)
             t0 = time.perf_counter()
-            await client.text_document_semantic_tokens_full_async(T.SemanticTokensParams(T.TextDocumentIdentifier(uri)))
+            if result_id is not None:
+                got = await client.request("textDocument/semanticTokens/full/delta",
+                                           {"textDocument": ident, "previousResultId": result_id})
+                result_id = got["result"].get("resultId")
+            else:                         # a server without delta support
+                await client.request("textDocument/semanticTokens/full", {"textDocument": ident})
             times["tokens"].append(time.perf_counter() - t0)
             t0 = time.perf_counter()
-            await client.text_document_hover_async(T.HoverParams(T.TextDocumentIdentifier(uri), T.Position(line + 1, 1)))
+            await client.request("textDocument/hover", {"textDocument": ident, "position": {
+                "line": p["line"] + 1, "character": 1}})
             times["hover"].append(time.perf_counter() - t0)
-        await client.shutdown_session()
         await client.stop()
     return times
 
 
-def analysis_cpu(text: str, repeat: int = 3) -> float:
-    """CPU seconds, best of `repeat`, of what the server does per change:
-    parse + check + diagnostics to LSP (insensitive to other load on the machine)."""
-    import gc
+def long_line_tokens() -> float:
+    """H3: semantic tokens of one 70 KB line, in process (seconds)."""
     from rmr.lsp.analysis import analyze
-    from rmr.lsp.features import diagnostics
-    gc.set_threshold(100_000, 50, 100)        # as `rmr lsp` sets it
-    path = str(Path(tempfile.gettempdir()) / "bench.rmr")
-    best = float("inf")
-    for _ in range(repeat):
-        t0 = time.process_time()
-        diagnostics(analyze(text, path, Path(path).as_uri()))
-        best = min(best, time.process_time() - t0)
-    return best
+    from rmr.lsp.features import semantic_tokens
+    line = " ".join(f"p{i}(r1, {i})." for i in range(7000))[:70_000]
+    line = line[:line.rfind(".") + 1] + "\n"
+    an = analyze(line, "/tmp/long.rmr", "file:///tmp/long.rmr")
+    t0 = time.perf_counter()
+    semantic_tokens(an)
+    return time.perf_counter() - t0
 
 
-def row(name: str, xs: list[float]) -> str:
+def baseline_server(rev: str, into: Path) -> Path:
+    archive = subprocess.run(["git", "archive", rev, "rmr"], cwd=ROOT, capture_output=True, check=True)
+    subprocess.run(["tar", "-x", "-C", str(into)], input=archive.stdout, check=True)
+    return into
+
+
+def row(label: str, xs: list[float], target: float | None = None) -> str:
     xs = sorted(xs)
-    p90 = xs[min(len(xs) - 1, int(0.9 * len(xs)))]
-    return f"{name:<8} median {1e3 * statistics.median(xs):8.1f} ms   p90 {1e3 * p90:8.1f} ms   max {1e3 * xs[-1]:8.1f} ms"
+    med = 1e3 * statistics.median(xs)
+    p90 = 1e3 * xs[min(len(xs) - 1, int(0.9 * len(xs)))]
+    mark = "" if target is None else f"   target <= {target} ms: {'met' if med <= target else 'NOT met'}"
+    return f"  {label:<20} median {med:8.1f} ms   p90 {p90:8.1f} ms{mark}"
 
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--lines", type=int, nargs="+", default=[1000, 10000])
-    ap.add_argument("--edits", type=int, default=20)
-    ap.add_argument("--debounce-ms", type=int, nargs="+", default=[150, 0])
+    ap.add_argument("--lines", type=int, nargs="+", default=[1000, 10000, 20000])
+    ap.add_argument("--edits", type=int, default=10)
+    ap.add_argument("--baseline", metavar="REV", help="also measure the server of this git revision")
+    ap.add_argument("--quick", action="store_true", help="1,000 lines, 4 edits")
     args = ap.parse_args()
+    if args.quick:
+        args.lines, args.edits = [1000], 4
+    servers = [("now", ROOT)]
+    tmp = None
+    if args.baseline:
+        tmp = tempfile.TemporaryDirectory()
+        servers.append((f"at {args.baseline}", baseline_server(args.baseline, Path(tmp.name))))
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(f"H3, semantic tokens of one 70 KB line (in process): {long_line_tokens() * 1e3:.0f} ms")
     for n in args.lines:
         text = generate(n)
-        print(f"\n{text.count(chr(10))} lines: analysis per change, in process: "
-              f"{1e3 * analysis_cpu(text):.0f} ms CPU")
-        for debounce in args.debounce_ms:
-            times = asyncio.run(measure(text, args.edits, debounce))
-            print(f"\n{text.count(chr(10))} lines, debounce {debounce} ms, {args.edits} edits")
-            print(row("open", times["open"]))
-            print(row("change", times["change"]))
-            print(row("tokens", times["tokens"]))
-            print(row("hover", times["hover"]))
+        for name, root in servers:
+            env = {**os.environ, "PYTHONPATH": str(root)}
+            cmd = [sys.executable, "-m", "rmr.cli.rmr", "lsp", "--debounce-ms", "0"]
+            for kind in ("layout", "token"):
+                times = asyncio.run(measure(cmd, env, text, args.edits, kind))
+                print(f"\n{text.count(chr(10))} lines, server {name}, {args.edits} {kind} edits")
+                print(row("open", times["open"]))
+                print(row("change -> diagnostics", times["change"], TARGETS.get((kind, "change", n))))
+                print(row("semantic tokens", times["tokens"], TARGETS.get((kind, "tokens", n))))
+                print(row("hover", times["hover"]))
+    if tmp is not None:
+        tmp.cleanup()
 
 
 if __name__ == "__main__":

@@ -71,8 +71,9 @@ def diagnostic_dict(index, d: Diagnostic, path: str, uri: str, related) -> dict:
             where = related(n.span.file)
             if where is None:
                 continue
-        uri, idx = where
-        rel.append({"location": {"uri": uri, "range": rng(idx.range(n.span))}, "message": n.message})
+        note_uri, idx = where
+        rel.append({"location": {"uri": note_uri, "range": rng(idx.range(n.span))},
+                    "message": n.message})
     if rel:
         out["relatedInformation"] = rel
     return out

@@ -407,6 +407,56 @@ class IncrementalAnalysis:
         rs = self.doc.real_span
         return Diagnostic(d.code, d.message, rs(d.span), tuple(Note(rs(n.span), n.message) for n in d.notes))
 
+    def diagnostic_dicts(self, encoding: str, uri: str, related) -> list[dict]:
+        """The LSP diagnostics of the buffer as JSON. Each diagnostic's
+        positions inside its chunk are computed once (chunks never change);
+        only the chunk's first line is added per publication."""
+        from rmr.lsp.features import diagnostic_dict
+        snap = self.snapshot
+        diags = snap.checked.diagnostics if snap.checked is not None else self.doc.parse_diags()
+        doc, path = self.doc, self.path
+        old = self._dcache if getattr(self, "_dcache_encoding", None) == encoding else {}
+        cache: dict = {}
+        out = []
+        for d in diags:
+            if d.span.file != path:
+                continue
+            ent = old.get(d)
+            if ent is None or not _same_chunks(ent, doc):
+                ent = self._local_diagnostic(d, encoding, uri, related, diagnostic_dict)
+            cache[d] = ent
+            out.append(_place(ent, doc))
+        self._dcache, self._dcache_encoding = cache, encoding
+        return out
+
+    def _local_diagnostic(self, d, encoding, uri, related, diagnostic_dict):
+        """(JSON with chunk-local lines, [(range dict, slot)] to place)."""
+        doc = self.doc
+        spans = [d.span] + [n.span for n in d.notes if n.span.file == self.path]
+        local = {}
+        for s in spans:
+            slot = s.start >> SLOT_BITS
+            k = doc.index_of_slot(slot) if slot else None
+            if k is None:
+                local[s] = None
+                continue
+            idx = doc.chunks[k].line_index(encoding)
+            base = slot << SLOT_BITS
+            local[s] = (slot, idx.range_of_offsets(s.start - base, s.end - base))
+
+        class Local:                 # an index answering with chunk-local ranges
+            def range(self, s):
+                got = local.get(s)
+                return got[1] if got else T.Range(T.Position(0, 0), T.Position(0, 0))
+        out = diagnostic_dict(Local(), d, self.path, uri, related)
+        places = [(out["range"], local[d.span][0] if local[d.span] else None)]
+        rel_spans = [n.span for n in d.notes if n.span.file == self.path or related(n.span.file)]
+        for r, s in zip(out.get("relatedInformation", ()), rel_spans):
+            if s.file == self.path:
+                places.append((r["location"]["range"], local[s][0] if local[s] else None))
+        chunks = tuple(doc.chunks[doc.index_of_slot(slot)] for _, slot in places if slot)
+        return out, places, chunks
+
     def own_diagnostics(self) -> list[Diagnostic]:
         snap = self.snapshot
         diags = snap.checked.diagnostics if snap.checked is not None else self.doc.parse_diags()
@@ -490,6 +540,36 @@ class IncrementalAnalysis:
             const_types=checked.const_types,
             references=tuple(Reference(r.name, rs(r.span), r.role) for r in checked.references),
             diagnostics=tuple(self.real_diagnostic(d) for d in checked.diagnostics))
+
+
+def _same_chunks(ent, doc: Document) -> bool:
+    """The chunks a cached diagnostic was placed in are still the buffer's."""
+    slots = [slot for _, slot in ent[1] if slot]
+    for slot, chunk in zip(slots, ent[2]):
+        k = doc.index_of_slot(slot)
+        if k is None or doc.chunks[k] is not chunk:
+            return False
+    return True
+
+
+def _place(ent, doc: Document) -> dict:
+    """A cached diagnostic's JSON with its chunk-local lines made absolute."""
+    out, places, _ = ent
+    out = dict(out)
+    fixed = {}
+    for rng, slot in places:
+        k = doc.index_of_slot(slot) if slot else None
+        base = doc.llines[k] if k is not None else 0
+        fixed[id(rng)] = {"start": {"line": rng["start"]["line"] + base,
+                                    "character": rng["start"]["character"]},
+                          "end": {"line": rng["end"]["line"] + base, "character": rng["end"]["character"]}}
+    out["range"] = fixed[id(out["range"])]
+    if "relatedInformation" in out:
+        out["relatedInformation"] = [
+            {**r, "location": {"uri": r["location"]["uri"],
+                               "range": fixed.get(id(r["location"]["range"]), r["location"]["range"])}}
+            for r in out["relatedInformation"]]
+    return out
 
 
 class ChunkedIndex:

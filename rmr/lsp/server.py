@@ -343,8 +343,7 @@ class RmrServer(LanguageServer):
                 doc.too_big = len(change.text) > MAX_FILE_BYTES
                 inc.set_text("" if doc.too_big else change.text)
         doc.version = params.text_document.version
-        doc.view = None
-        return doc
+        return doc          # doc.view is replaced when a feature asks (dropping it costs)
 
     def document(self, uri: str) -> "OpenDoc | Analysis":
         """The open document `uri`, or the analysis of a workspace file read
@@ -398,9 +397,7 @@ class RmrServer(LanguageServer):
                 Span(doc.path, 1, 1, 1, 1)), doc.path, uri, self._related)]
         else:
             doc.inc.analyse(self.check(doc.path))
-            index = doc.inc.index(self.encoding)
-            diags = [F.diagnostic_dict(index, d, doc.path, uri, self._related)
-                     for d in doc.inc.own_diagnostics()]
+            diags = doc.inc.diagnostic_dicts(self.encoding, uri, self._related)
         self.send_raw(T.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS,
                       {"uri": uri, "version": doc.version, "diagnostics": diags})
         log.debug("diagnostics for %s in %.1f ms", uri, (time.perf_counter() - started) * 1e3)
@@ -489,21 +486,26 @@ class RmrServer(LanguageServer):
         return rid
 
 
-def _diff(old: list[int], new: list[int]) -> list[T.SemanticTokensEdit]:
-    """One edit turning `old` into `new` (common prefix and suffix kept)."""
-    n = min(len(old), len(new))
-    i, step = 0, 4096
+def _common_prefix(a: list[int], b: list[int]) -> int:
+    """Length of the common prefix, comparing blocks at C speed first."""
+    n = min(len(a), len(b))
+    i, step = 0, 8192
     while step:
-        while i + step <= n and old[i:i + step] == new[i:i + step]:
+        while i + step <= n and a[i:i + step] == b[i:i + step]:
             i += step
         step //= 8
-    while i < n and old[i] == new[i]:
+    while i < n and a[i] == b[i]:
         i += 1
-    j = 0
-    while j < n - i and old[len(old) - 1 - j] == new[len(new) - 1 - j]:
-        j += 1
-    if i == len(old) == len(new):
+    return i
+
+
+def _diff(old: list[int], new: list[int]) -> list[T.SemanticTokensEdit]:
+    """One edit turning `old` into `new` (common prefix and suffix kept)."""
+    if old == new:
         return []
+    i = _common_prefix(old, new)
+    j = _common_prefix(old[:i - 1:-1] if i else old[::-1], new[:i - 1:-1] if i else new[::-1])
+    j = min(j, len(old) - i, len(new) - i)
     return [T.SemanticTokensEdit(start=i, delete_count=len(old) - i - j, data=new[i:len(new) - j])]
 
 
@@ -540,7 +542,6 @@ def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
         ls.schedule(uri)
         for other in ls.dependents(uri):
             ls.docs[other].inc.invalidate()       # its text is the same, its program is not
-            ls.docs[other].view = None
             ls.schedule(other)
 
     @server.feature(T.WORKSPACE_DID_CHANGE_WATCHED_FILES)
@@ -678,7 +679,10 @@ async def serve(server: RmrServer, reader, stop: asyncio.Event | None = None) ->
         if length > MAX_MESSAGE_BYTES:
             log.warning("a message of %d bytes is over the limit; closing", length)
             return
-        body = await reader.readexactly(length)
+        try:
+            body = await reader.readexactly(length)
+        except asyncio.IncompleteReadError:
+            return
         try:
             raw = json.loads(body.decode("utf-8"))
         except (UnicodeDecodeError, ValueError, RecursionError) as e:
@@ -699,7 +703,12 @@ def start_io(server: RmrServer) -> None:
     from concurrent.futures import ThreadPoolExecutor
 
     async def main():
-        reader = StdinAsyncReader(sys.stdin.buffer, ThreadPoolExecutor(max_workers=1))
+        try:                # a pipe (what editors give): read it on the event loop itself
+            reader = asyncio.StreamReader(limit=MAX_MESSAGE_BYTES)
+            await asyncio.get_running_loop().connect_read_pipe(
+                lambda: asyncio.StreamReaderProtocol(reader), sys.stdin.buffer)
+        except (ValueError, OSError):      # a file or a terminal: a reader thread
+            reader = StdinAsyncReader(sys.stdin.buffer, ThreadPoolExecutor(max_workers=1))
         server.protocol.set_writer(StdoutWriter(sys.stdout.buffer))
         await serve(server, reader)
     try:

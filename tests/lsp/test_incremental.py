@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
+from pygls.protocol import default_converter
 
 from rmr.lsp import features as F
 from rmr.lsp.analysis import Analysis, analyze
@@ -16,6 +17,7 @@ from tests.fmt.programs import programs
 from tests.lsp.conftest import FIXTURES
 from tests.lsp.test_edit_fuzz import SNIPPETS
 
+CONVERTER = default_converter()
 PATH = str(FIXTURES / "incremental.rmr")
 URI = (FIXTURES / "incremental.rmr").as_uri()
 
@@ -37,6 +39,14 @@ def full_and_incremental_agree(inc: IncrementalAnalysis, text: str, encoding: st
     assert F.document_symbols(view) == F.document_symbols(full)
     assert F.folding_ranges(view) == F.folding_ranges(full)
     assert F.diagnostics(view) == F.diagnostics(full)
+
+    def related(file):
+        idx = full.index_of(file)
+        return (full.uri_of(file), idx) if idx is not None else None
+    # What the server publishes (JSON built from per-chunk caches) is what
+    # the full analysis's diagnostics serialise to.
+    want = [CONVERTER.unstructure(d) for d in F.diagnostics(full)]
+    assert inc.diagnostic_dicts(encoding, URI, related) == want
     index = inc.index(encoding)
     for off in range(0, len(text) + 1, max(1, len(text) // 7)):
         p = full.index.position(off)
