@@ -90,3 +90,15 @@ def test_installed_rmr_runs_a_sample_on_a_fleet(installed, tmp_path):
     r = run_installed(installed, code, tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert json.loads(r.stdout) == [["location(r1, t)"], ["location(r2, t)"]]
+
+
+def test_installed_package_writes_a_replay(installed, tmp_path):
+    """The replay viewer's page (rmr/sim/replay.html) is package data."""
+    code = (
+        "from rmr.sim.replay import Recording, write_replay\n"
+        "rec = Recording('x', 1.0, 1.0, 0.07, 1.7, 0.03, [], [], times=[0.0],\n"
+        "                poses=[[[0.5, 0.5, 0.0]]])\n"
+        "page = write_replay('r.html', rec).read_text()\n"
+        "assert 'window.replay' in page and '__DATA__' not in page\n")
+    r = run_installed(installed, code, tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
