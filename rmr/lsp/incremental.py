@@ -25,6 +25,8 @@ from __future__ import annotations
 import bisect
 import dataclasses
 import itertools
+import json
+import re
 from dataclasses import dataclass
 
 from lark import Token
@@ -277,11 +279,11 @@ def _fields(cls) -> tuple[str, ...]:
     return f
 
 
-def reuse_check(checked: CheckedProgram, old_chunks, new_chunks, program: A.Program,
-                path: str) -> CheckedProgram | None:
-    """The previous check result carried over an edit that changed nothing
-    the checker sees (layout, comments, spacing), or None: then check again.
-    Every span of the edited chunks maps to its counterpart."""
+def pair_edit(old_chunks, new_chunks):
+    """(old span -> new span, id(old node) -> new node, lo, hi) when the edit
+    from `old_chunks` to `new_chunks` changed nothing the checker sees
+    (layout, comments, spacing), else None. [lo, hi) is the old chunks'
+    virtual range."""
     def sig(chunks):        # comments matter only as doc comments, which the pairing compares
         return [(t.type, t.value) for c in chunks for t in c.tokens]
     if sig(old_chunks) != sig(new_chunks):
@@ -300,34 +302,50 @@ def reuse_check(checked: CheckedProgram, old_chunks, new_chunks, program: A.Prog
         return None
     lo = min(c.slot for c in old_chunks) << SLOT_BITS
     hi = (max(c.slot for c in old_chunks) + 1) << SLOT_BITS
+    return spans, objs, lo, hi
+
+
+def _mapper(edit, path):
+    spans, _, lo, hi = edit
 
     def m(s: Span):
         if not (lo <= s.start < hi) or s.file != path:
             return s
         return spans[s]                 # KeyError: a span the pairing did not see
+    return m
+
+
+def _map_diagnostics(diags, edit, path):
+    m = _mapper(edit, path)
+    _, _, lo, hi = edit
+    out = []
+    for d in diags:           # the order stays: the mapped spans keep theirs
+        if (lo <= d.span.start < hi) or (d.notes and any(lo <= n.span.start < hi for n in d.notes)):
+            d = Diagnostic(d.code, d.message, m(d.span), tuple(Note(m(n.span), n.message) for n in d.notes))
+        out.append(d)
+    return tuple(out)
+
+
+def _remap(checked: CheckedProgram, edit, program: A.Program, path: str) -> CheckedProgram:
+    """`checked` with the spans and nodes of one carried-over edit replaced."""
+    spans, objs, lo, hi = edit
+    m = _mapper(edit, path)
 
     def obj(x):
         return objs.get(id(x), x)
 
-    try:
-        diags = sorted((d if not d.notes and not (lo <= d.span.start < hi) else
-                        Diagnostic(d.code, d.message, m(d.span),
-                                   tuple(Note(m(n.span), n.message) for n in d.notes))
-                        for d in checked.diagnostics), key=sort_key)
-        preds = dict(checked.predicates)
-        for name, info in preds.items():
-            decl = obj(info.decl)
-            first = info.first_use
-            if decl is not info.decl or (first is not None and lo <= first.start < hi):
-                preds[name] = dataclasses.replace(
-                    info, decl=decl, ensures=decl.ensures if decl is not None else info.ensures,
-                    first_use=m(first) if first is not None else None)
-        var_types = {(spans[k] if lo <= k.start < hi and k.file == path else k): v
-                     for k, v in checked.var_types.items()}
-        refs = tuple(r if not (lo <= r.span.start < hi) else Reference(r.name, m(r.span), r.role)
-                     for r in checked.references)
-    except KeyError:
-        return None
+    preds = dict(checked.predicates)
+    for name, info in preds.items():
+        decl = obj(info.decl)
+        first = info.first_use
+        if decl is not info.decl or (first is not None and lo <= first.start < hi):
+            preds[name] = dataclasses.replace(
+                info, decl=decl, ensures=decl.ensures if decl is not None else info.ensures,
+                first_use=m(first) if first is not None else None)
+    var_types = {(spans[k] if lo <= k.start < hi and k.file == path else k): v
+                 for k, v in checked.var_types.items()}
+    refs = tuple([r if not (lo <= r.span.start < hi) else Reference(r.name, m(r.span), r.role)
+                  for r in checked.references])
     modules = tuple(Module(path, program) if mod.program is checked.main else mod
                     for mod in checked.modules)
     return CheckedProgram(
@@ -336,7 +354,46 @@ def reuse_check(checked: CheckedProgram, old_chunks, new_chunks, program: A.Prog
         rules=tuple(obj(s) for s in checked.rules),
         assertions=tuple(obj(s) for s in checked.assertions),
         var_types=var_types, const_types=checked.const_types, references=refs,
-        diagnostics=tuple(diags))
+        diagnostics=_map_diagnostics(checked.diagnostics, edit, path))
+
+
+class Carried:
+    """A check result carried over layout edits. Its diagnostics are mapped
+    at once (they are published); everything else when a feature asks
+    (`materialize`), so an edit costs what its diagnostics cost."""
+    MAX_EDITS = 16
+
+    def __init__(self, base: CheckedProgram, edits: list, programs: list, diagnostics, path):
+        self.base, self.edits, self.programs, self.path = base, edits, programs, path
+        self.diagnostics = diagnostics
+        self.main = programs[-1]
+        self.predicates = base.predicates     # flags (action, prelude, persistent) unchanged
+        self.modules = base.modules[:-1] + (Module(path, self.main),)
+        self._done = None
+
+    def materialize(self) -> CheckedProgram:
+        if self._done is None:
+            checked = self.base
+            for edit, program in zip(self.edits, self.programs):
+                checked = _remap(checked, edit, program, self.path)
+            self._done = checked
+        return self._done
+
+
+def reuse_check(checked, old_chunks, new_chunks, program: A.Program, path: str):
+    """The previous check result carried over an edit that changed nothing
+    the checker sees, or None: then check again."""
+    edit = pair_edit(old_chunks, new_chunks)
+    if edit is None:
+        return None
+    try:
+        diags = _map_diagnostics(checked.diagnostics, edit, path)
+    except KeyError:
+        return None
+    if isinstance(checked, Carried) and len(checked.edits) < Carried.MAX_EDITS:
+        return Carried(checked.base, checked.edits + [edit], checked.programs + [program], diags, path)
+    base = checked.materialize() if isinstance(checked, Carried) else checked
+    return Carried(base, [edit], [program], diags, path)
 
 
 # ------------------------------------------------------------------ the buffer's analysis
@@ -396,7 +453,8 @@ class IncrementalAnalysis:
             checked = check(program, self.doc.parse_diags())
         self.snapshot = Snapshot(program, checked, reused)
         self.touched = []
-        self._update_flags(checked)
+        if not reused:                   # a carried check has the same flags
+            self._update_flags(checked)
         return self.snapshot
 
     def index(self, encoding: str) -> "ChunkedIndex":
@@ -407,55 +465,65 @@ class IncrementalAnalysis:
         rs = self.doc.real_span
         return Diagnostic(d.code, d.message, rs(d.span), tuple(Note(rs(n.span), n.message) for n in d.notes))
 
-    def diagnostic_dicts(self, encoding: str, uri: str, related) -> list[dict]:
-        """The LSP diagnostics of the buffer as JSON. Each diagnostic's
-        positions inside its chunk are computed once (chunks never change);
-        only the chunk's first line is added per publication."""
+    def diagnostics_json(self, encoding: str, uri: str, related) -> str:
+        """The buffer's LSP diagnostics as a JSON array. Each diagnostic's
+        JSON is made once per chunk it lies in (chunks never change), as a
+        template that only needs the chunks' first lines."""
         from rmr.lsp.features import diagnostic_dict
         snap = self.snapshot
         diags = snap.checked.diagnostics if snap.checked is not None else self.doc.parse_diags()
         doc, path = self.doc, self.path
         old = self._dcache if getattr(self, "_dcache_encoding", None) == encoding else {}
         cache: dict = {}
-        out = []
+        parts = []
+        base_of = {id(c): line for c, line in zip(doc.chunks, doc.llines)}
         for d in diags:
             if d.span.file != path:
                 continue
-            ent = old.get(d)
-            if ent is None or not _same_chunks(ent, doc):
-                ent = self._local_diagnostic(d, encoding, uri, related, diagnostic_dict)
-            cache[d] = ent
-            out.append(_place(ent, doc))
+            ent = old.get(id(d))
+            if ent is None or ent[0] is not d or not all(id(c) in base_of for c in ent[3]):
+                ent = self._template(d, encoding, uri, related, diagnostic_dict)
+            cache[id(d)] = ent
+            _, tmpl, places, _ = ent
+            if places:
+                parts.append(tmpl % tuple(local + (base_of[id(c)] if c is not None else 0)
+                                          for c, local in places))
+            else:
+                parts.append(tmpl)
         self._dcache, self._dcache_encoding = cache, encoding
-        return out
+        return "[" + ",".join(parts) + "]"
 
-    def _local_diagnostic(self, d, encoding, uri, related, diagnostic_dict):
-        """(JSON with chunk-local lines, [(range dict, slot)] to place)."""
+    def _template(self, d, encoding, uri, related, diagnostic_dict):
+        """(d, JSON with %d for each line, [(slot, chunk-local line)], chunks)."""
         doc = self.doc
-        spans = [d.span] + [n.span for n in d.notes if n.span.file == self.path]
-        local = {}
-        for s in spans:
+        marks: dict[int, tuple] = {}
+
+        def local_range(s: Span) -> T.Range:
             slot = s.start >> SLOT_BITS
             k = doc.index_of_slot(slot) if slot else None
             if k is None:
-                local[s] = None
-                continue
-            idx = doc.chunks[k].line_index(encoding)
+                return T.Range(T.Position(0, 0), T.Position(0, 0))
             base = slot << SLOT_BITS
-            local[s] = (slot, idx.range_of_offsets(s.start - base, s.end - base))
+            r = doc.chunks[k].line_index(encoding).range_of_offsets(s.start - base, s.end - base)
+            out = []
+            for p in (r.start, r.end):
+                marks[len(marks)] = (slot, p.line)
+                out.append((f"\0{len(marks) - 1}\0", p.character))   # no message holds a NUL
+            return _MarkedRange(*out)
 
-        class Local:                 # an index answering with chunk-local ranges
-            def range(self, s):
-                got = local.get(s)
-                return got[1] if got else T.Range(T.Position(0, 0), T.Position(0, 0))
+        class Local:                 # an index answering with marked, chunk-local ranges
+            range = staticmethod(local_range)
         out = diagnostic_dict(Local(), d, self.path, uri, related)
-        places = [(out["range"], local[d.span][0] if local[d.span] else None)]
-        rel_spans = [n.span for n in d.notes if n.span.file == self.path or related(n.span.file)]
-        for r, s in zip(out.get("relatedInformation", ()), rel_spans):
-            if s.file == self.path:
-                places.append((r["location"]["range"], local[s][0] if local[s] else None))
-        chunks = tuple(doc.chunks[doc.index_of_slot(slot)] for _, slot in places if slot)
-        return out, places, chunks
+        text = json.dumps(out).replace("%", "%%")
+        places = []
+
+        def sub(m):
+            places.append(marks[int(m.group(1))])
+            return "%d"
+        text = re.sub(r'"\\u0000(\d+)\\u0000"', sub, text)
+        placed = [((doc.chunks[doc.index_of_slot(slot)] if slot and doc.index_of_slot(slot) is not None
+                    else None), local) for slot, local in places]
+        return d, text, placed, tuple(c for c, _ in placed if c is not None)
 
     def own_diagnostics(self) -> list[Diagnostic]:
         snap = self.snapshot
@@ -518,6 +586,8 @@ class IncrementalAnalysis:
         checked = self.snapshot.checked if self.snapshot else None
         if checked is None:
             return program, None
+        if isinstance(checked, Carried):
+            checked = checked.materialize()
         rs = doc.real_span
 
         def obj(x):
@@ -542,34 +612,16 @@ class IncrementalAnalysis:
             diagnostics=tuple(self.real_diagnostic(d) for d in checked.diagnostics))
 
 
-def _same_chunks(ent, doc: Document) -> bool:
-    """The chunks a cached diagnostic was placed in are still the buffer's."""
-    slots = [slot for _, slot in ent[1] if slot]
-    for slot, chunk in zip(slots, ent[2]):
-        k = doc.index_of_slot(slot)
-        if k is None or doc.chunks[k] is not chunk:
-            return False
-    return True
+class _MarkedRange:
+    """A range whose lines are marks (see `_template`)."""
+    def __init__(self, start, end):
+        self.start = _MarkedPos(*start)
+        self.end = _MarkedPos(*end)
 
 
-def _place(ent, doc: Document) -> dict:
-    """A cached diagnostic's JSON with its chunk-local lines made absolute."""
-    out, places, _ = ent
-    out = dict(out)
-    fixed = {}
-    for rng, slot in places:
-        k = doc.index_of_slot(slot) if slot else None
-        base = doc.llines[k] if k is not None else 0
-        fixed[id(rng)] = {"start": {"line": rng["start"]["line"] + base,
-                                    "character": rng["start"]["character"]},
-                          "end": {"line": rng["end"]["line"] + base, "character": rng["end"]["character"]}}
-    out["range"] = fixed[id(out["range"])]
-    if "relatedInformation" in out:
-        out["relatedInformation"] = [
-            {**r, "location": {"uri": r["location"]["uri"],
-                               "range": fixed.get(id(r["location"]["range"]), r["location"]["range"])}}
-            for r in out["relatedInformation"]]
-    return out
+class _MarkedPos:
+    def __init__(self, line, character):
+        self.line, self.character = line, character
 
 
 class ChunkedIndex:

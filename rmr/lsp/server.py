@@ -392,15 +392,26 @@ class RmrServer(LanguageServer):
             return
         started = time.perf_counter()
         if doc.too_big:
-            diags = [F.diagnostic_dict(LineIndex("", self.encoding), Diagnostic(
+            diags = json.dumps([F.diagnostic_dict(LineIndex("", self.encoding), Diagnostic(
                 "E006", f"file is larger than the limit of {MAX_FILE_BYTES} bytes; not analysed",
-                Span(doc.path, 1, 1, 1, 1)), doc.path, uri, self._related)]
+                Span(doc.path, 1, 1, 1, 1)), doc.path, uri, self._related)])
         else:
             doc.inc.analyse(self.check(doc.path))
-            diags = doc.inc.diagnostic_dicts(self.encoding, uri, self._related)
-        self.send_raw(T.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS,
-                      {"uri": uri, "version": doc.version, "diagnostics": diags})
+            diags = doc.inc.diagnostics_json(self.encoding, uri, self._related)
+        self.send_json('{"jsonrpc": "2.0", "method": "textDocument/publishDiagnostics", '
+                       f'"params": {{"uri": {json.dumps(uri)}, "version": {json.dumps(doc.version)}, '
+                       f'"diagnostics": {diags}}}}}')
         log.debug("diagnostics for %s in %.1f ms", uri, (time.perf_counter() - started) * 1e3)
+
+    def send_json(self, body: str) -> None:
+        """A message already serialised (ASCII: json.dumps escapes the rest)."""
+        writer = self.protocol.writer
+        if writer is None:
+            return
+        data = body.encode("utf-8")
+        res = writer.write(b"Content-Length: %d\r\n\r\n" % len(data) + data)
+        if asyncio.iscoroutine(res):
+            asyncio.ensure_future(res)
 
     def send_raw(self, method: str, params: dict) -> None:
         """A notification whose params are JSON already."""

@@ -156,7 +156,11 @@ def test_every_feature_on_every_feature_folder_program():
             F.definition(an, pos)
             F.references(an, pos)
             F.completion(an, pos)
-            if F.prepare_rename(an, pos) is not None:
+            try:
+                renamable = F.prepare_rename(an, pos) is not None
+            except F.FeatureError:          # e.g. declared in the stdlib: refused with a reason
+                renamable = False
+            if renamable:
                 try:
                     F.rename(an, pos, "Renamed" if tok.value[:1].isupper() or tok.value[:1] == "_"
                              else "renamed")

@@ -4,6 +4,8 @@ tokens (in every encoding) of a full analysis of the same text."""
 
 from __future__ import annotations
 
+import json
+
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from pygls.protocol import default_converter
@@ -46,7 +48,7 @@ def full_and_incremental_agree(inc: IncrementalAnalysis, text: str, encoding: st
     # What the server publishes (JSON built from per-chunk caches) is what
     # the full analysis's diagnostics serialise to.
     want = [CONVERTER.unstructure(d) for d in F.diagnostics(full)]
-    assert inc.diagnostic_dicts(encoding, URI, related) == want
+    assert json.loads(inc.diagnostics_json(encoding, URI, related)) == want
     index = inc.index(encoding)
     for off in range(0, len(text) + 1, max(1, len(text) // 7)):
         p = full.index.position(off)
