@@ -111,6 +111,10 @@ class RmrProtocol(LanguageServerProtocol):
             else:
                 log.warning("ignoring a message that is not JSON-RPC 2.0")
             return
+        if self._shutdown and method != "exit":
+            if has_id and "method" in raw:
+                self._reply_error(msg_id, -32600, "the server is shutting down")
+            return
         if not self.authenticated:
             if method != T.INITIALIZE or not self._token_ok(raw):
                 if has_id:
