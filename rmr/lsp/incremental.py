@@ -480,10 +480,12 @@ class IncrementalAnalysis:
         for d in diags:
             if d.span.file != path:
                 continue
-            ent = old.get(id(d))
-            if ent is None or ent[0] is not d or not all(id(c) in base_of for c in ent[3]):
+            # By value: after a full re-check the diagnostics of the chunks the
+            # edit did not touch are equal (their virtual spans did not move).
+            ent = old.get(d)
+            if ent is None or not all(id(c) in base_of for c in ent[3]):
                 ent = self._template(d, encoding, uri, related, diagnostic_dict)
-            cache[id(d)] = ent
+            cache[d] = ent
             _, tmpl, places, _ = ent
             if places:
                 parts.append(tmpl % tuple(local + (base_of[id(c)] if c is not None else 0)
