@@ -201,16 +201,24 @@ async def measure(server_cmd: list[str], env: dict, text: str, edits: int,
     return times
 
 
-def long_line_tokens() -> float:
-    """H3: semantic tokens of one 70 KB line, in process (seconds)."""
+def long_line_tokens() -> tuple[float, float]:
+    """H3: semantic tokens of 70 KB on one line and of the same statements
+    one per line, in process (seconds, best of 3): equal when the time does
+    not depend on line length."""
     from rmr.lsp.analysis import analyze
     from rmr.lsp.features import semantic_tokens
-    line = " ".join(f"p{i}(r1, {i})." for i in range(7000))[:70_000]
-    line = line[:line.rfind(".") + 1] + "\n"
-    an = analyze(line, "/tmp/long.rmr", "file:///tmp/long.rmr")
-    t0 = time.perf_counter()
-    semantic_tokens(an)
-    return time.perf_counter() - t0
+    facts = [f"p{i}(r1, {i})." for i in range(5000)]
+    out = []
+    for text in (" ".join(facts) + "\n", "\n".join(facts) + "\n"):
+        an = analyze(text, "/tmp/long.rmr", "file:///tmp/long.rmr")
+        an.tokens
+        best = float("inf")
+        for _ in range(3):
+            t0 = time.perf_counter()
+            semantic_tokens(an)
+            best = min(best, time.perf_counter() - t0)
+        out.append(best)
+    return out[0], out[1]
 
 
 def baseline_server(rev: str, into: Path) -> Path:
@@ -242,7 +250,9 @@ def main():
         tmp = tempfile.TemporaryDirectory()
         servers.append((f"at {args.baseline}", baseline_server(args.baseline, Path(tmp.name))))
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print(f"H3, semantic tokens of one 70 KB line (in process): {long_line_tokens() * 1e3:.0f} ms")
+    one, many = long_line_tokens()
+    print(f"H3, semantic tokens in process: 5,000 statements ({len(' '.join(f'p{i}(r1, {i}).' for i in range(5000))) // 1000} KB) "
+          f"on one line {one * 1e3:.0f} ms, one per line {many * 1e3:.0f} ms (ratio {one / many:.2f})")
     for n in args.lines:
         text = generate(n)
         for name, root in servers:
