@@ -191,3 +191,22 @@ def test_a_quick_fix_removes_the_diagnostic_it_fixes():
                 assert after_n < before_n, (path.name, d.code, action.title, after)
                 fixed += 1
     assert fixed >= 5
+
+
+def test_quick_fix_for_a_missing_dot_at_the_end_of_the_file():
+    from rmr.lsp.fixes import code_actions
+    for text in ["p(r1).\np(R) -o q(R)", "p(r1).\np(R) -o q(R)\n\n// the end\n", "/* é 🤖 */ p(r1)"]:
+        an = analyze(text, "/tmp/eof.rmr", "file:///tmp/eof.rmr", encoding="utf-8")
+        (d,) = [d for d in F.diagnostics(an) if d.code == "E004"]
+        (action,) = code_actions(an, d.range, [d])
+        assert action.title == "Insert `.` at the end of the statement" and action.is_preferred
+        idx = LineIndex(text, "utf-8")
+        (edit,) = action.edit.changes[an.uri]
+        at = idx.offset(edit.range.start)
+        fixed = text[:at] + edit.new_text + text[at:]
+        assert not [x for x in analyze(fixed, "/tmp/eof.rmr", "file:///tmp/eof.rmr").diagnostics
+                    if x.code in ("E004", "E007")], fixed
+    # Not offered where a `.` would not end the statement.
+    an = analyze("p(r1", "/tmp/eof.rmr", "file:///tmp/eof.rmr")
+    (d,) = [d for d in F.diagnostics(an) if d.code == "E004"]
+    assert code_actions(an, d.range, [d]) == []
