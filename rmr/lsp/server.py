@@ -30,6 +30,8 @@ from lsprotocol import types as T
 from pygls.exceptions import JsonRpcException, JsonRpcInvalidParams
 from pygls.lsp.server import LanguageServer
 from pygls.protocol import LanguageServerProtocol, lsp_method
+from pygls.protocol.json_rpc import (JsonRPCNotification, JsonRPCRequestMessage,
+                                     JsonRPCResponseMessage, ResponseErrorMessage)
 from pygls.uris import from_fs_path, to_fs_path
 
 from rmr import __version__
@@ -109,6 +111,10 @@ class RmrProtocol(LanguageServerProtocol):
             else:
                 log.warning("ignoring a message that is not JSON-RPC 2.0")
             return
+        if self._shutdown and method != "exit":
+            if has_id and "method" in raw:
+                self._reply_error(msg_id, -32600, "the server is shutting down")
+            return
         if not self.authenticated:
             if method != T.INITIALIZE or not self._token_ok(raw):
                 if has_id:
@@ -124,7 +130,7 @@ class RmrProtocol(LanguageServerProtocol):
             caps = params.get("capabilities") if isinstance(params, dict) else None
             self.offered_offset_encoding = caps.get("offsetEncoding") if isinstance(caps, dict) else None
         try:
-            message = super().structure_message(raw)
+            message = self._structure(raw)
         except Exception as e:              # noqa: BLE001 - reported to the client
             if has_id and "method" in raw:
                 self._reply_error(msg_id, -32602, f"invalid params for `{method}`: "
@@ -136,6 +142,17 @@ class RmrProtocol(LanguageServerProtocol):
             self._reply_error(msg_id, -32602, "a position's line or character is outside 0..2^31-1")
             return
         super().handle_message(message)
+
+    def _structure(self, data: dict):
+        """pygls' `structure_message`, without its traceback in the log."""
+        conv = self._converter
+        if "id" in data:
+            if "error" in data:
+                return conv.structure(data, ResponseErrorMessage)
+            if "method" in data:
+                return conv.structure(data, self.get_message_type(data["method"]) or JsonRPCRequestMessage)
+            return conv.structure(data, self._result_types.pop(data["id"], None) or JsonRPCResponseMessage)
+        return conv.structure(data, self.get_message_type(data.get("method", "")) or JsonRPCNotification)
 
     def _token_ok(self, raw) -> bool:
         params = raw.get("params")
@@ -330,8 +347,7 @@ class RmrServer(LanguageServer):
                 doc.too_big = len(change.text) > MAX_FILE_BYTES
                 inc.set_text("" if doc.too_big else change.text)
         doc.version = params.text_document.version
-        doc.view = None
-        return doc
+        return doc          # doc.view is replaced when a feature asks (dropping it costs)
 
     def document(self, uri: str) -> "OpenDoc | Analysis":
         """The open document `uri`, or the analysis of a workspace file read
@@ -380,17 +396,26 @@ class RmrServer(LanguageServer):
             return
         started = time.perf_counter()
         if doc.too_big:
-            diags = [F.diagnostic_dict(LineIndex("", self.encoding), Diagnostic(
+            diags = json.dumps([F.diagnostic_dict(LineIndex("", self.encoding), Diagnostic(
                 "E006", f"file is larger than the limit of {MAX_FILE_BYTES} bytes; not analysed",
-                Span(doc.path, 1, 1, 1, 1)), doc.path, uri, self._related)]
+                Span(doc.path, 1, 1, 1, 1)), doc.path, uri, self._related)])
         else:
             doc.inc.analyse(self.check(doc.path))
-            index = doc.inc.index(self.encoding)
-            diags = [F.diagnostic_dict(index, d, doc.path, uri, self._related)
-                     for d in doc.inc.own_diagnostics()]
-        self.send_raw(T.TEXT_DOCUMENT_PUBLISH_DIAGNOSTICS,
-                      {"uri": uri, "version": doc.version, "diagnostics": diags})
+            diags = doc.inc.diagnostics_json(self.encoding, uri, self._related)
+        self.send_json('{"jsonrpc": "2.0", "method": "textDocument/publishDiagnostics", '
+                       f'"params": {{"uri": {json.dumps(uri)}, "version": {json.dumps(doc.version)}, '
+                       f'"diagnostics": {diags}}}}}')
         log.debug("diagnostics for %s in %.1f ms", uri, (time.perf_counter() - started) * 1e3)
+
+    def send_json(self, body: str) -> None:
+        """A message already serialised (ASCII: json.dumps escapes the rest)."""
+        writer = self.protocol.writer
+        if writer is None:
+            return
+        data = body.encode("utf-8")
+        res = writer.write(b"Content-Length: %d\r\n\r\n" % len(data) + data)
+        if asyncio.iscoroutine(res):
+            asyncio.ensure_future(res)
 
     def send_raw(self, method: str, params: dict) -> None:
         """A notification whose params are JSON already."""
@@ -476,21 +501,26 @@ class RmrServer(LanguageServer):
         return rid
 
 
-def _diff(old: list[int], new: list[int]) -> list[T.SemanticTokensEdit]:
-    """One edit turning `old` into `new` (common prefix and suffix kept)."""
-    n = min(len(old), len(new))
-    i, step = 0, 4096
+def _common_prefix(a: list[int], b: list[int]) -> int:
+    """Length of the common prefix, comparing blocks at C speed first."""
+    n = min(len(a), len(b))
+    i, step = 0, 8192
     while step:
-        while i + step <= n and old[i:i + step] == new[i:i + step]:
+        while i + step <= n and a[i:i + step] == b[i:i + step]:
             i += step
         step //= 8
-    while i < n and old[i] == new[i]:
+    while i < n and a[i] == b[i]:
         i += 1
-    j = 0
-    while j < n - i and old[len(old) - 1 - j] == new[len(new) - 1 - j]:
-        j += 1
-    if i == len(old) == len(new):
+    return i
+
+
+def _diff(old: list[int], new: list[int]) -> list[T.SemanticTokensEdit]:
+    """One edit turning `old` into `new` (common prefix and suffix kept)."""
+    if old == new:
         return []
+    i = _common_prefix(old, new)
+    j = _common_prefix(old[:i - 1:-1] if i else old[::-1], new[:i - 1:-1] if i else new[::-1])
+    j = min(j, len(old) - i, len(new) - i)
     return [T.SemanticTokensEdit(start=i, delete_count=len(old) - i - j, data=new[i:len(new) - j])]
 
 
@@ -527,7 +557,6 @@ def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
         ls.schedule(uri)
         for other in ls.dependents(uri):
             ls.docs[other].inc.invalidate()       # its text is the same, its program is not
-            ls.docs[other].view = None
             ls.schedule(other)
 
     @server.feature(T.WORKSPACE_DID_CHANGE_WATCHED_FILES)
@@ -665,7 +694,10 @@ async def serve(server: RmrServer, reader, stop: asyncio.Event | None = None) ->
         if length > MAX_MESSAGE_BYTES:
             log.warning("a message of %d bytes is over the limit; closing", length)
             return
-        body = await reader.readexactly(length)
+        try:
+            body = await reader.readexactly(length)
+        except asyncio.IncompleteReadError:
+            return
         try:
             raw = json.loads(body.decode("utf-8"))
         except (UnicodeDecodeError, ValueError, RecursionError) as e:
@@ -686,7 +718,12 @@ def start_io(server: RmrServer) -> None:
     from concurrent.futures import ThreadPoolExecutor
 
     async def main():
-        reader = StdinAsyncReader(sys.stdin.buffer, ThreadPoolExecutor(max_workers=1))
+        try:                # a pipe (what editors give): read it on the event loop itself
+            reader = asyncio.StreamReader(limit=MAX_MESSAGE_BYTES)
+            await asyncio.get_running_loop().connect_read_pipe(
+                lambda: asyncio.StreamReaderProtocol(reader), sys.stdin.buffer)
+        except (ValueError, OSError):      # a file or a terminal: a reader thread
+            reader = StdinAsyncReader(sys.stdin.buffer, ThreadPoolExecutor(max_workers=1))
         server.protocol.set_writer(StdoutWriter(sys.stdout.buffer))
         await serve(server, reader)
     try:
