@@ -203,6 +203,9 @@ class RmrProtocol(LanguageServerProtocol):
             result.capabilities.position_encoding = UTF16
             extra = {}
         self._init_extra = extra
+        opts = params.initialization_options
+        if isinstance(opts, dict) and opts.get("verifyOnSave") is False:
+            server.verify_on_save = False       # no model check on save
         return result
 
     def _send_response(self, msg_id, result=None, error=None):
@@ -249,6 +252,9 @@ class RmrServer(LanguageServer):
         self.pending: dict[str, asyncio.TimerHandle] = {}
         self.disk: dict[str, tuple[float, Analysis]] = {}
         self.workspace_files: dict[str, tuple[float, object]] = {}
+        # uri -> (document version, diagnostics of `rmrc verify`'s quick check on save)
+        self.model_diags: dict[str, tuple[int, list]] = {}
+        self.verify_on_save = True
 
     # -- where we may read
     def roots(self) -> list[str]:
@@ -402,10 +408,50 @@ class RmrServer(LanguageServer):
         else:
             doc.inc.analyse(self.check(doc.path))
             diags = doc.inc.diagnostics_json(self.encoding, uri, self._related)
+            model = self.model_diags.get(uri)
+            if model is not None and model[0] == doc.version and model[1]:
+                index = LineIndex(doc.inc.doc.text, self.encoding)    # real (file) positions
+                extra = [F.diagnostic_dict(index, d, doc.path, uri, self._related)
+                         for d in model[1]]
+                diags = json.dumps(json.loads(diags) + extra)
         self.send_json('{"jsonrpc": "2.0", "method": "textDocument/publishDiagnostics", '
                        f'"params": {{"uri": {json.dumps(uri)}, "version": {json.dumps(doc.version)}, '
                        f'"diagnostics": {diags}}}}}')
         log.debug("diagnostics for %s in %.1f ms", uri, (time.perf_counter() - started) * 1e3)
+
+    def check_model(self, uri: str) -> None:
+        """On save: `rmrc verify`'s quick bounded check (rmr.verify.quick_check:
+        a few robots, a small state budget) off the event loop; a violated
+        assertion, an unreachable goal, a livelock, fault or deadlock shows as
+        a diagnostic on what it concerns, with the counterexample's length.
+        Skipped while the document has errors; dropped if it changed since."""
+        doc = self.docs.get(uri)
+        if doc is None or doc.too_big or not self.verify_on_save:
+            return
+        snap = doc.inc.snapshot
+        if snap is None or snap.checked is None or any(
+                d.is_error for d in snap.checked.diagnostics):
+            self.model_diags.pop(uri, None)
+            return
+        version, path = doc.version, doc.path
+
+        def run():
+            from rmr.verify import quick_check
+            try:
+                return quick_check(path)
+            except Exception:           # noqa: BLE001 - an editor aid: never break the server
+                log.exception("the quick model check of %s failed", path)
+                return []
+
+        async def check_and_publish():
+            diags = await asyncio.get_running_loop().run_in_executor(None, run)
+            current = self.docs.get(uri)
+            if current is None or current.version != version:
+                return
+            self.model_diags[uri] = (version, diags)
+            if diags:
+                self._publish_safely(uri)
+        asyncio.ensure_future(check_and_publish())
 
     def send_json(self, body: str) -> None:
         """A message already serialised (ASCII: json.dumps escapes the rest)."""
@@ -570,7 +616,9 @@ def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
 
     @server.feature(T.TEXT_DOCUMENT_DID_SAVE)
     def did_save(ls: RmrServer, params: T.DidSaveTextDocumentParams):
-        ls.publish(params.text_document.uri)
+        uri = params.text_document.uri
+        ls.publish(uri)
+        ls.check_model(uri)
 
     @server.feature(T.TEXT_DOCUMENT_DID_CLOSE)
     def did_close(ls: RmrServer, params: T.DidCloseTextDocumentParams):

@@ -74,8 +74,22 @@ def quick_check(source_path: str, robots: int = QUICK_ROBOTS,
     report = verify(program, ModelConfig(robots=names), Options(max_states=max_states))
     out = []
 
+    texts: dict[str, list[int]] = {}
+
     def span(file, line, col):
-        return Span(file or source_path, line or 1, col or 1, line or 1, (col or 1) + 1)
+        """A one-character span at line:col with its code-point offsets (editors
+        place diagnostics by offset)."""
+        file, line, col = file or source_path, line or 1, col or 1
+        if file not in texts:
+            try:
+                with open(file, encoding="utf-8") as f:
+                    text = f.read()
+            except (OSError, UnicodeDecodeError):
+                text = ""
+            texts[file] = [0] + [i + 1 for i, c in enumerate(text) if c == "\n"]
+        starts = texts[file]
+        start = (starts[line - 1] if line - 1 < len(starts) else 0) + col - 1
+        return Span(file, line, col, line, col + 1, start, start + 1)
 
     for v in report.verdicts:
         if v.holds is not False:
