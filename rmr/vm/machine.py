@@ -29,6 +29,7 @@ Invariants the tests state as laws:
 
 from __future__ import annotations
 
+import collections
 import gc
 import heapq
 from dataclasses import dataclass
@@ -363,9 +364,10 @@ class VM:
             found: list = []
             self.matching.enumerate(where, item.body, frame.copy(), found)
             for _, inner, matched in found:
-                if any(consume and self.store.count(p, f) == 0
-                       for (p, f), consume in zip(matched, item.body.consumes)):
-                    continue        # an earlier match of this comprehension consumed it
+                uses = collections.Counter(
+                    m for m, consume in zip(matched, item.body.consumes) if consume)
+                if any(self.store.count(p, f) < n for (p, f), n in uses.items()):
+                    continue        # an earlier match of this comprehension consumed a copy it needs
                 for (p, f), consume in zip(matched, item.body.consumes):
                     if consume:
                         self._remove(p, f)

@@ -278,8 +278,12 @@ class Oracle:
                 out.append((item.atom.name, tuple(self.value(a, env) for a in item.atom.args)))
                 continue
             for inner, matched, flags in self.matches(item.body, linear, env):
-                if any(c and self.tables[n].get(f, 0) == 0 for (n, f), c in zip(matched, flags)):
-                    continue
+                needed: dict = {}
+                for m, c in zip(matched, flags):
+                    if c:
+                        needed[m] = needed.get(m, 0) + 1
+                if any(self.tables[n].get(f, 0) < k for (n, f), k in needed.items()):
+                    continue        # an earlier match consumed a copy this one needs
                 for (n, f), c in zip(matched, flags):
                     if c:
                         self._remove(n, f)

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import re
+import subprocess
+import sys
 
 import pytest
 
@@ -109,3 +112,21 @@ def test_a_finish_exactly_at_the_deadline_meets_it():
     on_time = World(moveto_seconds=10.0)
     (a,) = run(sample("time_assertion.rmr"), robots=2, world=on_time).assertions
     assert (a["met"], a["violated"]) == (2, 0)
+
+
+
+@pytest.mark.parametrize("engine", ["py", "c"])
+def test_a_comprehension_match_skips_when_an_earlier_one_took_a_copy_it_needs(tmp_path, engine):
+    """`a(R, 1)` has two copies: the first match (a(2), a(1)) takes one, so the
+    later match (a(1), a(1)), which needs two, is skipped. The Python VM used
+    to remove a fact that was gone (exit 3) and the C VM to fire the match."""
+    from rmr.vm import engine as engines
+    if not engines.available(engine):
+        pytest.skip(engines.unavailable_reason(engine))
+    src = tmp_path / "p.rmr"
+    src.write_text("a(R, 2). a(R, 1). a(R, 1). go(R).\n"
+                   "go(R) -o {X, Y | a(R, X), a(R, Y) | c(R, X)}.\n")
+    r = subprocess.run([sys.executable, "-m", "rmr.cli.rmr", "run", str(src), "--robots", "1",
+                        "--engine", engine, "--json"], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    assert sorted(json.loads(r.stdout)["robots"][0]["facts"]) == ["a(r1, 1)", "c(r1, 2)"]

@@ -427,8 +427,15 @@ static int derive(rmr_vm *vm, const head *h, rmr_word *frame, int where, uint32_
                 fact *facts[64];
                 uint32_t q;
                 memcpy(facts, (fact **)vm->found.data + j, sizeof(fact *) * k);
-                for (q = 0; q < k; q++) if (b->consumes[q] && facts[q]->dead) break;
-                if (q < k) continue;                 /* an earlier match consumed it */
+                /* an earlier match consumed a copy this one needs: skip it */
+                for (q = 0; q < k; q++) {
+                    uint32_t r, uses = 0;
+                    if (!b->consumes[q]) continue;
+                    if (facts[q]->dead) break;
+                    for (r = 0; r < k; r++) uses += b->consumes[r] && facts[r] == facts[q];
+                    if (facts[q]->count < uses) break;
+                }
+                if (q < k) continue;
                 for (q = 0; q < k; q++)
                     if (b->consumes[q]) { rc = remove_fact(vm, facts[q]); if (rc) return rc; }
                 rmr_rebuild_frame(p, b, facts, frame);
