@@ -469,7 +469,7 @@ class IncrementalAnalysis:
         """The buffer's LSP diagnostics as a JSON array. Each diagnostic's
         JSON is made once per chunk it lies in (chunks never change), as a
         template that only needs the chunks' first lines."""
-        from rmr.lsp.features import diagnostic_dict
+        from rmr.lsp.tokens import diagnostic_dict
         snap = self.snapshot
         diags = snap.checked.diagnostics if snap.checked is not None else self.doc.parse_diags()
         doc, path = self.doc, self.path
@@ -548,7 +548,7 @@ class IncrementalAnalysis:
     def semantic_data(self, encoding: str = UTF16, lines: tuple[int, int] | None = None) -> list[int]:
         """LSP-encoded semantic tokens of the buffer (or of the chunks that
         overlap LSP lines [lo, hi)), from per-chunk caches."""
-        from rmr.lsp.features import classify
+        from rmr.lsp.tokens import classify
         preds = self.snapshot.checked.predicates if self.snapshot and self.snapshot.checked else {}
         data: list[int] = []
         prev_line = 0
@@ -682,7 +682,7 @@ def _encode_chunk(c: Chunk, preds, encoding: str, classify):
 def encode_tokens(text: str, spans, encoding: str) -> tuple[list[int], int, int]:
     """(data, first line, last line) of (start, end, kind, mods) spans over
     `text`, one LSP token per line piece, in one pass over the text."""
-    from rmr.lsp.features import TOKEN_INDEX
+    from rmr.lsp.tokens import TOKEN_INDEX
     index = LineIndex(text, encoding)
     pieces = []
     for start, end, kind, mods in spans:
