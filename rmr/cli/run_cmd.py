@@ -208,6 +208,10 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
         count = len(count)
     if count is not None or seed is not None:      # --seed also draws a random placement anew
         count = sc.count if count is None else count
+        from rmr.sim.scenario import MAX_SCENE_ROBOTS
+        if count > MAX_SCENE_ROBOTS:
+            raise RunError("E309", f"{scenario_path}: {count} robots: a physical scenario "
+                           f"holds at most {MAX_SCENE_ROBOTS} (docs/simulation.md, Limits)")
         placed = with_count(sc, count, the_seed)
         if placed is None:
             if sc.placement[0] == "explicit":

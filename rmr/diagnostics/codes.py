@@ -439,7 +439,8 @@ CODES: dict[str, Code] = {c.code: c for c in [
     _row("E303", "invalid scenario value", """
         A value has the wrong type or is out of range: sizes and ranges are
         positive numbers in metres, rates in Hz, `loss` is a probability in
-        [0, 1], `seed` and `count` are integers.
+        [0, 1) (a radio that loses every message delivers nothing), `seed`
+        is an integer from 0 to 2^63 - 1, `count` an integer from 1.
         """),
     _row("E304", "invalid scenario geometry", """
         An obstacle, area or region is malformed: `rect = [x0, y0, x1, y1]`
@@ -466,6 +467,13 @@ CODES: dict[str, Code] = {c.code: c for c in [
         example `--robots N` when the scenario places its robots at explicit
         positions (a grid or random placement can place any number that
         fits). Edit `[robots]` in the scenario, or drop `--robots`.
+        """),
+    _row("E309", "scenario beyond the simulator's limits", """
+        The scenario asks for more than the physical simulator runs: more
+        than 20 000 robots (`[robots] count`, `positions` or `--robots`), or
+        a planning grid beyond 4096 x 4096. The limits keep a run's memory
+        and start-up bounded (docs/simulation.md, Limits); the logical
+        fleet (no `--world` scenario) runs up to 100 000 robots.
         """),
     # ------------------------------------------------------------ formation (E4xx, owner: rmr/formation)
     _row("E400", "formation: no robot heard", """

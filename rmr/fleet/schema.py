@@ -232,7 +232,7 @@ WORLD = {
 RUN = {
     "program": Text("the .rmr or .rmrb file to run, relative to the scenario", required=True),
     "robots": Field("robots", "a count (robots r1..rN) or a list of names"),
-    "seed": Int("the seed of every random choice", -MAX_SEED, MAX_SEED),
+    "seed": Int("the seed of every random choice", 0, MAX_SEED),
     "until": Number("virtual seconds", 0.0, MAX_UNTIL_S),
     "world": Text("a world or physical scenario file, relative to the scenario"),
     "profile": Text("a robot profile name (robots/*.toml)",

@@ -102,15 +102,24 @@ def clearance_field(xs: np.ndarray, ys: np.ndarray, width: float, height: float,
     return d
 
 
+GRID_CHUNK = 1 << 16              # cell centres whose clearance is computed at once
+
+
 def occupancy_grid(width: float, height: float, obstacles, n: int, radius: float) -> Grid:
     """The N x N planning grid of an arena, obstacles and walls inflated by
-    the robot radius."""
+    the robot radius. Computed a band of rows at a time, so that memory stays
+    O(N^2) bits plus one band, whatever N (up to 4096) and the obstacles."""
     cw, ch = width / n, height / n
-    ix, iy = np.meshgrid(np.arange(n), np.arange(n))
-    xs = ((ix + 0.5) * cw).ravel()
-    ys = ((iy + 0.5) * ch).ravel()
-    d = clearance_field(xs, ys, width, height, obstacles)
-    return Grid((d < radius).reshape(n, n), cw, ch)
+    blocked = np.empty((n, n), dtype=bool)
+    rows = max(1, GRID_CHUNK // n)
+    xs_row = (np.arange(n) + 0.5) * cw
+    for r0 in range(0, n, rows):
+        r1 = min(n, r0 + rows)
+        ys = np.repeat((np.arange(r0, r1) + 0.5) * ch, n)
+        xs = np.tile(xs_row, r1 - r0)
+        d = clearance_field(xs, ys, width, height, obstacles)
+        blocked[r0:r1] = (d < radius).reshape(r1 - r0, n)
+    return Grid(blocked, cw, ch)
 
 
 def scenario_grid(scenario) -> Grid:
@@ -126,8 +135,12 @@ class GridPath:
     expanded: int = 0
 
 
-def astar(grid: Grid, start: Cell, goal: Cell) -> GridPath:
-    """Least-cost 8-connected path between two free cells."""
+MAX_EXPANSIONS = 150_000          # cells one A* search may expand (then: not found)
+
+
+def astar(grid: Grid, start: Cell, goal: Cell, max_expansions: int = MAX_EXPANSIONS) -> GridPath:
+    """Least-cost 8-connected path between two free cells; not found (with
+    `expanded` > max_expansions) when the search would expand more cells."""
     if not grid.free(start) or not grid.free(goal):
         return GridPath(False)
     gx, gy = grid.center(goal)
@@ -151,6 +164,8 @@ def astar(grid: Grid, start: Cell, goal: Cell) -> GridPath:
                 cells.append(parent[cells[-1]])
             return GridPath(True, tuple(reversed(cells)), g[c], len(closed))
         closed.add(c)
+        if len(closed) > max_expansions:
+            return GridPath(False, expanded=len(closed))
         for n, step in grid.neighbours(c):
             if n in closed:
                 continue
@@ -219,6 +234,9 @@ def plan_path(grid: Grid, start: Point, target: Point) -> PathPlan:
     if t is None:
         return PathPlan(False, reason="the target is inside an inflated obstacle")
     gp = astar(grid, s, t)
+    if not gp.found and gp.expanded > MAX_EXPANSIONS:
+        return PathPlan(False, reason=f"the planner gave up after expanding {MAX_EXPANSIONS} "
+                        "grid cells (a coarser arena `grid` plans faster)")
     if not gp.found:
         return PathPlan(False, reason="no free path on the grid between start and target")
     cells = reduce_path(gp.cells)

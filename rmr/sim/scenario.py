@@ -30,6 +30,7 @@ from importlib import resources
 from pathlib import Path
 
 from rmr.diagnostics import Diagnostic
+from rmr.fleet.schema import MAX_SEED
 from rmr.parser.ast import Span
 
 # ---------------------------------------------------------------- geometry
@@ -290,6 +291,19 @@ class _Reader:
         self.diags.append(Diagnostic(code, message, Span(self.file, ln, col, ln, max(col, width + 1))))
 
 
+# Robots one physical scenario may hold (E309 beyond): about 10 KB of
+# simulator state per robot (bodies, sensing, navigation) besides its VM, so
+# 20 000 robots stay near 200 MB and start in seconds. Placement itself is
+# near-linear to MAX_ROBOTS (bench/bench_scale.py).
+MAX_SCENE_ROBOTS = 20_000
+MAX_REPORTED = 100                # placement problems reported before the rest are skipped
+
+
+def _show(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _is_num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
@@ -325,30 +339,37 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         return t
 
     def number(t: dict, section: str, key: str, default=None, *, positive=False,
-               lo=None, hi=None, integer=False, index: int = 0):
+               lo=None, hi=None, integer=False, index: int = 0, hi_open=False):
         if key not in t:
             if default is None:
                 r.error("E302", f"missing `{key}` in [{section}]", section, None, index)
             return default
         v = t[key]
         if integer and (not isinstance(v, int) or isinstance(v, bool)):
-            r.error("E303", f"`{key}` in [{section}] must be an integer, not {v!r}", section, key, index)
+            r.error("E303", f"`{key}` in [{section}] must be an integer, not {_show(v)}",
+                    section, key, index)
             return default
         if not _is_num(v):
-            r.error("E303", f"`{key}` in [{section}] must be a number, not {v!r}", section, key, index)
+            r.error("E303", f"`{key}` in [{section}] must be a finite number, not {_show(v)}",
+                    section, key, index)
             return default
         if positive and v <= 0:
-            r.error("E303", f"`{key}` in [{section}] must be positive, not {v!r}", section, key, index)
+            r.error("E303", f"`{key}` in [{section}] must be positive, not {_show(v)}",
+                    section, key, index)
             return default
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            r.error("E303", f"`{key}` in [{section}] must be between {lo} and {hi}, not {v!r}",
+        if (lo is not None and v < lo) or (hi is not None and (v > hi or (hi_open and v == hi))):
+            bound = f"at least {lo} and below {hi}" if hi_open else f"between {lo} and {hi}"
+            if key == "loss" and hi_open:
+                bound += " (a radio that loses every message delivers nothing)"
+            r.error("E303", f"`{key}` in [{section}] must be {bound}, not {_show(v)}",
                     section, key, index)
             return default
         return float(v) if not integer else v
 
     seed = data.get("seed", 0)
-    if not isinstance(seed, int) or isinstance(seed, bool):
-        r.error("E303", f"`seed` must be an integer, not {seed!r}", key="seed")
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= MAX_SEED:
+        r.error("E303", f"`seed` must be an integer from 0 to {MAX_SEED}, not {_show(seed)}",
+                key="seed")
         seed = 0
     name = data.get("name", Path(file).stem)
     if not isinstance(name, str):
@@ -485,7 +506,7 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
     radio_t = table("radio", False)
     radio = Radio(
         range=number(radio_t, "radio", "range", body.comm_range, positive=True),
-        loss=number(radio_t, "radio", "loss", 0.0, lo=0.0, hi=1.0),
+        loss=number(radio_t, "radio", "loss", 0.0, lo=0.0, hi=1.0, hi_open=True),
         bandwidth=number(radio_t, "radio", "bandwidth", body.bandwidth, positive=True),
         latency=number(radio_t, "radio", "latency", 0.005, lo=0.0, hi=3600.0))
 
@@ -496,9 +517,13 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         r.error("E303", f"`placement` must be \"explicit\", \"grid\" or \"random\", not {placement!r}",
                 "robots", "placement")
         placement = None
-    if count is not None and count < 1:
-        r.error("E303", f"`count` in [robots] must be at least 1, not {count}", "robots", "count")
+    if count is not None and not 1 <= count <= MAX_SCENE_ROBOTS:
+        r.error("E303" if count < 1 else "E309", f"`count` in [robots] must be from 1 to "
+                f"{MAX_SCENE_ROBOTS} (the simulator's limit), not {count}", "robots", "count")
         count = None
+    spacing = robots.get("spacing", None)
+    if spacing is not None:
+        spacing = number(robots, "robots", "spacing", None, positive=True)
 
     if r.diags:
         return None, r.diags
@@ -506,6 +531,10 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
     region: tuple[float, float, float, float] = (0.0, 0.0, width, height)
     if "area" in robots:
         an = robots["area"]
+        if not isinstance(an, str):
+            r.error("E303", f"`area` in [robots] must be an area's name, not {_show(an)}",
+                    "robots", "area")
+            return None, r.diags
         if an not in areas:
             r.error("E305", f"[robots] area `{an}` is not defined (areas: "
                     f"{', '.join(sorted(areas)) or 'none'})", "robots", "area")
@@ -530,24 +559,34 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
     R = body.radius
     if placement == "explicit":
         ps = robots.get("positions")
-        if not isinstance(ps, list) or not all(
+        if not isinstance(ps, list) or not ps or not all(
                 isinstance(p, list) and len(p) in (2, 3) and all(_is_num(c) for c in p) for p in ps):
             r.error("E302" if ps is None else "E303",
-                    "explicit placement needs `positions = [[x, y, theta], ...]`", "robots",
-                    "positions" if ps is not None else None)
+                    "explicit placement needs `positions = [[x, y, theta], ...]`, one robot "
+                    "at least", "robots", "positions" if ps is not None else None)
+            return None, r.diags
+        if len(ps) > MAX_SCENE_ROBOTS:
+            r.error("E309", f"{len(ps)} positions: the simulator runs at most "
+                    f"{MAX_SCENE_ROBOTS} robots", "robots", "positions")
             return None, r.diags
         if count is not None and count != len(ps):
             r.error("E306", f"`count` is {count} but {len(ps)} positions are given",
                     "robots", "count")
         poses = [Pose(float(p[0]), float(p[1]), float(p[2]) if len(p) == 3 else 0.0) for p in ps]
+        hashed: dict[tuple[int, int], list[int]] = {}       # cells of side 2R
         for i, p in enumerate(poses):
+            if len(r.diags) >= MAX_REPORTED:
+                break
             if partial.clearance(p.x, p.y) < R:
                 r.error("E306", f"robot {i} at ({p.x}, {p.y}) overlaps an obstacle or the arena "
                         "wall", "robots", "positions")
-            for j in range(i):
+            cx, cy = int(p.x // (2 * R)), int(p.y // (2 * R))
+            for j in sorted(j for a in (cx - 1, cx, cx + 1) for b in (cy - 1, cy, cy + 1)
+                            for j in hashed.get((a, b), ())):
                 if math.hypot(p.x - poses[j].x, p.y - poses[j].y) < 2 * R:
                     r.error("E306", f"robots {j} and {i} overlap (closer than 2 x radius "
                             f"= {2 * R} m)", "robots", "positions")
+            hashed.setdefault((cx, cy), []).append(i)
     else:
         if count is None:
             return None, r.diags
@@ -593,10 +632,18 @@ def with_count(sc: Scenario, count: int, seed: int | None = None) -> Scenario | 
 
 
 def _grid_placement(sc: Scenario, count, region, region_test, spacing) -> list[Pose] | None:
+    """Row by row from the region's corner, `spacing` apart, skipping points
+    too close to a wall or obstacle. O(points visited), and the points
+    visited are bounded: a region with fewer lattice points than robots is
+    refused at once."""
     if not _is_num(spacing) or spacing < 2 * sc.body.radius:
         return None
     x0, y0, x1, y1 = region
     R = sc.body.radius
+    nx = int((x1 - x0 - 2 * R) / spacing + 1e-9) + 1 if x1 - x0 >= 2 * R else 0
+    ny = int((y1 - y0 - 2 * R) / spacing + 1e-9) + 1 if y1 - y0 >= 2 * R else 0
+    if nx * ny < count:
+        return None
     poses = []
     y = y0 + R
     while y <= y1 - R + 1e-9 and len(poses) < count:
@@ -609,36 +656,85 @@ def _grid_placement(sc: Scenario, count, region, region_test, spacing) -> list[P
     return poses if len(poses) == count else None
 
 
+# tries of random placement: per robot, and in all (per robot placed), so that
+# a region too crowded to fill fails in time linear in the count
+TRIES_PER_ROBOT = 500
+TRIES_IN_ALL_PER_ROBOT = 50
+ANCHOR_FAILS = 8                  # failed tries around one anchor before it is dropped
+
+
+def _overlaps(hashed, x: float, y: float, cx: int, cy: int, R: float) -> bool:
+    """Some robot of the 3 x 3 cells around (cx, cy) is closer than 2R to (x, y)."""
+    d2 = 4 * R * R
+    for u in (cx - 1, cx, cx + 1):
+        for v in (cy - 1, cy, cy + 1):
+            for p in hashed.get((u, v), ()):
+                dx, dy = x - p.x, y - p.y
+                if dx * dx + dy * dy < d2:
+                    return True
+    return False
+
+
 def _random_placement(sc: Scenario, count, region, region_test, rng: random.Random,
                       attempts: int = 200) -> list[Pose] | None:
     """Collision-free (pairwise >= 2R) and connected: each robot after the
     first is placed within R_a of an earlier one, so the R_a-graph is
-    connected, which implies §4.2.1's "no isolated robot"."""
+    connected, which implies §4.2.1's "no isolated robot".
+
+    Near-linear: the overlap test looks only at the robots in the 3 x 3
+    cells (of side 2R) around a candidate (a spatial hash), and the tries
+    are bounded in all; a region whose area cannot hold `count` discs of
+    radius R (densest packing) is refused at once."""
     R = sc.body.radius
     Ra = sc.active_range
     x0, y0, x1, y1 = region
+    if count * 2 * math.sqrt(3) * R * R > max(0.0, x1 - x0) * max(0.0, y1 - y0):
+        return None
+    cell = 2 * R
+    budget = TRIES_IN_ALL_PER_ROBOT * count + 20_000
     for _ in range(attempts):
         poses: list[Pose] = []
+        hashed: dict[tuple[int, int], list[Pose]] = {}
+        # anchors with room left: one that failed ANCHOR_FAILS tries is
+        # dropped (until then the draws are those of a plain uniform anchor)
+        open_ids: list[int] = []
+        fails: list[int] = []
         ok = True
         for k in range(count):
-            for _try in range(500):
+            for _try in range(TRIES_PER_ROBOT):
+                budget -= 1
+                if budget < 0:
+                    return None
+                j = -1
                 if k == 0:
                     x, y = rng.uniform(x0 + R, x1 - R), rng.uniform(y0 + R, y1 - R)
                 else:
-                    anchor = poses[rng.randrange(k)]
+                    if not open_ids:
+                        break
+                    j = rng.randrange(len(open_ids))
+                    anchor = poses[open_ids[j]]
                     d, a = rng.uniform(2 * R, Ra), rng.uniform(-math.pi, math.pi)
                     x, y = anchor.x + d * math.cos(a), anchor.y + d * math.sin(a)
-                    if not (x0 + R <= x <= x1 - R and y0 + R <= y <= y1 - R):
-                        continue
-                if region_test is not None and not region_test(x, y):
+                cx, cy = int(x // cell), int(y // cell)
+                if not (x0 + R <= x <= x1 - R and y0 + R <= y <= y1 - R) or \
+                        (region_test is not None and not region_test(x, y)) or \
+                        sc.clearance(x, y) < R or _overlaps(hashed, x, y, cx, cy, R):
+                    if j >= 0:
+                        a_id = open_ids[j]
+                        fails[a_id] += 1
+                        if fails[a_id] >= ANCHOR_FAILS:
+                            open_ids[j] = open_ids[-1]
+                            open_ids.pop()
                     continue
-                if sc.clearance(x, y) < R:
-                    continue
-                if any(math.hypot(x - p.x, y - p.y) < 2 * R for p in poses):
-                    continue
-                poses.append(Pose(x, y, rng.uniform(-math.pi, math.pi)))
+                pose = Pose(x, y, rng.uniform(-math.pi, math.pi))
+                open_ids.append(len(poses))
+                fails.append(0)
+                poses.append(pose)
+                hashed.setdefault((cx, cy), []).append(pose)
                 break
             else:
+                ok = False
+            if len(poses) <= k:
                 ok = False
                 break
         if ok:
