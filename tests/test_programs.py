@@ -23,7 +23,8 @@ from rmr.typecheck import check_file
 ROOT = Path(__file__).parent / "programs"
 EXPECT = re.compile(r"//\s*expect:\s*([EW]\d{3})\s+at\s+(?:([\w.-]+\.rmr):)?(\d+):(\d+)")
 # Codes whose trigger cannot be a checked-in program, and the test that covers each.
-NOT_A_PROGRAM = {"E006": "tests/frontend/test_inputs.py::test_huge_file"}
+NOT_A_PROGRAM = {"E006": "tests/frontend/test_inputs.py::test_huge_file",
+                 "E019": "tests/frontend/test_bigfile.py::test_a_statement_of_too_many_tokens_is_E019_and_the_rest_is_parsed"}
 PROGRAMS = sorted(p for p in ROOT.rglob("*.rmr") if not p.name.startswith("_"))
 
 

@@ -6,9 +6,9 @@ the bytes say (word positions within each code block, resolved names).
 
 from __future__ import annotations
 
-
 from rmr.codegen import format as fmt
 from rmr.codegen import ir
+from rmr.diagnostics.render import visible
 
 
 def header_summary(data: bytes) -> str:
@@ -206,7 +206,8 @@ def disassemble(p: ir.Program, data: bytes | None = None) -> str:
             out.append(f"  {label}:")
             fn(t, out, pos, 0, items, names)
         out.append("")
-    return "\n".join(out).rstrip() + "\n"
+    # names and strings come from the file: control characters print escaped
+    return "\n".join(visible(line) for line in out).rstrip() + "\n"
 
 
 def disassemble_bytes(data: bytes) -> str:

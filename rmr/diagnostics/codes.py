@@ -50,8 +50,10 @@ CODES: dict[str, Code] = {c.code: c for c in [
         valid UTF-8, or NUL bytes (it is probably binary, e.g. an `.rmrb`).
         """),
     _row("E006", "file too large", """
-        The file is larger than the compiler accepts (16 MiB). Split the
-        program with `include`.
+        A source file, or a program's files together (the main file and
+        everything it includes), hold more than 2 MiB. The front end needs
+        about 1.6 KB of memory per statement, so this bounds it well under
+        1 GB; no robot's program store holds a program of that size anyway.
         """),
     _row("E007", "missing `.`", """
         Every statement ends with `.`. A new statement started on a new line
@@ -121,6 +123,11 @@ CODES: dict[str, Code] = {c.code: c for c in [
         The program needs more predicates, constants, strings or goals than
         the bytecode can number (65,534 of each), or a deadline longer than
         2^32 milliseconds. Split the program, or use fewer distinct values.
+        """),
+    _row("E019", "statement too long", """
+        A statement has more than 100,000 tokens (usually: a `.` is missing
+        and the statement runs on). It is reported once and skipped up to
+        its `.`; split long lists over several statements.
         """),
     # ------------------------------------------------------------ files
     _row("E020", "include file not found", """

@@ -9,9 +9,10 @@ import re
 from typing import Callable, Iterable
 
 from rmr.diagnostics import Diagnostic
-from rmr.source import line_of
+from rmr.source import line_of, split_lines
 
 MAX_EXCERPT_FILE = 16 * 1024 * 1024 + 1
+EXCERPT_WIDTH = 120          # characters of a long line shown around the caret
 _UNSAFE = re.compile("[\x00-\x08\x0a-\x1f\x7f-\x9f\u2028\u2029\u202a-\u202e\u2066-\u2069]")
 
 SourceLookup = Callable[[str], "str | None"]
@@ -71,11 +72,20 @@ class Renderer:
     def __init__(self, sources: dict[str, str] | None = None, color: bool = False):
         self.sources = dict(sources or {})
         self.color = color
+        self._lines: dict[str, list[str]] = {}
 
     def text_of(self, path: str) -> str | None:
         if path not in self.sources:
             self.sources[path] = _read(path)
         return self.sources[path]
+
+    def line(self, path: str, n: int) -> str | None:
+        """Line n of the file, split once per file as the lexer counts lines."""
+        lines = self._lines.get(path)
+        if lines is None:
+            text = self.text_of(path)
+            lines = self._lines[path] = split_lines(text) if text is not None else []
+        return lines[n - 1] if 0 < n <= len(lines) else None
 
     def _paint(self, s: str, code: str) -> str:
         return f"\x1b[{code}m{s}\x1b[0m" if self.color else s
@@ -93,16 +103,23 @@ class Renderer:
         return "\n".join(out)
 
     def _excerpt(self, span) -> list[str]:
-        src = _line(self.text_of(span.file), span.line)
+        src = self.line(span.file, span.line)
         if src is None:
             return []
         gutter = f"{span.line:>4} | "
         width = (span.end_col - span.col) if span.end_line == span.line else len(src) - span.col + 1
-        width = max(1, width)
+        width = max(1, min(width, EXCERPT_WIDTH))
+        col = span.col
+        if len(src) > EXCERPT_WIDTH:          # a window of the line around the caret
+            start = max(0, min(col - 1 - EXCERPT_WIDTH // 3, len(src) - EXCERPT_WIDTH))
+            head, tail = ("…" if start > 0 else ""), ("…" if start + EXCERPT_WIDTH < len(src) else "")
+            src = head + src[start:start + EXCERPT_WIDTH] + tail
+            col = col - start + len(head)
+            width = max(1, min(width, len(src) - col + 1))
         # the caret sits under the character as printed: an escaped control
         # character is as wide as its escape
-        lead = "".join("\t" if ch == "\t" else " " * len(visible(ch)) for ch in src[:span.col - 1])
-        width = len(visible(src[span.col - 1:span.col - 1 + width])) or width
+        lead = "".join("\t" if ch == "\t" else " " * len(visible(ch)) for ch in src[:col - 1])
+        width = len(visible(src[col - 1:col - 1 + width])) or width
         marks = "^" + "~" * (width - 1)
         return [gutter + visible(src),
                 " " * (len(gutter) - 2) + "| " + lead + self._paint(marks, "1;32")]

@@ -54,9 +54,16 @@ class Lexer:
         self.names = {name for name, _ in patterns} | set(keywords.values())
 
     def lex(self, text: str, file: str) -> LexResult:
-        tokens: list[Token] = []
         comments: list[Comment] = []
         diags: list[Diagnostic] = []
+        tokens = list(self.scan(text, file, comments, diags))
+        return LexResult(tokens, comments, diags)
+
+    def scan(self, text: str, file: str, comments: list, diags: list):
+        """The significant tokens of `text`, one at a time (so a parser can
+        drop them as it goes); comments and lexical diagnostics are appended
+        to the lists given, in order, by the time the token after them is
+        produced."""
         match = self.master.match
         keywords = self.keywords
         pos = 0
@@ -115,9 +122,8 @@ class Lexer:
             else:
                 if kind == "NAME":
                     kind = keywords.get(value, "NAME")
-                tokens.append(Token(kind, value, pos, line, col, end_line, end_col, end))
+                yield Token(kind, value, pos, line, col, end_line, end_col, end)
             if newlines:
                 line = end_line
                 line_start = pos + last_end
             pos = end
-        return LexResult(tokens, comments, diags)

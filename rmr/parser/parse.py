@@ -26,7 +26,11 @@ from rmr.parser.ast import Span
 from rmr.parser.lexer import Lexer
 from rmr.source import LINE_END_BYTES
 
-MAX_FILE_BYTES = 16 * 1024 * 1024
+# The front end holds about 1.6 KB per statement at its peak (AST, types,
+# lowering; bench/bench_bigfile.py), so the densest source (6-byte facts)
+# of this size stays well under 1 GB. It bounds a program's files together
+# (the checker adds up the includes), not only each file.
+MAX_FILE_BYTES = 2 * 1024 * 1024
 INT_MIN, INT_MAX = -(2**31), 2**31 - 1
 # Nesting limits (docs/language.md, "Limits"). Every later stage walks the
 # AST recursively, so the parser refuses a statement nested deeper than
@@ -133,17 +137,59 @@ def _parse(text: str, file: str, fast: bool) -> tuple[A.Program, list[Diagnostic
 
 
 def _parse_tree(text: str, file: str, fast: bool) -> tuple[A.Program, list[Diagnostic]]:
-    lexed = lex(text, file)
-    diags = list(lexed.diagnostics)
-    lexical = sorted(d.span.start for d in lexed.diagnostics)
+    # Tokens are parsed a chunk of whole statements at a time and dropped:
+    # memory holds the AST, never every token of a large file. Statements
+    # parse independently (each from the start state, recovery stops at a
+    # `.`), so chunking at a `.` changes nothing.
+    comments: list[A.Comment] = []
+    lex_diags: list[Diagnostic] = []
+    diags: list[Diagnostic] = []
+    lexical: list[int] = []                  # starts of lexical errors, sorted
+    seen = 0
     token = _CTX.set(_Ctx(file, diags))
+    statements = []
     try:
-        statements = [s for s in _statements(lexed.tokens, file, diags, lexical, fast)
-                      if s is not None]
+        for chunk in _chunks(_lexer().scan(text, file, comments, lex_diags), file, lex_diags):
+            for d in lex_diags[seen:]:
+                bisect.insort(lexical, d.span.start)
+            seen = len(lex_diags)
+            statements.extend(s for s in _statements(chunk, file, diags, lexical, fast)
+                              if s is not None)
     finally:
         _CTX.reset(token)
-    statements = _attach_docs(statements, lexed.comments)
-    return A.Program(file, tuple(statements), tuple(lexed.comments), text), diags
+    statements = _attach_docs(statements, comments)
+    return A.Program(file, tuple(statements), tuple(comments), text), lex_diags + diags
+
+
+CHUNK_TOKENS = 4096
+MAX_STATEMENT_TOKENS = 100_000      # docs/language.md, "Limits" (E019)
+
+
+def _chunks(tokens, file: str, lex_diags: list[Diagnostic]):
+    """Lists of at least CHUNK_TOKENS tokens ending at a `.` (the last
+    chunk: whatever remains). A statement of more than MAX_STATEMENT_TOKENS
+    tokens is reported (E019) and skipped to its `.`, which bounds a chunk."""
+    buf: list[Token] = []
+    stmt = 0                                  # where the current statement starts in buf
+    for tok in tokens:
+        buf.append(tok)
+        if tok.type == "DOT":
+            stmt = len(buf)
+            if stmt >= CHUNK_TOKENS:
+                yield buf
+                buf, stmt = [], 0
+        elif len(buf) - stmt > MAX_STATEMENT_TOKENS:
+            first = buf[stmt]
+            lex_diags.append(Diagnostic(
+                "E019", f"statement longer than {MAX_STATEMENT_TOKENS:,} tokens; it is skipped "
+                "up to its `.`", Span(file, first.line, first.column, first.end_line,
+                                       first.end_column, first.start_pos, first.end_pos)))
+            del buf[stmt:]
+            for tok in tokens:
+                if tok.type == "DOT":
+                    break
+    if buf:
+        yield buf
 
 
 # ------------------------------------------------------------------ driver

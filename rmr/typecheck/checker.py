@@ -21,6 +21,7 @@ from typing import Callable
 from rmr.diagnostics import Diagnostic, Note, sort_key
 from rmr.parser import ast as A
 from rmr.parser import parse, parse_file
+from rmr.parser.parse import MAX_FILE_BYTES
 from rmr.parser.ast import Span
 from rmr.typecheck import limits
 from rmr.typecheck.includes import IncludePolicy, Refused
@@ -123,6 +124,7 @@ class _Checker:
         self.main: A.Program | None = None
         self.remote_reads: list[tuple[A.BodyFact, A.BodyFact]] = []   # (fact, home fact)
         self.values: set = set()          # distinct constants the bytecode must number (E018)
+        self.source_bytes = 0             # text loaded so far, main file and includes (E006)
 
     def error(self, code: str, message: str, span: Span, *notes: Note):
         self.diags.append(Diagnostic(code, message, span, tuple(notes)))
@@ -135,6 +137,7 @@ class _Checker:
 
     def run_text(self, text: str, file: str, base_dir: str | None) -> CheckedProgram:
         program, diags = parse(text, file)
+        self.source_bytes += len(text)
         self.diags.extend(diags)
         return self._check(program, base_dir)
 
@@ -153,6 +156,13 @@ class _Checker:
             else:
                 self.error("E020", f"cannot read included file `{path}`: {reason}", at)
             return None
+        if program is not None:
+            self.source_bytes += len(program.text)
+            if at is not None and self.source_bytes > MAX_FILE_BYTES:
+                self.error("E006", f"with `{path}` the program's files hold {self.source_bytes} "
+                           f"characters; the limit for all of them together is {MAX_FILE_BYTES} "
+                           "bytes", at)
+                return None
         if program is None and at is not None:
             # not source (binary, not UTF-8, too large): one line at the include
             reason = "; ".join(d.message for d in diags)
@@ -867,8 +877,13 @@ class _Checker:
                 persistent=p.persistent_at is not None, decl=d,
                 ensures=d.ensures if d else (), param_names=tuple(x.var for x in d.params) if d else (),
                 doc=d.doc if d else None, from_prelude=p.from_prelude, first_use=p.first_use)
-        var_types = {span: {name: self.u.resolved(n) for name, n in scope.items()}
-                     for span, scope in self.var_nodes.items()}
+        # statements with the same variables and types share one mapping
+        # (most facts: {R: robot}), so a large file costs no dict per fact
+        shared: dict[tuple, dict[str, str]] = {}
+        var_types: dict[Span, dict[str, str]] = {}
+        for span, scope in self.var_nodes.items():
+            items = tuple((name, self.u.resolved(n)) for name, n in scope.items())
+            var_types[span] = shared.setdefault(items, dict(items))
         const_types = {name: self.u.resolved(n) for name, n in self.consts.items()}
         statements = [s for m in self.modules for s in m.program.statements]
         diags = sorted(_dedupe(self.diags), key=sort_key)

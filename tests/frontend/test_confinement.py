@@ -153,7 +153,7 @@ def test_a_float_that_rounds_to_zero_is_W007():
 
 def test_a_2_mb_string_literal_compiles_or_is_coded(tmp_path):
     src = tmp_path / "big.rmr"
-    src.write_text('s(R, "' + "x" * (2 * 1024 * 1024) + '").\n?s(r1, "x").\n')
+    src.write_text('s(R, "' + "x" * 2_000_000 + '").\n?s(r1, "x").\n')     # 2 MB, under 2 MiB
     r = cli("rmrc", ["compile", str(src), "-o", str(tmp_path / "big.rmrb")])
     assert "ushort" not in r.output
     assert r.exit_code == 0 or r.codes & {"E110", "E111"}, r.output
