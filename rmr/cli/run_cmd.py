@@ -5,13 +5,12 @@ from __future__ import annotations
 import contextlib
 import json
 import sys
-import tomllib
 from pathlib import Path
 
 import click
 
 from rmr.diagnostics import Diagnostic
-from rmr.diagnostics.render import Renderer
+from rmr.diagnostics.render import Renderer, visible
 from rmr.parser.ast import Span
 
 
@@ -37,7 +36,8 @@ class OptionError(click.UsageError):
         super().__init__(f"{option} {message}")
 
     def show(self, file=None) -> None:
-        click.echo(f"error[E207]: invalid option value: {self.message}", err=True)
+        click.echo(f"error[E207]: invalid option value: {visible(self.message)}", file=file,
+                   err=file is None)
 
 
 class FieldType(click.ParamType):
@@ -179,9 +179,9 @@ def physical_scenario_path(world: str) -> str | None:
         if not world.endswith(".toml"):
             raise RunError("E300", f"no scenario file or shipped scenario named {world!r} "
                            "(shipped: corridor, testbed)")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
+    from rmr.fleet.schema import read_text
+    text, problem = read_text(world)
+    if problem is not None:
         return None                 # the logical world reader reports it
     return str(p) if re.search(r"(?m)^\s*\[\s*arena\s*\]", text) else None
 
@@ -414,10 +414,10 @@ def _options():
                      help="Wall-clock seconds the run may take [600]."),
         click.option("--json", "as_json", is_flag=True,
                      help="Print one JSON object instead of tables."),
-        click.option("--trace", "trace_path", type=click.Path(dir_okay=False), default=None,
+        click.option("--trace", "trace_path", type=PathText("--trace"), default=None,
                      help="Write one JSON line per event to this file (physical runs: poses "
                           "too)."),
-        click.option("--view", "view_path", type=click.Path(dir_okay=False), default=None,
+        click.option("--view", "view_path", type=PathText("--view"), default=None,
                      help="Physical runs: write a self-contained HTML replay to this file."),
     ]
 
@@ -428,8 +428,23 @@ def _with_options(f):
     return f
 
 
+class PathText(click.ParamType):
+    """A path named on the command line: any text but NUL (click.Path would
+    stat it and fail inside on a NUL byte); whether it exists is the
+    command's to report."""
+    name = "path"
+
+    def __init__(self, option: str) -> None:
+        self.option = option
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and "\x00" in value:
+            raise OptionError(self.option, "must be a path without NUL bytes")
+        return value
+
+
 @click.command()
-@click.argument("program", type=click.Path(dir_okay=False))
+@click.argument("program", type=PathText("PROGRAM"))
 @_with_options
 def run(program, **options):
     """Run PROGRAM (.rmr, .rmrb, or a .toml scenario) on a logical fleet.
@@ -441,10 +456,8 @@ def run(program, **options):
     except RunError as e:
         for d in e.diagnostics:
             click.echo(renderer.render(d), err=True)
-        if e.code:
-            click.echo(f"error[{e.code}]: {e.message}", err=True)
-        else:
-            click.echo(e.message, err=True)
+        message = "\n".join(visible(line) for line in e.message.split("\n"))
+        click.echo(f"error[{e.code}]: {message}" if e.code else message, err=True)
         sys.exit(1)
     sys.exit(code)
 

@@ -144,6 +144,10 @@ class Fleet:
         self.program = program
         self.config = config
         self.trace = trace
+        # the wall-clock budget covers the fleet's construction too
+        self._wall_deadline = time.monotonic() + config.limits.wall_seconds
+        self._wall_tick = 0
+        self.events = 0
         self.queue = EventQueue()
         self._check_program()
         self.network = self._make_network()
@@ -152,13 +156,13 @@ class Fleet:
             self.vms[rid] = VM(program, rid, robot_seed(config.seed, index),
                                capacity=config.capacity, work_budget=config.work_budget,
                                observe=self._vm_observer(rid) if trace else None)
+            self._check_wall()
         self.actions: dict[str, list[dict]] = {rid: [] for rid in config.robots}
         self.area: dict[str, str | None] = {rid: None for rid in config.robots}
         self.warnings: list[str] = []
         self._warned: set[str] = set()
         self._timer_events: dict[str, object] = {}
         self.faults: list[VMFault] = []
-        self.events = 0
         self._location = program.pred_by_name.get("location")
         self._moveto = program.pred_by_name.get("moveto")
         self.hosted = {self._moveto: self._moveto_action} if self._moveto is not None else {}
@@ -169,8 +173,6 @@ class Fleet:
         self._instant_firings = 0
         self._instant_by_robot: Counter = Counter()
         self._instant_outputs: Counter = Counter()  # predicate -> outputs at this instant
-        self._wall_deadline = time.monotonic() + limits.wall_seconds
-        self._wall_tick = 0
 
     def _make_network(self) -> Network:
         return Network(self.queue, random.Random(self.config.seed), self.config.network,

@@ -375,18 +375,75 @@ def check_table(data: dict, schema: dict, keys: KeyLines, file: str, out: Checke
     return values
 
 
-def check_file(text: str, file: str, schema: dict, codes: dict = RUN_CODES) -> Checked:
-    """Parse TOML `text` and check it against `schema`."""
-    out = Checked()
+MAX_TOML_DEPTH = 32              # nested arrays / inline tables in a run file
+
+
+class TomlError(ValueError):
+    def __init__(self, message: str, line: int, col: int) -> None:
+        super().__init__(message)
+        self.message, self.line, self.col = message, line, col
+
+
+def _too_deep(text: str) -> tuple[int, int] | None:
+    """(line, col) where `[`/`{` nesting first exceeds MAX_TOML_DEPTH outside
+    strings and comments (tomllib recurses per level), else None."""
+    depth, line, col, quote, i, n = 0, 1, 0, "", 0, len(text)
+    while i < n:
+        c = text[i]
+        col += 1
+        if c == "\n":
+            line, col = line + 1, 0
+            if quote in ('"', "'"):
+                quote = ""
+        elif quote:
+            if text.startswith(quote, i):
+                i += len(quote) - 1
+                quote = ""
+            elif c == "\\" and quote[0] == '"':
+                i += 1
+        elif c == "#":
+            while i + 1 < n and text[i + 1] != "\n":
+                i += 1
+        elif c in "\"'":
+            quote = c * 3 if text.startswith(c * 3, i) else c
+            i += len(quote) - 1
+        elif c in "[{":
+            depth += 1
+            if depth > MAX_TOML_DEPTH:
+                return line, col
+        elif c in "]}":
+            depth = max(0, depth - 1)
+        i += 1
+    return None
+
+
+def parse_toml(text: str) -> dict:
+    """tomllib.loads, bounded: TomlError (with line and column) for bad
+    syntax and for nesting deeper than MAX_TOML_DEPTH."""
+    deep = _too_deep(text)
+    if deep is not None:
+        raise TomlError(f"values nested deeper than {MAX_TOML_DEPTH} levels", *deep)
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         m = re.search(r"\(at line (\d+), column (\d+)\)", str(e))
         line, col = (int(m.group(1)), int(m.group(2))) if m else (1, 1)
         msg = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(e))
         msg = re.sub(r"\s*\(at end of document\)", " at the end of the file", msg)
-        out.diagnostics.append(Diagnostic(codes["unreadable"], f"not a valid TOML file: {msg}",
-                                          Span(file, line, col, line, col + 1)))
+        raise TomlError(msg, line, col) from None
+    except RecursionError:
+        raise TomlError("values nested too deeply", 1, 1) from None
+
+
+def check_file(text: str, file: str, schema: dict, codes: dict = RUN_CODES) -> Checked:
+    """Parse TOML `text` and check it against `schema`."""
+    out = Checked()
+    try:
+        data = parse_toml(text)
+    except TomlError as e:
+        out.diagnostics.append(Diagnostic(codes["unreadable"], f"not a valid TOML file: "
+                                          f"{e.message}", Span(file, e.line, e.col, e.line,
+                                                               e.col + 1)))
         return out
     out.values = check_table(data, schema, KeyLines(text), file, out, codes=codes)
     return out

@@ -24,13 +24,12 @@ from __future__ import annotations
 import math
 import random
 import re
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 from rmr.diagnostics import Diagnostic
-from rmr.fleet.schema import MAX_SEED
+from rmr.fleet.schema import MAX_SEED, TomlError, parse_toml
 from rmr.parser.ast import Span
 
 # ---------------------------------------------------------------- geometry
@@ -259,7 +258,7 @@ class _Reader:
     """Collects diagnostics; finds the line of a key for the span."""
 
     def __init__(self, text: str, file: str):
-        self.lines = text.splitlines()
+        self.lines = text.split("\n")          # TOML's lines: only \n ends one
         self.file = file
         self.diags: list[Diagnostic] = []
 
@@ -296,6 +295,10 @@ class _Reader:
 # 20 000 robots stay near 200 MB and start in seconds. Placement itself is
 # near-linear to MAX_ROBOTS (bench/bench_scale.py).
 MAX_SCENE_ROBOTS = 20_000
+MAX_ARENA_M = 100_000.0           # m, the largest arena side (and any length in it)
+# [robots] overrides of the profile's body: (lowest, highest)
+BODY_RANGE = {"radius": (0.001, 10.0), "max_speed": (1e-3, 100.0),
+              "max_turn_rate": (1e-3, 1000.0), "control_rate": (0.1, 1000.0)}
 MAX_REPORTED = 100                # placement problems reported before the rest are skipped
 
 
@@ -311,13 +314,9 @@ def _is_num(v) -> bool:
 def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None, list[Diagnostic]]:
     r = _Reader(text, file)
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        m = re.search(r"\(at line (\d+), column (\d+)\)", str(e))
-        line, col = (int(m.group(1)), int(m.group(2))) if m else (1, 1)
-        msg = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(e))
-        msg = re.sub(r"\s*\(at end of document\)", " at the end of the file", msg)
-        r.error("E300", f"not a valid TOML file: {msg}", line=line, col=col)
+        data = parse_toml(text)
+    except TomlError as e:
+        r.error("E300", f"not a valid TOML file: {e.message}", line=e.line, col=e.col)
         return None, r.diags
 
     for k in data:
@@ -358,7 +357,13 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
                     section, key, index)
             return default
         if (lo is not None and v < lo) or (hi is not None and (v > hi or (hi_open and v == hi))):
-            bound = f"at least {lo} and below {hi}" if hi_open else f"between {lo} and {hi}"
+            if lo is None:
+                bound = f"below {hi:g}" if hi_open else f"at most {hi:g}"
+            elif hi is None:
+                bound = f"at least {lo:g}"
+            else:
+                bound = (f"at least {lo} and below {hi}" if hi_open
+                         else f"between {lo:g} and {hi:g}")
             if key == "loss" and hi_open:
                 bound += " (a radio that loses every message delivers nothing)"
             r.error("E303", f"`{key}` in [{section}] must be {bound}, not {_show(v)}",
@@ -377,8 +382,8 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         name = Path(file).stem
 
     arena = table("arena", True)
-    width = number(arena, "arena", "width", 1.5, positive=True)
-    height = number(arena, "arena", "height", 1.5, positive=True)
+    width = number(arena, "arena", "width", 1.5, positive=True, hi=MAX_ARENA_M)
+    height = number(arena, "arena", "height", 1.5, positive=True, hi=MAX_ARENA_M)
     grid = number(arena, "arena", "grid", 30, integer=True)
     if not (2 <= grid <= 4096):
         r.error("E303", f"`grid` in [arena] must be between 2 and 4096, not {grid}", "arena", "grid")
@@ -422,7 +427,7 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
             if not (isinstance(v, list) and len(v) == 2 and all(_is_num(c) for c in v)):
                 r.error("E304", f"`center` must be [x, y], not {v!r}", section, kind, index)
                 return None
-            rad = number(t, section, "radius", None, positive=True, index=index)
+            rad = number(t, section, "radius", None, positive=True, index=index, hi=MAX_ARENA_M)
             if rad is None:
                 return None
             return (float(v[0]), float(v[1])), rad
@@ -491,7 +496,7 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
     overrides = {}
     for k in ("radius", "max_speed", "max_turn_rate", "control_rate"):
         if k in robots:
-            v = number(robots, "robots", k, None, positive=True)
+            v = number(robots, "robots", k, None, lo=BODY_RANGE[k][0], hi=BODY_RANGE[k][1])
             if v is not None:
                 overrides[k] = v
     if overrides:
@@ -499,15 +504,16 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
 
     sensing_t = table("sensing", False)
     sensing = Sensing(
-        range=number(sensing_t, "sensing", "range", body.sensing_range, positive=True),
+        range=number(sensing_t, "sensing", "range", body.sensing_range, positive=True,
+                     hi=MAX_ARENA_M),
         position_noise=number(sensing_t, "sensing", "position_noise", 0.0, lo=0.0, hi=1.0),
         heading_noise=number(sensing_t, "sensing", "heading_noise", 0.0, lo=0.0, hi=math.pi),
         neighbor_noise=number(sensing_t, "sensing", "neighbor_noise", 0.0, lo=0.0, hi=1.0))
     radio_t = table("radio", False)
     radio = Radio(
-        range=number(radio_t, "radio", "range", body.comm_range, positive=True),
+        range=number(radio_t, "radio", "range", body.comm_range, positive=True, hi=MAX_ARENA_M),
         loss=number(radio_t, "radio", "loss", 0.0, lo=0.0, hi=1.0, hi_open=True),
-        bandwidth=number(radio_t, "radio", "bandwidth", body.bandwidth, positive=True),
+        bandwidth=number(radio_t, "radio", "bandwidth", body.bandwidth, lo=1.0, hi=1e12),
         latency=number(radio_t, "radio", "latency", 0.005, lo=0.0, hi=3600.0))
 
     count = (None if "count" not in robots and "positions" in robots
@@ -523,7 +529,7 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         count = None
     spacing = robots.get("spacing", None)
     if spacing is not None:
-        spacing = number(robots, "robots", "spacing", None, positive=True)
+        spacing = number(robots, "robots", "spacing", None, positive=True, hi=MAX_ARENA_M)
 
     if r.diags:
         return None, r.diags
@@ -743,12 +749,10 @@ def _random_placement(sc: Scenario, count, region, region_test, rng: random.Rand
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise ScenarioError([Diagnostic("E300", f"cannot read scenario file: {e}",
-                                        Span(str(path), 1, 1, 1, 1))]) from None
+    from rmr.fleet.schema import read_text
+    text, problem = read_text(str(path), "E300")
+    if problem is not None:
+        raise ScenarioError([problem])
     sc, diags = parse_scenario(text, str(path))
     if sc is None:
         raise ScenarioError(diags)
