@@ -42,7 +42,9 @@ def pytest_collection_modifyitems(config, items):
         return
     skip = pytest.mark.skip(reason="long fuzz run: `make fuzz` (RMR_FUZZ=1)")
     for item in items:
-        if "fuzz" in item.keywords:
+        # the marker, not `"fuzz" in item.keywords`: keywords also hold the
+        # names of the test's packages, which skipped all of tests/fuzz/
+        if item.get_closest_marker("fuzz") is not None:
             item.add_marker(skip)
 
 
