@@ -111,7 +111,7 @@ CODES: dict[str, Code] = {c.code: c for c in [
         directory of the file given on the command line, or the editor's
         workspace folder, and everything below it) and of the stdlib. Other
         directories must be named explicitly: `rmrc check --include-path DIR`
-        (also `rmrc compile` and `rmr run`). The file is not opened, so
+        (also `rmrc compile`). The file is not opened, so
         nothing of it is shown.
         """),
     _row("E017", "included file is not RMR source", """

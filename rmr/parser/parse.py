@@ -162,6 +162,7 @@ def _parse_tree(text: str, file: str, fast: bool) -> tuple[A.Program, list[Diagn
 
 
 CHUNK_TOKENS = 4096
+MAX_SYNTAX_ERRORS = 200             # worded in full; past them bad statements are only skipped
 MAX_STATEMENT_TOKENS = 100_000      # docs/language.md, "Limits" (E019)
 
 
@@ -202,12 +203,27 @@ def _statements(tokens: list[Token], file: str, diags: list[Diagnostic], lexical
     is parsed again from its first token by `_reference_statement`."""
     out: list = []
     i, n = 0, len(tokens)
+    ctx = _CTX.get()
     while i < n:
         if fast:
             i = _fast_run(tokens, i, n, diags, out)
             if i >= n:
                 break
+        if ctx.syntax_errors >= MAX_SYNTAX_ERRORS:
+            # Wording a syntax error costs lark's `accepts` (a parser copy per
+            # terminal); past the limit a bad statement is only skipped.
+            if ctx.syntax_errors == MAX_SYNTAX_ERRORS:
+                ctx.syntax_errors += 1
+                diags.append(Diagnostic("E004", f"more than {MAX_SYNTAX_ERRORS} syntax errors; "
+                                        "statements that do not parse are skipped from here on "
+                                        "without a message", _tok_span(tokens[i], file)))
+            while i < n and tokens[i].type != "DOT":
+                i += 1
+            i += 1
+            continue
+        before = len(diags)
         i = _reference_statement(tokens, i, file, diags, lexical, out)
+        ctx.syntax_errors += len(diags) > before
     return out
 
 
@@ -559,11 +575,12 @@ _CTX: contextvars.ContextVar = contextvars.ContextVar("rmr_parse_ctx")
 
 
 class _Ctx:
-    __slots__ = ("file", "diags", "depth", "too_deep")
+    __slots__ = ("file", "diags", "depth", "too_deep", "syntax_errors")
 
     def __init__(self, file, diags):
         self.file = file
         self.diags = diags
+        self.syntax_errors = 0
         self.depth: dict[int, tuple] = {}      # id(node) -> (node, nesting), this statement
         self.too_deep = None                   # the first E011/E013 of this statement
 

@@ -77,3 +77,13 @@ def test_a_long_line_excerpt_is_a_window_around_the_caret(tmp_path):
     text, caret = lines[1], lines[2]
     assert len(text) < 200 and "…" in text
     assert text[caret.index("^")] == "("
+
+
+def test_past_200_syntax_errors_bad_statements_are_only_skipped():
+    from rmr.parser.parse import MAX_SYNTAX_ERRORS
+    text = "q(R -o r(R).\n" * 1000 + "p(R).\n"
+    program, diags = parse(text)
+    e004 = [d for d in diags if d.code == "E004"]
+    assert len(e004) == MAX_SYNTAX_ERRORS + 1
+    assert "more than 200 syntax errors" in e004[-1].message and e004[-1].span.line == 201
+    assert [s.atom.name for s in program.statements] == ["p"]       # good statements still parse

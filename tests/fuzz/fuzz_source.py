@@ -15,7 +15,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from tests.fuzz import Finding, call_with_timeout, cli
+from tests.fuzz import Finding, cli
 
 NAME = "source"
 MAX_LEN = 256 * 1024
@@ -111,7 +111,7 @@ def _formatting(data: bytes, path: str):
     if text is None:
         return
     try:
-        once = call_with_timeout(lambda: format_source(text, path), 10)
+        once = format_source(text, path)      # the worker times it (CPU seconds)
     except FormatError:
         return
     twice = format_source(once, path)
