@@ -666,7 +666,8 @@ def _grid_placement(sc: Scenario, count, region, region_test, spacing) -> list[P
 # a region too crowded to fill fails in time linear in the count
 TRIES_PER_ROBOT = 500
 TRIES_IN_ALL_PER_ROBOT = 50
-ANCHOR_FAILS = 8                  # failed tries around one anchor before it is dropped
+ANCHOR_FAILS = 8                  # tries around one anchor that hit a robot before it is dropped
+DROP_ANCHORS_ABOVE = 1000         # ... in scenes of more robots (smaller ones: the thesis' draw)
 
 
 def _overlaps(hashed, x: float, y: float, cx: int, cy: int, R: float) -> bool:
@@ -697,7 +698,8 @@ def _random_placement(sc: Scenario, count, region, region_test, rng: random.Rand
     if count * 2 * math.sqrt(3) * R * R > max(0.0, x1 - x0) * max(0.0, y1 - y0):
         return None
     cell = 2 * R
-    budget = TRIES_IN_ALL_PER_ROBOT * count + 20_000
+    budget = TRIES_IN_ALL_PER_ROBOT * count + 200_000
+    drop = count > DROP_ANCHORS_ABOVE
     for _ in range(attempts):
         poses: list[Pose] = []
         hashed: dict[tuple[int, int], list[Pose]] = {}
@@ -721,11 +723,13 @@ def _random_placement(sc: Scenario, count, region, region_test, rng: random.Rand
                     anchor = poses[open_ids[j]]
                     d, a = rng.uniform(2 * R, Ra), rng.uniform(-math.pi, math.pi)
                     x, y = anchor.x + d * math.cos(a), anchor.y + d * math.sin(a)
-                cx, cy = int(x // cell), int(y // cell)
                 if not (x0 + R <= x <= x1 - R and y0 + R <= y <= y1 - R) or \
                         (region_test is not None and not region_test(x, y)) or \
-                        sc.clearance(x, y) < R or _overlaps(hashed, x, y, cx, cy, R):
-                    if j >= 0:
+                        sc.clearance(x, y) < R:
+                    continue                  # geometry, not crowding: the anchor stays
+                cx, cy = int(x // cell), int(y // cell)
+                if _overlaps(hashed, x, y, cx, cy, R):
+                    if drop and j >= 0:
                         a_id = open_ids[j]
                         fails[a_id] += 1
                         if fails[a_id] >= ANCHOR_FAILS:

@@ -61,7 +61,7 @@ def test_random_placement_tries_are_bounded_in_all(monkeypatch):
     n = 400
     got = codes(ARENA.replace("1.5", "2.5") + f"[robots]\ncount = {n}\n")
     assert got and got[0][0] == "E306"
-    assert calls[0] <= S.TRIES_IN_ALL_PER_ROBOT * n + 20_000
+    assert calls[0] <= S.TRIES_IN_ALL_PER_ROBOT * n + 200_000
 
 
 def test_a_region_too_small_for_the_discs_is_refused_without_trying(monkeypatch):
