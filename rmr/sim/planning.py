@@ -107,18 +107,29 @@ GRID_CHUNK = 1 << 16              # cell centres whose clearance is computed at 
 
 def occupancy_grid(width: float, height: float, obstacles, n: int, radius: float) -> Grid:
     """The N x N planning grid of an arena, obstacles and walls inflated by
-    the robot radius. Computed a band of rows at a time, so that memory stays
-    O(N^2) bits plus one band, whatever N (up to 4096) and the obstacles."""
+    the robot radius. Walls first, then each obstacle only over the cells
+    within `radius` of its bounding box, a band of rows at a time: memory
+    O(N^2) bits plus one band, time O(cells near obstacles)."""
     cw, ch = width / n, height / n
-    blocked = np.empty((n, n), dtype=bool)
-    rows = max(1, GRID_CHUNK // n)
-    xs_row = (np.arange(n) + 0.5) * cw
-    for r0 in range(0, n, rows):
-        r1 = min(n, r0 + rows)
-        ys = np.repeat((np.arange(r0, r1) + 0.5) * ch, n)
-        xs = np.tile(xs_row, r1 - r0)
-        d = clearance_field(xs, ys, width, height, obstacles)
-        blocked[r0:r1] = (d < radius).reshape(r1 - r0, n)
+    cx = (np.arange(n) + 0.5) * cw
+    cy = (np.arange(n) + 0.5) * ch
+    wall_x = np.minimum(cx, width - cx) < radius
+    wall_y = np.minimum(cy, height - cy) < radius
+    blocked = wall_y[:, None] | wall_x[None, :]
+    for ob in obstacles:
+        bx0, by0, bx1, by1 = ob.bounds()
+        i0, i1 = np.searchsorted(cx, bx0 - radius), np.searchsorted(cx, bx1 + radius, "right")
+        j0, j1 = np.searchsorted(cy, by0 - radius), np.searchsorted(cy, by1 + radius, "right")
+        if i0 >= i1 or j0 >= j1:
+            continue
+        cols = cx[i0:i1]
+        rows = max(1, GRID_CHUNK // len(cols))
+        for r0 in range(j0, j1, rows):
+            r1 = min(j1, r0 + rows)
+            ys = np.repeat(cy[r0:r1], len(cols))
+            xs = np.tile(cols, r1 - r0)
+            d = clearance_field(xs, ys, width, height, (ob,))
+            blocked[r0:r1, i0:i1] |= (d < radius).reshape(r1 - r0, len(cols))
     return Grid(blocked, cw, ch)
 
 
