@@ -27,6 +27,7 @@ BENCHES: dict[str, tuple[str, list[str], list[str]]] = {
     "avoidance":  ("bench_avoidance.py", [], ["--seeds", "1"]),
     "scheduler":  ("bench_scheduler.py", [], ["--seeds", "3"]),
     "throughput": ("bench_sim_throughput.py", [], ["--seconds", "1", "--sizes", "10,100,1000"]),
+    "scale":      ("bench_scale.py", [], ["--quick"]),
     "formation":  ("formation_experiments.py", ["all"], ["all", "--quick"]),
 }
 
