@@ -520,6 +520,12 @@ class _Checker:
                        for v in A.atom_vars(b.atom) if not v.anonymous}
             if keys and home is not None and home.startswith("V"):
                 shipped.discard(home[1:])
+            for b in facts:                 # a home link may be sent on as `link~k(V, args...)`
+                if (keys and _robot_key(b.atom.owner) == home and len(b.atom.args) + 1 > limits.MAX_ARITY
+                        and any(_robot_key(a) in keys for a in b.atom.args[1:])):
+                    self.error("E014", f"`{b.atom.name}` links this rule to another robot, which "
+                               f"receives a copy with one more argument; a link has at most "
+                               f"{limits.MAX_ARITY - 1} arguments", b.atom.span)
             if keys and 1 + len(shipped) > limits.MAX_ARITY:
                 self.error("E014", f"this rule ships {len(shipped)} values from another robot to "
                            f"its home robot; at most {limits.MAX_ARITY - 1} can be shipped (a "

@@ -148,3 +148,14 @@ def test_the_property_sees_both_sides():
     ok = _checks_clean_compiles("n(R, 1).\nn(R, X) -o m(R, " + nested_sum(46) + ").\n?m(r1, 0).\n")
     refused = _checks_clean_compiles("n(R, 1).\nn(R, X) -o m(R, " + nested_sum(47) + ").\n?m(r1, 0).\n")
     assert ok and not refused
+
+
+def test_a_link_too_wide_to_send_on_is_E014():
+    """A home-owned link is copied to the other robot with one more argument."""
+    pad = ", ".join(f"P{i}" for i in range(30))
+    text = (f"!edge(r1, r2, {', '.join('1' for _ in range(30))}).\n!far(r2, 1).\n"
+            f"!edge(A, B, {pad}), !far(B, N) -o got(A, N).\n")
+    assert "E014" in _codes(text)
+    narrow = ("!edge(r1, r2, 1).\n!far(r2, 1).\n!edge(A, B, _), !far(B, N) -o got(A, N).\n"
+              "?got(r1, 1).\n")
+    assert _checks_clean_compiles(narrow)
