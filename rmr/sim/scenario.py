@@ -29,7 +29,8 @@ from importlib import resources
 from pathlib import Path
 
 from rmr.diagnostics import Diagnostic
-from rmr.fleet.schema import MAX_SEED, TomlError, parse_toml
+from rmr.fleet.schema import (MAX_SEED, Field, Int, Invalid, Number, Text, TomlError,
+                              parse_toml)
 from rmr.parser.ast import Span
 
 # ---------------------------------------------------------------- geometry
@@ -243,15 +244,58 @@ class ScenarioError(Exception):
 
 _TOP_KEYS = {"name", "seed", "arena", "obstacle", "areas", "robots", "sensing", "radio",
              "actions"}
-_SECTION_KEYS = {
-    "arena": {"width", "height", "grid"},
-    "obstacle": {"rect", "polygon"},
-    "area": {"rect", "polygon", "center", "radius", "exclusive"},
-    "robots": {"profile", "count", "placement", "positions", "region", "area", "spacing",
-               "radius", "max_speed", "max_turn_rate", "control_rate"},
-    "sensing": {"range", "position_noise", "heading_noise", "neighbor_noise"},
-    "radio": {"range", "loss", "bandwidth", "latency"},
+# Robots one physical scenario may hold (E309 beyond): about 10 KB of
+# simulator state per robot (bodies, sensing, navigation) besides its VM, so
+# 20 000 robots stay near 200 MB and start in seconds. Placement itself is
+# near-linear to MAX_ROBOTS (bench/bench_scale.py).
+MAX_SCENE_ROBOTS = 20_000
+MAX_ARENA_M = 100_000.0           # m, the largest arena side (and any length in it)
+MAX_REPORTED = 100                # placement problems reported before the rest are skipped
+
+
+# The scalar fields of a scenario, one table (the file kind's schema; the
+# geometry — rect, polygon, center, positions, region — is checked by
+# `shape` and the placement code, which need the arena). A key of a section
+# that is neither here nor in _GEOMETRY_KEYS is unknown (E301).
+FIELDS = {
+    "arena": {
+        "width": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "height": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "grid": Int("cells per side of the planning grid", 2, 4096),
+    },
+    "area": {
+        "radius": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "exclusive": Field("bool"),
+    },
+    "robots": {
+        "profile": Text("a robot profile name"),
+        "count": Int("robots", 1),
+        "placement": Text(choices=("explicit", "grid", "random")),
+        "area": Text("an area of the scenario"),
+        "spacing": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "radius": Number("m", 0.001, 10.0),
+        "max_speed": Number("m/s", 0.001, 100.0),
+        "max_turn_rate": Number("rad/s", 0.001, 1000.0),
+        "control_rate": Number("Hz", 0.1, 1000.0),
+    },
+    "sensing": {
+        "range": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "position_noise": Number("std, m", 0.0, 1.0),
+        "heading_noise": Number("std, rad", 0.0, math.pi),
+        "neighbor_noise": Number("std, m", 0.0, 1.0),
+    },
+    "radio": {
+        "range": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "loss": Number("a probability: a radio that loses every message delivers nothing",
+                       0.0, 1.0, hi_open=True),
+        "bandwidth": Number("bytes/s", 1.0, 1e12),
+        "latency": Number("s", 0.0, 3600.0),
+    },
 }
+_GEOMETRY_KEYS = {"obstacle": {"rect", "polygon"}, "area": {"rect", "polygon", "center"},
+                  "robots": {"positions", "region"}}
+_SECTION_KEYS = {name: set(FIELDS.get(name, {})) | _GEOMETRY_KEYS.get(name, set())
+                 for name in ("arena", "obstacle", "area", "robots", "sensing", "radio")}
 
 
 class _Reader:
@@ -290,16 +334,6 @@ class _Reader:
         self.diags.append(Diagnostic(code, message, Span(self.file, ln, col, ln, max(col, width + 1))))
 
 
-# Robots one physical scenario may hold (E309 beyond): about 10 KB of
-# simulator state per robot (bodies, sensing, navigation) besides its VM, so
-# 20 000 robots stay near 200 MB and start in seconds. Placement itself is
-# near-linear to MAX_ROBOTS (bench/bench_scale.py).
-MAX_SCENE_ROBOTS = 20_000
-MAX_ARENA_M = 100_000.0           # m, the largest arena side (and any length in it)
-# [robots] overrides of the profile's body: (lowest, highest)
-BODY_RANGE = {"radius": (0.001, 10.0), "max_speed": (1e-3, 100.0),
-              "max_turn_rate": (1e-3, 1000.0), "control_rate": (0.1, 1000.0)}
-MAX_REPORTED = 100                # placement problems reported before the rest are skipped
 
 
 def _show(v) -> str:
@@ -337,39 +371,19 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
                         f"{', '.join(sorted(_SECTION_KEYS[name]))})", name, k)
         return t
 
-    def number(t: dict, section: str, key: str, default=None, *, positive=False,
-               lo=None, hi=None, integer=False, index: int = 0, hi_open=False):
+    def number(t: dict, section: str, key: str, default=None, index: int = 0,
+               table: str | None = None):
+        """t[key] checked by its field FIELDS[table or section][key]; the
+        default (E302 when None) if absent, and after an error."""
         if key not in t:
             if default is None:
                 r.error("E302", f"missing `{key}` in [{section}]", section, None, index)
             return default
-        v = t[key]
-        if integer and (not isinstance(v, int) or isinstance(v, bool)):
-            r.error("E303", f"`{key}` in [{section}] must be an integer, not {_show(v)}",
-                    section, key, index)
+        try:
+            return FIELDS[table or section][key].check(t[key])
+        except Invalid as e:
+            r.error("E303", f"`{key}` in [{section}] {e}", section, key, index)
             return default
-        if not _is_num(v):
-            r.error("E303", f"`{key}` in [{section}] must be a finite number, not {_show(v)}",
-                    section, key, index)
-            return default
-        if positive and v <= 0:
-            r.error("E303", f"`{key}` in [{section}] must be positive, not {_show(v)}",
-                    section, key, index)
-            return default
-        if (lo is not None and v < lo) or (hi is not None and (v > hi or (hi_open and v == hi))):
-            if lo is None:
-                bound = f"below {hi:g}" if hi_open else f"at most {hi:g}"
-            elif hi is None:
-                bound = f"at least {lo:g}"
-            else:
-                bound = (f"at least {lo} and below {hi}" if hi_open
-                         else f"between {lo:g} and {hi:g}")
-            if key == "loss" and hi_open:
-                bound += " (a radio that loses every message delivers nothing)"
-            r.error("E303", f"`{key}` in [{section}] must be {bound}, not {_show(v)}",
-                    section, key, index)
-            return default
-        return float(v) if not integer else v
 
     seed = data.get("seed", 0)
     if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= MAX_SEED:
@@ -382,12 +396,9 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         name = Path(file).stem
 
     arena = table("arena", True)
-    width = number(arena, "arena", "width", 1.5, positive=True, hi=MAX_ARENA_M)
-    height = number(arena, "arena", "height", 1.5, positive=True, hi=MAX_ARENA_M)
-    grid = number(arena, "arena", "grid", 30, integer=True)
-    if not (2 <= grid <= 4096):
-        r.error("E303", f"`grid` in [arena] must be between 2 and 4096, not {grid}", "arena", "grid")
-        grid = 30
+    width = number(arena, "arena", "width", 1.5)
+    height = number(arena, "arena", "height", 1.5)
+    grid = number(arena, "arena", "grid", 30)
 
     def shape(t: dict, section: str, index: int, allow_circle: bool):
         """A Polygon, or (center, radius) for a circle; None after an error."""
@@ -427,7 +438,7 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
             if not (isinstance(v, list) and len(v) == 2 and all(_is_num(c) for c in v)):
                 r.error("E304", f"`center` must be [x, y], not {v!r}", section, kind, index)
                 return None
-            rad = number(t, section, "radius", None, positive=True, index=index, hi=MAX_ARENA_M)
+            rad = number(t, section, "radius", None, index, table="area")
             if rad is None:
                 return None
             return (float(v[0]), float(v[1])), rad
@@ -467,11 +478,7 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         for k in a:
             if k not in _SECTION_KEYS["area"]:
                 r.error("E301", f"unknown key `{k}` in [{sec}]", sec, k)
-        exclusive = a.get("exclusive", False)
-        if not isinstance(exclusive, bool):
-            r.error("E303", f"`exclusive` in [{sec}] must be true or false, not {exclusive!r}",
-                    sec, "exclusive")
-            exclusive = False
+        exclusive = number(a, sec, "exclusive", False, table="area")
         s = shape({k: v for k, v in a.items() if k != "exclusive"}, sec, 0, allow_circle=True)
         if isinstance(s, Polygon):
             areas[aname] = Area(aname, polygon=s, exclusive=exclusive)
@@ -488,15 +495,15 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         actions = {k: dict(v) for k, v in actions_data.items()}
 
     robots = table("robots", True)
-    profile = robots.get("profile", "pibot")
-    body = robot_body(profile) if isinstance(profile, str) else None
+    profile = number(robots, "robots", "profile", "pibot")
+    body = robot_body(profile)
     if body is None:
         r.error("E307", f"unknown robot profile `{profile}`", "robots", "profile")
         body = PIBOT
     overrides = {}
     for k in ("radius", "max_speed", "max_turn_rate", "control_rate"):
         if k in robots:
-            v = number(robots, "robots", k, None, lo=BODY_RANGE[k][0], hi=BODY_RANGE[k][1])
+            v = number(robots, "robots", k, None)
             if v is not None:
                 overrides[k] = v
     if overrides:
@@ -504,42 +511,38 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
 
     sensing_t = table("sensing", False)
     sensing = Sensing(
-        range=number(sensing_t, "sensing", "range", body.sensing_range, positive=True,
-                     hi=MAX_ARENA_M),
-        position_noise=number(sensing_t, "sensing", "position_noise", 0.0, lo=0.0, hi=1.0),
-        heading_noise=number(sensing_t, "sensing", "heading_noise", 0.0, lo=0.0, hi=math.pi),
-        neighbor_noise=number(sensing_t, "sensing", "neighbor_noise", 0.0, lo=0.0, hi=1.0))
+        range=number(sensing_t, "sensing", "range", body.sensing_range),
+        position_noise=number(sensing_t, "sensing", "position_noise", 0.0),
+        heading_noise=number(sensing_t, "sensing", "heading_noise", 0.0),
+        neighbor_noise=number(sensing_t, "sensing", "neighbor_noise", 0.0))
     radio_t = table("radio", False)
     radio = Radio(
-        range=number(radio_t, "radio", "range", body.comm_range, positive=True, hi=MAX_ARENA_M),
-        loss=number(radio_t, "radio", "loss", 0.0, lo=0.0, hi=1.0, hi_open=True),
-        bandwidth=number(radio_t, "radio", "bandwidth", body.bandwidth, lo=1.0, hi=1e12),
-        latency=number(radio_t, "radio", "latency", 0.005, lo=0.0, hi=3600.0))
+        range=number(radio_t, "radio", "range", body.comm_range),
+        loss=number(radio_t, "radio", "loss", 0.0),
+        bandwidth=number(radio_t, "radio", "bandwidth", body.bandwidth),
+        latency=number(radio_t, "radio", "latency", 0.005))
 
     count = (None if "count" not in robots and "positions" in robots
-             else number(robots, "robots", "count", None, integer=True))
-    placement = robots.get("placement", "explicit" if "positions" in robots else "random")
-    if placement not in ("explicit", "grid", "random"):
-        r.error("E303", f"`placement` must be \"explicit\", \"grid\" or \"random\", not {placement!r}",
-                "robots", "placement")
-        placement = None
-    if count is not None and not 1 <= count <= MAX_SCENE_ROBOTS:
-        r.error("E303" if count < 1 else "E309", f"`count` in [robots] must be from 1 to "
-                f"{MAX_SCENE_ROBOTS} (the simulator's limit), not {count}", "robots", "count")
+             else number(robots, "robots", "count", None))
+    placement = number(robots, "robots", "placement",
+                       "explicit" if "positions" in robots else "random")
+    if "placement" in robots and placement != robots["placement"]:
+        placement = None                                  # refused above
+    if count is not None and count > MAX_SCENE_ROBOTS:
+        r.error("E309", f"`count` in [robots] must be at most {MAX_SCENE_ROBOTS} (the "
+                f"simulator's limit), not {count}", "robots", "count")
         count = None
     spacing = robots.get("spacing", None)
     if spacing is not None:
-        spacing = number(robots, "robots", "spacing", None, positive=True, hi=MAX_ARENA_M)
+        spacing = number(robots, "robots", "spacing", None)
 
     if r.diags:
         return None, r.diags
 
     region: tuple[float, float, float, float] = (0.0, 0.0, width, height)
     if "area" in robots:
-        an = robots["area"]
-        if not isinstance(an, str):
-            r.error("E303", f"`area` in [robots] must be an area's name, not {_show(an)}",
-                    "robots", "area")
+        an = number(robots, "robots", "area", None)
+        if an is None:
             return None, r.diags
         if an not in areas:
             r.error("E305", f"[robots] area `{an}` is not defined (areas: "
@@ -550,9 +553,10 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
     elif "region" in robots:
         v = robots["region"]
         if not (isinstance(v, list) and len(v) == 4 and all(_is_num(c) for c in v)) or \
-                v[2] <= v[0] or v[3] <= v[1]:
-            r.error("E304", f"`region` must be [x0, y0, x1, y1] with x0 < x1, y0 < y1, not {v!r}",
-                    "robots", "region")
+                v[2] <= v[0] or v[3] <= v[1] or v[0] < 0 or v[1] < 0 or v[2] > width \
+                or v[3] > height:
+            r.error("E304", f"`region` must be [x0, y0, x1, y1] inside the arena with x0 < x1, "
+                    f"y0 < y1, not {_show(v)}", "robots", "region")
             return None, r.diags
         region = tuple(map(float, v))
         region_test = None
@@ -583,6 +587,10 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         for i, p in enumerate(poses):
             if len(r.diags) >= MAX_REPORTED:
                 break
+            if not (0.0 <= p.x <= width and 0.0 <= p.y <= height):
+                r.error("E306", f"robot {i} at ({p.x}, {p.y}) is outside the {width} m x "
+                        f"{height} m arena", "robots", "positions")
+                continue
             if partial.clearance(p.x, p.y) < R:
                 r.error("E306", f"robot {i} at ({p.x}, {p.y}) overlaps an obstacle or the arena "
                         "wall", "robots", "positions")

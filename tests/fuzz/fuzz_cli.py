@@ -170,7 +170,7 @@ def one(data: bytes):
                       f"{command}: an error without a code")
     if "error[E207]: invalid option value:" in r.output:
         line = r.output.split("error[E207]: invalid option value:", 1)[1].split("\n", 1)[0]
-        if not line.strip().startswith("-"):
+        if not line.strip().startswith(("-", "PROGRAM ")):
             raise Finding("unnamed", f"an option error that names no option:\n{r.output[-800:]}",
                           "option error without its option")
     return (command, r.exit_code, r.codes)

@@ -107,7 +107,7 @@ def test_loss_one_is_refused_not_an_idle_run(tmp_path):
     world.write_text(ARENA + "[robots]\ncount = 2\n[radio]\nloss = 1.0\n", encoding="utf-8")
     r = CliRunner().invoke(rmr, ["run", str(SAMPLES / "token_ring.rmr"), "--world", str(world)])
     assert r.exit_code == 1
-    assert f"{world}:7:1: error[E303]: `loss` in [radio] must be at least 0.0 and below 1.0" \
+    assert f"{world}:7:1: error[E303]: `loss` in [radio] must be a finite number 0 <= x < 1" \
         in r.output
 
 
