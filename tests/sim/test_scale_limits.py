@@ -97,6 +97,12 @@ def test_a_star_gives_up_beyond_its_expansion_budget():
      [("E303", 8)]),
     (ARENA + '[robots]\ncount = 2\nplacement = "grid"\nspacing = "x"\n', [("E303", 7)]),
     (ARENA.replace("1.5", "200") + "[robots]\ncount = 100000\n", [("E309", 5)]),
+    # found by fuzz_scenario: int(inf) in the placement hash
+    (ARENA + "[robots]\npositions = [[1e308, 1], [0.5, 0.5]]\n", [("E306", 5)]),
+    (ARENA + "[robots]\ncount = 2\nregion = [0, 0, 1e308, 1]\n", [("E304", 6)]),
+    ("[arena]\nwidth = 1e308\nheight = 1e308\n[robots]\ncount = 3\n", [("E303", 2), ("E303", 3)]),
+    (ARENA + "[robots]\ncount = 2\nradius = 1e-320\n", [("E303", 6)]),
+    ("[arena]\nwidth = " + "[" * 2000 + "\n", [("E300", 2)]),
 ])
 def test_scenario_values_are_checked(text, expected):
     assert codes(text) == expected
