@@ -79,8 +79,8 @@ def lex(text: str, file: str = "<input>"):
 def decode_source(data: bytes, file: str) -> tuple[str | None, list[Diagnostic]]:
     """Bytes -> text, or a clean diagnostic for binary, non-UTF-8 or huge input."""
     if len(data) > MAX_FILE_BYTES:
-        return None, [Diagnostic("E006", f"file is {len(data)} bytes; the limit is {MAX_FILE_BYTES}",
-                                 Span(file, 1, 1, 1, 1))]
+        return None, [Diagnostic("E006", f"file is larger than {MAX_FILE_BYTES} bytes (2 MiB), the "
+                                 "limit for a program's source", Span(file, 1, 1, 1, 1))]
     if b"\x00" in data:
         off = data.index(b"\x00")
         return None, [Diagnostic("E005", f"file contains a NUL byte at offset {off}; "
