@@ -236,7 +236,7 @@ RUN = {
     "until": Number("virtual seconds", 0.0, MAX_UNTIL_S),
     "world": Text("a world or physical scenario file, relative to the scenario"),
     "profile": Text("a robot profile name (robots/*.toml)",
-                    pattern=re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,63}")),
+                    pattern=re.compile(r"[A-Za-z0-9_][A-Za-z0-9_-]{0,63}")),
     "capacity": Int("facts per robot", 1, MAX_CAPACITY),
     "work_budget": Int("matching and firing steps per event", 1, MAX_WORK_BUDGET),
     "network": Table(NETWORK),

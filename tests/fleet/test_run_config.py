@@ -56,6 +56,7 @@ def test_loss_is_a_probability_below_one_with_a_correct_message(value):
     ("--latency", str(10 ** 9)), ("--duplication", "1"), ("--duplication", "nan"),
     ("--capacity", "0"), ("--capacity", "x"), ("--work-budget", "0"),
     ("--work-budget", "1e3"), ("--profile", "../etc/passwd"), ("--profile", ""),
+    ("--profile", "x.toml"),
     ("--max-in-flight-link", "0"), ("--max-in-flight", "-1"),
     ("--max-firings-per-instant", "0"), ("--wall-limit", "0"), ("--wall-limit", "nan"),
 ])
