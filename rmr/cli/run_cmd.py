@@ -267,7 +267,7 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
         except OSError as e:
             raise RunError("E207", f"cannot write replay {view_path}: {e.strerror}") from None
     if as_json:
-        click.echo(json.dumps(result.as_json(), ensure_ascii=False))
+        click.echo(json.dumps(result.as_json()))          # ASCII: nothing raw on a terminal
     else:
         print_summary(result, loaded, until_ms)
         print_physical_summary(result, sc, view_path)
@@ -308,13 +308,13 @@ def print_physical_summary(result, sc, view_path) -> None:
 
     console = Console(highlight=False, soft_wrap=True)
     radio = result.radio
-    console.print(f"scenario {sc.name}: makespan {result.makespan:g} s, deadlines "
+    console.print(f"scenario {shown(sc.name)}: makespan {result.makespan:g} s, deadlines "
                   f"{result.deadlines_met} met / {result.deadlines_missed} missed, "
                   f"contacts {result.contacts} robot-robot / {result.obstacle_contacts} "
                   f"robot-obstacle, radio {radio.get('messages', 0)} messages "
                   f"({radio.get('bytes', 0)} bytes, {radio.get('lost', 0)} lost)")
     if view_path:
-        console.print(f"replay: {view_path}")
+        console.print(f"replay: {shown(view_path)}")
 
 
 # ------------------------------------------------------------------ reporting
@@ -326,6 +326,13 @@ def fault_diagnostic(fault) -> Diagnostic | None:
     span = Span(w.file, w.line, w.col or 1, w.end_line or w.line, w.end_col or (w.col or 1) + 1)
     return Diagnostic(fault.code, f"robot {fault.robot}, {w.name}, at t={fault.time_ms / 1000:g}s: "
                       f"{fault.message}", span)
+
+
+def shown(text: str) -> str:
+    """Program or user text as the tables print it: control characters
+    escaped (never raw on a terminal), rich markup taken literally."""
+    from rich.markup import escape
+    return escape(visible(str(text)))
 
 
 def print_summary(result, program, until) -> None:
@@ -342,11 +349,11 @@ def print_summary(result, program, until) -> None:
     robots.add_column("final facts")
     robots.add_column("firings", justify="right")
     for r in result.robots:
-        actions = "\n".join(f"{a['t']:g}s {a['action']}" for a in r.actions) or "-"
-        facts = "\n".join(r.facts) or "-"
+        actions = "\n".join(f"{a['t']:g}s {shown(a['action'])}" for a in r.actions) or "-"
+        facts = "\n".join(shown(f) for f in r.facts) or "-"
         if r.fault:
-            facts += f"\n[red]stopped: {r.fault.code} {r.fault.message}[/red]"
-        robots.add_row(r.id, actions, facts, str(r.firings))
+            facts += f"\n[red]stopped: {r.fault.code} {shown(r.fault.message)}[/red]"
+        robots.add_row(shown(r.id), actions, facts, str(r.firings))
     console.print(robots)
     if result.assertions:
         table = Table(title="time assertions")
@@ -354,7 +361,7 @@ def print_summary(result, program, until) -> None:
             table.add_column(col, justify="right" if col in ("line", "met", "violated", "pending")
                              else "left")
         for a in result.assertions:
-            table.add_row(a["text"] or a["assertion"], str(a["line"]), str(a["met"]),
+            table.add_row(shown(a["text"] or a["assertion"]), str(a["line"]), str(a["met"]),
                           str(a["violated"]), str(a["pending"]))
         console.print(table)
     n = result.network
@@ -362,7 +369,7 @@ def print_summary(result, program, until) -> None:
                   f"{n['lost']} datagrams lost, {n['retransmitted']} retransmitted, "
                   f"{n['duplicated']} duplicated, {n['duplicates_dropped']} duplicates dropped")
     for w in result.warnings:
-        console.print(f"[yellow]warning[/yellow]: {w}")
+        console.print(f"[yellow]warning[/yellow]: {shown(w)}")
 
 
 # ------------------------------------------------------------------ the command
@@ -513,7 +520,7 @@ def _run(program, renderer, *, robots=None, seed=None, until=None, loss=None, la
             raise RunError(e.code, e.message) from None
 
     if as_json:
-        click.echo(json.dumps(result.as_json(), ensure_ascii=False))
+        click.echo(json.dumps(result.as_json()))          # ASCII: nothing raw on a terminal
     else:
         print_summary(result, loaded, until_ms)
     return _report_faults(result, renderer)

@@ -257,3 +257,16 @@ def test_an_empty_program_shows_its_w006(tmp_path):
     r = run(empty)
     assert "warning[W006]" in r.output
     assert r.exit_code == 0
+
+
+def test_the_tables_never_print_a_program_string_raw(tmp_path):
+    # found by fuzz_bytecode (crashes/bytecode/ff2b0cb2c35540ad.bin): string
+    # constants reached the terminal raw; also rich markup in a string
+    prog = tmp_path / "s.rmr"
+    prog.write_text('type say(robot, string).\nsay(R, "a\\nb[red]x[/red]").\n', encoding="utf-8")
+    r = run(prog, "--robots", 1)
+    assert r.exit_code == 0, r.output
+    assert 'say(r1, "a\\nb[red]x[/red]")' in r.output.replace("\\\\n", "\\n") or \
+        "a\\\\nb[red]x[/red]" in r.output
+    j = run(prog, "--robots", 1, "--json")
+    assert j.stdout.isascii()
