@@ -266,7 +266,7 @@ def test_the_tables_never_print_a_program_string_raw(tmp_path):
     prog.write_text('type say(robot, string).\nsay(R, "a\\nb[red]x[/red]").\n', encoding="utf-8")
     r = run(prog, "--robots", 1)
     assert r.exit_code == 0, r.output
-    assert 'say(r1, "a\\nb[red]x[/red]")' in r.output.replace("\\\\n", "\\n") or \
-        "a\\\\nb[red]x[/red]" in r.output
+    assert "[red]x[/red]" in r.output                  # markup shown, not applied
+    assert not re.search("[\x00-\x08\x0b-\x1f\x7f-\x9f]", r.output)
     j = run(prog, "--robots", 1, "--json")
     assert j.stdout.isascii()
