@@ -12,7 +12,7 @@ from pathlib import Path
 import click
 
 from rmr.diagnostics import Diagnostic
-from rmr.diagnostics.render import Renderer
+from rmr.diagnostics.render import Renderer, visible
 from rmr.diagnostics.render import console as terminal
 from rmr.parser.ast import Span
 
@@ -39,7 +39,8 @@ class OptionError(click.UsageError):
         super().__init__(f"{option} {message}")
 
     def show(self, file=None) -> None:
-        click.echo(f"error[E207]: invalid option value: {self.message}", err=True)
+        click.echo(f"error[E207]: invalid option value: {visible(self.message)}", file=file,
+                   err=file is None)
 
 
 class FieldType(click.ParamType):
@@ -188,9 +189,9 @@ def physical_scenario_path(world: str) -> str | None:
         if not world.endswith(".toml"):
             raise RunError("E300", f"no scenario file or shipped scenario named {world!r} "
                            "(shipped: corridor, testbed)")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
+    from rmr.fleet.schema import read_text
+    text, problem = read_text(world)
+    if problem is not None:
         return None                 # the logical world reader reports it
     return str(p) if re.search(r"(?m)^\s*\[\s*arena\s*\]", text) else None
 
@@ -217,6 +218,10 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
         count = len(count)
     if count is not None or seed is not None:      # --seed also draws a random placement anew
         count = sc.count if count is None else count
+        from rmr.sim.scenario import MAX_SCENE_ROBOTS
+        if count > MAX_SCENE_ROBOTS:
+            raise RunError("E309", f"{scenario_path}: {count} robots: a physical scenario "
+                           f"holds at most {MAX_SCENE_ROBOTS} (docs/simulation.md, Limits)")
         placed = with_count(sc, count, the_seed)
         if placed is None:
             if sc.placement[0] == "explicit":
@@ -310,13 +315,13 @@ class _Progress:
 def print_physical_summary(result, sc, view_path) -> None:
     console = terminal()
     radio = result.radio
-    console.print(f"scenario {sc.name}: makespan {result.makespan:g} s, deadlines "
+    console.print(f"scenario {shown(sc.name)}: makespan {result.makespan:g} s, deadlines "
                   f"{result.deadlines_met} met / {result.deadlines_missed} missed, "
                   f"contacts {result.contacts} robot-robot / {result.obstacle_contacts} "
                   f"robot-obstacle, radio {radio.get('messages', 0)} messages "
                   f"({radio.get('bytes', 0)} bytes, {radio.get('lost', 0)} lost)")
     if view_path:
-        console.print(f"replay: {view_path}")
+        console.print(f"replay: {shown(view_path)}")
 
 
 # ------------------------------------------------------------------ reporting
@@ -333,6 +338,13 @@ def fault_diagnostic(fault) -> Diagnostic | None:
 SCREENFUL = 20          # robot rows shown before the rest are aggregated (--all: every robot)
 
 
+def shown(text: str) -> str:
+    """Program or user text as the tables print it: control characters
+    escaped (never raw on a terminal), rich markup taken literally."""
+    from rich.markup import escape
+    return escape(visible(str(text)))
+
+
 def print_summary(result, program, until, show_all: bool = False) -> None:
     from rich.table import Table
 
@@ -344,21 +356,21 @@ def print_summary(result, program, until, show_all: bool = False) -> None:
         robots.add_column(col, justify="right" if col == "firings" else "left")
     if show_all and len(result.robots) > SCREENFUL:
         print_robot_lines(console, result)
-        shown = []
+        listed = []
     else:
-        shown = result.robots[:SCREENFUL]
-    for r in shown:
-        actions = "\n".join(f"{a['t']:g}s {a['action']}" for a in r.actions) or "-"
-        facts = "\n".join(r.facts) or "-"
+        listed = result.robots[:SCREENFUL]
+    for r in listed:
+        actions = "\n".join(f"{a['t']:g}s {shown(a['action'])}" for a in r.actions) or "-"
+        facts = "\n".join(shown(f) for f in r.facts) or "-"
         if r.fault:
-            facts += f"\n[red]stopped: {r.fault.code} {r.fault.message}[/red]"
-        robots.add_row(r.id, _goal_cell(r.goals), actions, facts, str(r.firings))
-    for row in aggregate_rows(result.robots[len(shown):] if not show_all else []):
+            facts += f"\n[red]stopped: {r.fault.code} {shown(r.fault.message)}[/red]"
+        robots.add_row(shown(r.id), _goal_cell(r.goals), actions, facts, str(r.firings))
+    for row in aggregate_rows(result.robots[len(listed):] if not show_all else []):
         robots.add_row(*row, style="italic")
-    if shown:
+    if listed:
         console.print(robots)
-    if not show_all and len(shown) < len(result.robots):
-        console.print(f"{len(result.robots) - len(shown)} more robots aggregated by what they "
+    if not show_all and len(listed) < len(result.robots):
+        console.print(f"{len(result.robots) - len(listed)} more robots aggregated by what they "
                       "ended with (R: the robot itself); --all lists every robot")
     if result.assertions:
         table = Table(title="time assertions")
@@ -366,7 +378,7 @@ def print_summary(result, program, until, show_all: bool = False) -> None:
             table.add_column(col, justify="right" if col in ("line", "met", "violated", "pending")
                              else "left")
         for a in result.assertions:
-            table.add_row(a["text"] or a["assertion"], str(a["line"]), str(a["met"]),
+            table.add_row(shown(a["text"] or a["assertion"]), str(a["line"]), str(a["met"]),
                           str(a["violated"]), str(a["pending"]))
         console.print(table)
     n = result.network
@@ -374,7 +386,7 @@ def print_summary(result, program, until, show_all: bool = False) -> None:
                   f"{n['lost']} datagrams lost, {n['retransmitted']} retransmitted, "
                   f"{n['duplicated']} duplicated, {n['duplicates_dropped']} duplicates dropped")
     for w in result.warnings:
-        console.print(f"[yellow]warning[/yellow]: {w}")
+        console.print(f"[yellow]warning[/yellow]: {shown(w)}")
 
 
 def print_robot_lines(console, result) -> None:
@@ -390,11 +402,11 @@ def print_robot_lines(console, result) -> None:
         if r.fault:
             facts += f"; stopped: {r.fault.code} {r.fault.message}"
         lines.append(f"{r.id} | {goals or '-'} | {actions or '-'} | {facts or '-'} | {r.firings}")
-    console.file.write("\n".join(lines) + "\n")
+    console.file.write(visible("\n".join(lines)) + "\n")    # control characters escaped
 
 
 def _goal_cell(goals: list[dict]) -> str:
-    return "\n".join(("reached " if g["reached"] else "[red]open[/red] ") + g["goal"]
+    return "\n".join(("reached " if g["reached"] else "[red]open[/red] ") + shown(g["goal"])
                       for g in goals) or "-"
 
 
@@ -422,9 +434,9 @@ def aggregate_rows(reports) -> list[tuple[str, ...]]:
         lo, hi = min(firings), max(firings)
         rows.append((f"{len(members)} robots ({ids})",
                      _goal_cell([{"goal": g, "reached": ok} for g, ok in goals]),
-                     "\n".join(actions) or "-",
-                     "\n".join(facts) + (f"\n[red]stopped: {fault}[/red]" if fault else "")
-                     or "-",
+                     "\n".join(shown(a) for a in actions) or "-",
+                     "\n".join(shown(f) for f in facts)
+                     + (f"\n[red]stopped: {shown(fault)}[/red]" if fault else "") or "-",
                      str(lo) if lo == hi else f"{lo}-{hi}"))
     return rows
 
@@ -462,7 +474,7 @@ def run_json(result, until_ms) -> dict:
 
 def report_result(result, loaded, until_ms, as_json, show_all) -> None:
     if as_json:
-        click.echo(json.dumps(run_json(result, until_ms), ensure_ascii=False))
+        click.echo(json.dumps(run_json(result, until_ms)))   # ASCII: nothing raw on a terminal
     else:
         print_summary(result, loaded, until_ms, show_all)
 
@@ -535,10 +547,10 @@ def _options():
                      help="The VM: c (compiled; the default when built) or py (the reference)."),
         click.option("--json", "as_json", is_flag=True,
                      help="Print one JSON object instead of tables."),
-        click.option("--trace", "trace_path", type=click.Path(dir_okay=False), default=None,
+        click.option("--trace", "trace_path", type=PathText("--trace"), default=None,
                      help="Write one JSON line per event to this file (physical runs: poses "
                           "too)."),
-        click.option("--view", "view_path", type=click.Path(dir_okay=False), default=None,
+        click.option("--view", "view_path", type=PathText("--view"), default=None,
                      help="Physical runs: write a self-contained HTML replay to this file."),
     ]
 
@@ -549,8 +561,23 @@ def _with_options(f):
     return f
 
 
+class PathText(click.ParamType):
+    """A path named on the command line: any text but NUL (click.Path would
+    stat it and fail inside on a NUL byte); whether it exists is the
+    command's to report."""
+    name = "path"
+
+    def __init__(self, option: str) -> None:
+        self.option = option
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and "\x00" in value:
+            raise OptionError(self.option, "must be a path without NUL bytes")
+        return value
+
+
 @click.command()
-@click.argument("program", type=click.Path(dir_okay=False))
+@click.argument("program", type=PathText("PROGRAM"))
 @_with_options
 @click.option("--transport", type=click.Choice(["logical", "zenoh"]), default="logical",
               show_default=True,
@@ -587,10 +614,8 @@ def run(program, transport="logical", choices_path=None, strict=False, show_all=
     except RunError as e:
         for d in e.diagnostics:
             click.echo(renderer.render(d), err=True)
-        if e.code:
-            click.echo(f"error[{e.code}]: {e.message}", err=True)
-        else:
-            click.echo(e.message, err=True)
+        message = "\n".join(visible(line) for line in e.message.split("\n"))
+        click.echo(f"error[{e.code}]: {message}" if e.code else message, err=True)
         sys.exit(1)
     sys.exit(code)
 

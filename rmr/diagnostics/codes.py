@@ -50,8 +50,10 @@ CODES: dict[str, Code] = {c.code: c for c in [
         valid UTF-8, or NUL bytes (it is probably binary, e.g. an `.rmrb`).
         """),
     _row("E006", "file too large", """
-        The file is larger than the compiler accepts (16 MiB). Split the
-        program with `include`.
+        A source file, or a program's files together (the main file and
+        everything it includes), hold more than 2 MiB. The front end needs
+        about 1.6 KB of memory per statement, so this bounds it well under
+        1 GB; no robot's program store holds a program of that size anyway.
         """),
     _row("E007", "missing `.`", """
         Every statement ends with `.`. A new statement started on a new line
@@ -109,7 +111,7 @@ CODES: dict[str, Code] = {c.code: c for c in [
         directory of the file given on the command line, or the editor's
         workspace folder, and everything below it) and of the stdlib. Other
         directories must be named explicitly: `rmrc check --include-path DIR`
-        (also `rmrc compile` and `rmr run`). The file is not opened, so
+        (also `rmrc compile`). The file is not opened, so
         nothing of it is shown.
         """),
     _row("E017", "included file is not RMR source", """
@@ -121,6 +123,11 @@ CODES: dict[str, Code] = {c.code: c for c in [
         The program needs more predicates, constants, strings or goals than
         the bytecode can number (65,534 of each), or a deadline longer than
         2^32 milliseconds. Split the program, or use fewer distinct values.
+        """),
+    _row("E019", "statement too long", """
+        A statement has more than 100,000 tokens (usually: a `.` is missing
+        and the statement runs on). It is reported once and skipped up to
+        its `.`; split long lists over several statements.
         """),
     # ------------------------------------------------------------ files
     _row("E020", "include file not found", """
@@ -520,7 +527,8 @@ CODES: dict[str, Code] = {c.code: c for c in [
     _row("E303", "invalid scenario value", """
         A value has the wrong type or is out of range: sizes and ranges are
         positive numbers in metres, rates in Hz, `loss` is a probability in
-        [0, 1], `seed` and `count` are integers.
+        [0, 1) (a radio that loses every message delivers nothing), `seed`
+        is an integer from 0 to 2^63 - 1, `count` an integer from 1.
         """),
     _row("E304", "invalid scenario geometry", """
         An obstacle, area or region is malformed: `rect = [x0, y0, x1, y1]`
@@ -547,6 +555,13 @@ CODES: dict[str, Code] = {c.code: c for c in [
         example `--robots N` when the scenario places its robots at explicit
         positions (a grid or random placement can place any number that
         fits). Edit `[robots]` in the scenario, or drop `--robots`.
+        """),
+    _row("E309", "scenario beyond the simulator's limits", """
+        The scenario asks for more than the physical simulator runs: more
+        than 20 000 robots (`[robots] count`, `positions` or `--robots`), or
+        a planning grid beyond 4096 x 4096. The limits keep a run's memory
+        and start-up bounded (docs/simulation.md, Limits); the logical
+        fleet (no `--world` scenario) runs up to 100 000 robots.
         """),
     # ------------------------------------------------------------ formation (E4xx, owner: rmr/formation)
     _row("E400", "formation: no robot heard", """

@@ -156,6 +156,10 @@ class Fleet:
         self.program = program
         self.config = config
         self.trace = trace
+        # the wall-clock budget covers the fleet's construction too
+        self._wall_deadline = time.monotonic() + config.limits.wall_seconds
+        self._wall_tick = 0
+        self.events = 0
         self.queue = self._make_queue()
         self._check_program()
         self.network = self._make_network()
@@ -170,6 +174,7 @@ class Fleet:
                                           capacity=config.capacity,
                                           work_budget=config.work_budget,
                                           observe=self._vm_observer(rid) if trace else None)
+            self._check_wall()
         self.actions: dict[str, list[dict]] = {rid: [] for rid in self.vms}
         self.area: dict[str, str | None] = {rid: None for rid in self.vms}
         self.warnings: list[str] = []
@@ -177,7 +182,6 @@ class Fleet:
         self._warned: set[str] = set()
         self._timer_events: dict[str, object] = {}
         self.faults: list[VMFault] = []
-        self.events = 0
         self._location = program.pred_by_name.get("location")
         self._moveto = program.pred_by_name.get("moveto")
         self.hosted = {self._moveto: self._moveto_action} if self._moveto is not None else {}
@@ -188,8 +192,6 @@ class Fleet:
         self._instant_firings = 0
         self._instant_by_robot: Counter = Counter()
         self._instant_outputs: Counter = Counter()  # predicate -> outputs at this instant
-        self._wall_deadline = time.monotonic() + limits.wall_seconds
-        self._wall_tick = 0
 
     def _make_queue(self):
         """Virtual time (a robot process of rmr/net runs on the wall clock)."""

@@ -102,15 +102,35 @@ def clearance_field(xs: np.ndarray, ys: np.ndarray, width: float, height: float,
     return d
 
 
+GRID_CHUNK = 1 << 16              # cell centres whose clearance is computed at once
+
+
 def occupancy_grid(width: float, height: float, obstacles, n: int, radius: float) -> Grid:
     """The N x N planning grid of an arena, obstacles and walls inflated by
-    the robot radius."""
+    the robot radius. Walls first, then each obstacle only over the cells
+    within `radius` of its bounding box, a band of rows at a time: memory
+    O(N^2) bits plus one band, time O(cells near obstacles)."""
     cw, ch = width / n, height / n
-    ix, iy = np.meshgrid(np.arange(n), np.arange(n))
-    xs = ((ix + 0.5) * cw).ravel()
-    ys = ((iy + 0.5) * ch).ravel()
-    d = clearance_field(xs, ys, width, height, obstacles)
-    return Grid((d < radius).reshape(n, n), cw, ch)
+    cx = (np.arange(n) + 0.5) * cw
+    cy = (np.arange(n) + 0.5) * ch
+    wall_x = np.minimum(cx, width - cx) < radius
+    wall_y = np.minimum(cy, height - cy) < radius
+    blocked = wall_y[:, None] | wall_x[None, :]
+    for ob in obstacles:
+        bx0, by0, bx1, by1 = ob.bounds()
+        i0, i1 = np.searchsorted(cx, bx0 - radius), np.searchsorted(cx, bx1 + radius, "right")
+        j0, j1 = np.searchsorted(cy, by0 - radius), np.searchsorted(cy, by1 + radius, "right")
+        if i0 >= i1 or j0 >= j1:
+            continue
+        cols = cx[i0:i1]
+        rows = max(1, GRID_CHUNK // len(cols))
+        for r0 in range(j0, j1, rows):
+            r1 = min(j1, r0 + rows)
+            ys = np.repeat(cy[r0:r1], len(cols))
+            xs = np.tile(cols, r1 - r0)
+            d = clearance_field(xs, ys, width, height, (ob,))
+            blocked[r0:r1, i0:i1] |= (d < radius).reshape(r1 - r0, len(cols))
+    return Grid(blocked, cw, ch)
 
 
 def scenario_grid(scenario) -> Grid:
@@ -126,8 +146,12 @@ class GridPath:
     expanded: int = 0
 
 
-def astar(grid: Grid, start: Cell, goal: Cell) -> GridPath:
-    """Least-cost 8-connected path between two free cells."""
+MAX_EXPANSIONS = 150_000          # cells one A* search may expand (then: not found)
+
+
+def astar(grid: Grid, start: Cell, goal: Cell, max_expansions: int = MAX_EXPANSIONS) -> GridPath:
+    """Least-cost 8-connected path between two free cells; not found (with
+    `expanded` > max_expansions) when the search would expand more cells."""
     if not grid.free(start) or not grid.free(goal):
         return GridPath(False)
     gx, gy = grid.center(goal)
@@ -151,6 +175,8 @@ def astar(grid: Grid, start: Cell, goal: Cell) -> GridPath:
                 cells.append(parent[cells[-1]])
             return GridPath(True, tuple(reversed(cells)), g[c], len(closed))
         closed.add(c)
+        if len(closed) > max_expansions:
+            return GridPath(False, expanded=len(closed))
         for n, step in grid.neighbours(c):
             if n in closed:
                 continue
@@ -219,6 +245,9 @@ def plan_path(grid: Grid, start: Point, target: Point) -> PathPlan:
     if t is None:
         return PathPlan(False, reason="the target is inside an inflated obstacle")
     gp = astar(grid, s, t)
+    if not gp.found and gp.expanded > MAX_EXPANSIONS:
+        return PathPlan(False, reason=f"the planner gave up after expanding {MAX_EXPANSIONS} "
+                        "grid cells (a coarser arena `grid` plans faster)")
     if not gp.found:
         return PathPlan(False, reason="no free path on the grid between start and target")
     cells = reduce_path(gp.cells)

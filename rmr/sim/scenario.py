@@ -24,12 +24,13 @@ from __future__ import annotations
 import math
 import random
 import re
-import tomllib
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
 from rmr.diagnostics import Diagnostic
+from rmr.fleet.schema import (MAX_SEED, Field, Int, Invalid, Number, Text, TomlError,
+                              parse_toml)
 from rmr.parser.ast import Span
 
 # ---------------------------------------------------------------- geometry
@@ -243,22 +244,65 @@ class ScenarioError(Exception):
 
 _TOP_KEYS = {"name", "seed", "arena", "obstacle", "areas", "robots", "sensing", "radio",
              "actions"}
-_SECTION_KEYS = {
-    "arena": {"width", "height", "grid"},
-    "obstacle": {"rect", "polygon"},
-    "area": {"rect", "polygon", "center", "radius", "exclusive"},
-    "robots": {"profile", "count", "placement", "positions", "region", "area", "spacing",
-               "radius", "max_speed", "max_turn_rate", "control_rate"},
-    "sensing": {"range", "position_noise", "heading_noise", "neighbor_noise"},
-    "radio": {"range", "loss", "bandwidth", "latency"},
+# Robots one physical scenario may hold (E309 beyond): about 10 KB of
+# simulator state per robot (bodies, sensing, navigation) besides its VM, so
+# 20 000 robots stay near 200 MB and start in seconds. Placement itself is
+# near-linear to MAX_ROBOTS (bench/bench_scale.py).
+MAX_SCENE_ROBOTS = 20_000
+MAX_ARENA_M = 100_000.0           # m, the largest arena side (and any length in it)
+MAX_REPORTED = 100                # placement problems reported before the rest are skipped
+
+
+# The scalar fields of a scenario, one table (the file kind's schema; the
+# geometry — rect, polygon, center, positions, region — is checked by
+# `shape` and the placement code, which need the arena). A key of a section
+# that is neither here nor in _GEOMETRY_KEYS is unknown (E301).
+FIELDS = {
+    "arena": {
+        "width": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "height": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "grid": Int("cells per side of the planning grid", 2, 4096),
+    },
+    "area": {
+        "radius": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "exclusive": Field("bool"),
+    },
+    "robots": {
+        "profile": Text("a robot profile name"),
+        "count": Int("robots", 1),
+        "placement": Text(choices=("explicit", "grid", "random")),
+        "area": Text("an area of the scenario"),
+        "spacing": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "radius": Number("m", 0.001, 10.0),
+        "max_speed": Number("m/s", 0.001, 100.0),
+        "max_turn_rate": Number("rad/s", 0.001, 1000.0),
+        "control_rate": Number("Hz", 0.1, 1000.0),
+    },
+    "sensing": {
+        "range": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "position_noise": Number("std, m", 0.0, 1.0),
+        "heading_noise": Number("std, rad", 0.0, math.pi),
+        "neighbor_noise": Number("std, m", 0.0, 1.0),
+    },
+    "radio": {
+        "range": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
+        "loss": Number("a probability: a radio that loses every message delivers nothing",
+                       0.0, 1.0, hi_open=True),
+        "bandwidth": Number("bytes/s", 1.0, 1e12),
+        "latency": Number("s", 0.0, 3600.0),
+    },
 }
+_GEOMETRY_KEYS = {"obstacle": {"rect", "polygon"}, "area": {"rect", "polygon", "center"},
+                  "robots": {"positions", "region"}}
+_SECTION_KEYS = {name: set(FIELDS.get(name, {})) | _GEOMETRY_KEYS.get(name, set())
+                 for name in ("arena", "obstacle", "area", "robots", "sensing", "radio")}
 
 
 class _Reader:
     """Collects diagnostics; finds the line of a key for the span."""
 
     def __init__(self, text: str, file: str):
-        self.lines = text.splitlines()
+        self.lines = text.split("\n")          # TOML's lines: only \n ends one
         self.file = file
         self.diags: list[Diagnostic] = []
 
@@ -290,6 +334,13 @@ class _Reader:
         self.diags.append(Diagnostic(code, message, Span(self.file, ln, col, ln, max(col, width + 1))))
 
 
+
+
+def _show(v) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 def _is_num(v) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
 
@@ -297,13 +348,9 @@ def _is_num(v) -> bool:
 def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None, list[Diagnostic]]:
     r = _Reader(text, file)
     try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as e:
-        m = re.search(r"\(at line (\d+), column (\d+)\)", str(e))
-        line, col = (int(m.group(1)), int(m.group(2))) if m else (1, 1)
-        msg = re.sub(r"\s*\(at line \d+, column \d+\)", "", str(e))
-        msg = re.sub(r"\s*\(at end of document\)", " at the end of the file", msg)
-        r.error("E300", f"not a valid TOML file: {msg}", line=line, col=col)
+        data = parse_toml(text)
+    except TomlError as e:
+        r.error("E300", f"not a valid TOML file: {e.message}", line=e.line, col=e.col)
         return None, r.diags
 
     for k in data:
@@ -324,31 +371,24 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
                         f"{', '.join(sorted(_SECTION_KEYS[name]))})", name, k)
         return t
 
-    def number(t: dict, section: str, key: str, default=None, *, positive=False,
-               lo=None, hi=None, integer=False, index: int = 0):
+    def number(t: dict, section: str, key: str, default=None, index: int = 0,
+               table: str | None = None):
+        """t[key] checked by its field FIELDS[table or section][key]; the
+        default (E302 when None) if absent, and after an error."""
         if key not in t:
             if default is None:
                 r.error("E302", f"missing `{key}` in [{section}]", section, None, index)
             return default
-        v = t[key]
-        if integer and (not isinstance(v, int) or isinstance(v, bool)):
-            r.error("E303", f"`{key}` in [{section}] must be an integer, not {v!r}", section, key, index)
+        try:
+            return FIELDS[table or section][key].check(t[key])
+        except Invalid as e:
+            r.error("E303", f"`{key}` in [{section}] {e}", section, key, index)
             return default
-        if not _is_num(v):
-            r.error("E303", f"`{key}` in [{section}] must be a number, not {v!r}", section, key, index)
-            return default
-        if positive and v <= 0:
-            r.error("E303", f"`{key}` in [{section}] must be positive, not {v!r}", section, key, index)
-            return default
-        if (lo is not None and v < lo) or (hi is not None and v > hi):
-            r.error("E303", f"`{key}` in [{section}] must be between {lo} and {hi}, not {v!r}",
-                    section, key, index)
-            return default
-        return float(v) if not integer else v
 
     seed = data.get("seed", 0)
-    if not isinstance(seed, int) or isinstance(seed, bool):
-        r.error("E303", f"`seed` must be an integer, not {seed!r}", key="seed")
+    if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed <= MAX_SEED:
+        r.error("E303", f"`seed` must be an integer from 0 to {MAX_SEED}, not {_show(seed)}",
+                key="seed")
         seed = 0
     name = data.get("name", Path(file).stem)
     if not isinstance(name, str):
@@ -356,12 +396,9 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         name = Path(file).stem
 
     arena = table("arena", True)
-    width = number(arena, "arena", "width", 1.5, positive=True)
-    height = number(arena, "arena", "height", 1.5, positive=True)
-    grid = number(arena, "arena", "grid", 30, integer=True)
-    if not (2 <= grid <= 4096):
-        r.error("E303", f"`grid` in [arena] must be between 2 and 4096, not {grid}", "arena", "grid")
-        grid = 30
+    width = number(arena, "arena", "width", 1.5)
+    height = number(arena, "arena", "height", 1.5)
+    grid = number(arena, "arena", "grid", 30)
 
     def shape(t: dict, section: str, index: int, allow_circle: bool):
         """A Polygon, or (center, radius) for a circle; None after an error."""
@@ -401,7 +438,7 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
             if not (isinstance(v, list) and len(v) == 2 and all(_is_num(c) for c in v)):
                 r.error("E304", f"`center` must be [x, y], not {v!r}", section, kind, index)
                 return None
-            rad = number(t, section, "radius", None, positive=True, index=index)
+            rad = number(t, section, "radius", None, index, table="area")
             if rad is None:
                 return None
             return (float(v[0]), float(v[1])), rad
@@ -441,11 +478,7 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         for k in a:
             if k not in _SECTION_KEYS["area"]:
                 r.error("E301", f"unknown key `{k}` in [{sec}]", sec, k)
-        exclusive = a.get("exclusive", False)
-        if not isinstance(exclusive, bool):
-            r.error("E303", f"`exclusive` in [{sec}] must be true or false, not {exclusive!r}",
-                    sec, "exclusive")
-            exclusive = False
+        exclusive = number(a, sec, "exclusive", False, table="area")
         s = shape({k: v for k, v in a.items() if k != "exclusive"}, sec, 0, allow_circle=True)
         if isinstance(s, Polygon):
             areas[aname] = Area(aname, polygon=s, exclusive=exclusive)
@@ -462,15 +495,15 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         actions = {k: dict(v) for k, v in actions_data.items()}
 
     robots = table("robots", True)
-    profile = robots.get("profile", "pibot")
-    body = robot_body(profile) if isinstance(profile, str) else None
+    profile = number(robots, "robots", "profile", "pibot")
+    body = robot_body(profile)
     if body is None:
         r.error("E307", f"unknown robot profile `{profile}`", "robots", "profile")
         body = PIBOT
     overrides = {}
     for k in ("radius", "max_speed", "max_turn_rate", "control_rate"):
         if k in robots:
-            v = number(robots, "robots", k, None, positive=True)
+            v = number(robots, "robots", k, None)
             if v is not None:
                 overrides[k] = v
     if overrides:
@@ -478,34 +511,39 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
 
     sensing_t = table("sensing", False)
     sensing = Sensing(
-        range=number(sensing_t, "sensing", "range", body.sensing_range, positive=True),
-        position_noise=number(sensing_t, "sensing", "position_noise", 0.0, lo=0.0, hi=1.0),
-        heading_noise=number(sensing_t, "sensing", "heading_noise", 0.0, lo=0.0, hi=math.pi),
-        neighbor_noise=number(sensing_t, "sensing", "neighbor_noise", 0.0, lo=0.0, hi=1.0))
+        range=number(sensing_t, "sensing", "range", body.sensing_range),
+        position_noise=number(sensing_t, "sensing", "position_noise", 0.0),
+        heading_noise=number(sensing_t, "sensing", "heading_noise", 0.0),
+        neighbor_noise=number(sensing_t, "sensing", "neighbor_noise", 0.0))
     radio_t = table("radio", False)
     radio = Radio(
-        range=number(radio_t, "radio", "range", body.comm_range, positive=True),
-        loss=number(radio_t, "radio", "loss", 0.0, lo=0.0, hi=1.0),
-        bandwidth=number(radio_t, "radio", "bandwidth", body.bandwidth, positive=True),
-        latency=number(radio_t, "radio", "latency", 0.005, lo=0.0, hi=3600.0))
+        range=number(radio_t, "radio", "range", body.comm_range),
+        loss=number(radio_t, "radio", "loss", 0.0),
+        bandwidth=number(radio_t, "radio", "bandwidth", body.bandwidth),
+        latency=number(radio_t, "radio", "latency", 0.005))
 
     count = (None if "count" not in robots and "positions" in robots
-             else number(robots, "robots", "count", None, integer=True))
-    placement = robots.get("placement", "explicit" if "positions" in robots else "random")
-    if placement not in ("explicit", "grid", "random"):
-        r.error("E303", f"`placement` must be \"explicit\", \"grid\" or \"random\", not {placement!r}",
-                "robots", "placement")
-        placement = None
-    if count is not None and count < 1:
-        r.error("E303", f"`count` in [robots] must be at least 1, not {count}", "robots", "count")
+             else number(robots, "robots", "count", None))
+    placement = number(robots, "robots", "placement",
+                       "explicit" if "positions" in robots else "random")
+    if "placement" in robots and placement != robots["placement"]:
+        placement = None                                  # refused above
+    if count is not None and count > MAX_SCENE_ROBOTS:
+        r.error("E309", f"`count` in [robots] must be at most {MAX_SCENE_ROBOTS} (the "
+                f"simulator's limit), not {count}", "robots", "count")
         count = None
+    spacing = robots.get("spacing", None)
+    if spacing is not None:
+        spacing = number(robots, "robots", "spacing", None)
 
     if r.diags:
         return None, r.diags
 
     region: tuple[float, float, float, float] = (0.0, 0.0, width, height)
     if "area" in robots:
-        an = robots["area"]
+        an = number(robots, "robots", "area", None)
+        if an is None:
+            return None, r.diags
         if an not in areas:
             r.error("E305", f"[robots] area `{an}` is not defined (areas: "
                     f"{', '.join(sorted(areas)) or 'none'})", "robots", "area")
@@ -515,9 +553,10 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
     elif "region" in robots:
         v = robots["region"]
         if not (isinstance(v, list) and len(v) == 4 and all(_is_num(c) for c in v)) or \
-                v[2] <= v[0] or v[3] <= v[1]:
-            r.error("E304", f"`region` must be [x0, y0, x1, y1] with x0 < x1, y0 < y1, not {v!r}",
-                    "robots", "region")
+                v[2] <= v[0] or v[3] <= v[1] or v[0] < 0 or v[1] < 0 or v[2] > width \
+                or v[3] > height:
+            r.error("E304", f"`region` must be [x0, y0, x1, y1] inside the arena with x0 < x1, "
+                    f"y0 < y1, not {_show(v)}", "robots", "region")
             return None, r.diags
         region = tuple(map(float, v))
         region_test = None
@@ -530,24 +569,38 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
     R = body.radius
     if placement == "explicit":
         ps = robots.get("positions")
-        if not isinstance(ps, list) or not all(
+        if not isinstance(ps, list) or not ps or not all(
                 isinstance(p, list) and len(p) in (2, 3) and all(_is_num(c) for c in p) for p in ps):
             r.error("E302" if ps is None else "E303",
-                    "explicit placement needs `positions = [[x, y, theta], ...]`", "robots",
-                    "positions" if ps is not None else None)
+                    "explicit placement needs `positions = [[x, y, theta], ...]`, one robot "
+                    "at least", "robots", "positions" if ps is not None else None)
+            return None, r.diags
+        if len(ps) > MAX_SCENE_ROBOTS:
+            r.error("E309", f"{len(ps)} positions: the simulator runs at most "
+                    f"{MAX_SCENE_ROBOTS} robots", "robots", "positions")
             return None, r.diags
         if count is not None and count != len(ps):
             r.error("E306", f"`count` is {count} but {len(ps)} positions are given",
                     "robots", "count")
         poses = [Pose(float(p[0]), float(p[1]), float(p[2]) if len(p) == 3 else 0.0) for p in ps]
+        hashed: dict[tuple[int, int], list[int]] = {}       # cells of side 2R
         for i, p in enumerate(poses):
+            if len(r.diags) >= MAX_REPORTED:
+                break
+            if not (0.0 <= p.x <= width and 0.0 <= p.y <= height):
+                r.error("E306", f"robot {i} at ({p.x}, {p.y}) is outside the {width} m x "
+                        f"{height} m arena", "robots", "positions")
+                continue
             if partial.clearance(p.x, p.y) < R:
                 r.error("E306", f"robot {i} at ({p.x}, {p.y}) overlaps an obstacle or the arena "
                         "wall", "robots", "positions")
-            for j in range(i):
+            cx, cy = int(p.x // (2 * R)), int(p.y // (2 * R))
+            for j in sorted(j for a in (cx - 1, cx, cx + 1) for b in (cy - 1, cy, cy + 1)
+                            for j in hashed.get((a, b), ())):
                 if math.hypot(p.x - poses[j].x, p.y - poses[j].y) < 2 * R:
                     r.error("E306", f"robots {j} and {i} overlap (closer than 2 x radius "
                             f"= {2 * R} m)", "robots", "positions")
+            hashed.setdefault((cx, cy), []).append(i)
     else:
         if count is None:
             return None, r.diags
@@ -593,10 +646,18 @@ def with_count(sc: Scenario, count: int, seed: int | None = None) -> Scenario | 
 
 
 def _grid_placement(sc: Scenario, count, region, region_test, spacing) -> list[Pose] | None:
+    """Row by row from the region's corner, `spacing` apart, skipping points
+    too close to a wall or obstacle. O(points visited), and the points
+    visited are bounded: a region with fewer lattice points than robots is
+    refused at once."""
     if not _is_num(spacing) or spacing < 2 * sc.body.radius:
         return None
     x0, y0, x1, y1 = region
     R = sc.body.radius
+    nx = int((x1 - x0 - 2 * R) / spacing + 1e-9) + 1 if x1 - x0 >= 2 * R else 0
+    ny = int((y1 - y0 - 2 * R) / spacing + 1e-9) + 1 if y1 - y0 >= 2 * R else 0
+    if nx * ny < count:
+        return None
     poses = []
     y = y0 + R
     while y <= y1 - R + 1e-9 and len(poses) < count:
@@ -609,36 +670,89 @@ def _grid_placement(sc: Scenario, count, region, region_test, spacing) -> list[P
     return poses if len(poses) == count else None
 
 
+# tries of random placement: per robot, and in all (per robot placed), so that
+# a region too crowded to fill fails in time linear in the count
+TRIES_PER_ROBOT = 500
+TRIES_IN_ALL_PER_ROBOT = 50
+ANCHOR_FAILS = 8                  # tries around one anchor that hit a robot before it is dropped
+DROP_ANCHORS_ABOVE = 1000         # ... in scenes of more robots (smaller ones: the thesis' draw)
+
+
+def _overlaps(hashed, x: float, y: float, cx: int, cy: int, R: float) -> bool:
+    """Some robot of the 3 x 3 cells around (cx, cy) is closer than 2R to (x, y)."""
+    d2 = 4 * R * R
+    for u in (cx - 1, cx, cx + 1):
+        for v in (cy - 1, cy, cy + 1):
+            for p in hashed.get((u, v), ()):
+                dx, dy = x - p.x, y - p.y
+                if dx * dx + dy * dy < d2:
+                    return True
+    return False
+
+
 def _random_placement(sc: Scenario, count, region, region_test, rng: random.Random,
                       attempts: int = 200) -> list[Pose] | None:
     """Collision-free (pairwise >= 2R) and connected: each robot after the
     first is placed within R_a of an earlier one, so the R_a-graph is
-    connected, which implies §4.2.1's "no isolated robot"."""
+    connected, which implies §4.2.1's "no isolated robot".
+
+    Near-linear: the overlap test looks only at the robots in the 3 x 3
+    cells (of side 2R) around a candidate (a spatial hash), and the tries
+    are bounded in all; a region whose area cannot hold `count` discs of
+    radius R (densest packing) is refused at once."""
     R = sc.body.radius
     Ra = sc.active_range
     x0, y0, x1, y1 = region
+    if count * 2 * math.sqrt(3) * R * R > max(0.0, x1 - x0) * max(0.0, y1 - y0):
+        return None
+    cell = 2 * R
+    budget = TRIES_IN_ALL_PER_ROBOT * count + 200_000
+    drop = count > DROP_ANCHORS_ABOVE
     for _ in range(attempts):
         poses: list[Pose] = []
+        hashed: dict[tuple[int, int], list[Pose]] = {}
+        # anchors with room left: one that failed ANCHOR_FAILS tries is
+        # dropped (until then the draws are those of a plain uniform anchor)
+        open_ids: list[int] = []
+        fails: list[int] = []
         ok = True
         for k in range(count):
-            for _try in range(500):
+            for _try in range(TRIES_PER_ROBOT):
+                budget -= 1
+                if budget < 0:
+                    return None
+                j = -1
                 if k == 0:
                     x, y = rng.uniform(x0 + R, x1 - R), rng.uniform(y0 + R, y1 - R)
                 else:
-                    anchor = poses[rng.randrange(k)]
+                    if not open_ids:
+                        break
+                    j = rng.randrange(len(open_ids))
+                    anchor = poses[open_ids[j]]
                     d, a = rng.uniform(2 * R, Ra), rng.uniform(-math.pi, math.pi)
                     x, y = anchor.x + d * math.cos(a), anchor.y + d * math.sin(a)
-                    if not (x0 + R <= x <= x1 - R and y0 + R <= y <= y1 - R):
-                        continue
-                if region_test is not None and not region_test(x, y):
+                if not (x0 + R <= x <= x1 - R and y0 + R <= y <= y1 - R) or \
+                        (region_test is not None and not region_test(x, y)) or \
+                        sc.clearance(x, y) < R:
+                    continue                  # geometry, not crowding: the anchor stays
+                cx, cy = int(x // cell), int(y // cell)
+                if _overlaps(hashed, x, y, cx, cy, R):
+                    if drop and j >= 0:
+                        a_id = open_ids[j]
+                        fails[a_id] += 1
+                        if fails[a_id] >= ANCHOR_FAILS:
+                            open_ids[j] = open_ids[-1]
+                            open_ids.pop()
                     continue
-                if sc.clearance(x, y) < R:
-                    continue
-                if any(math.hypot(x - p.x, y - p.y) < 2 * R for p in poses):
-                    continue
-                poses.append(Pose(x, y, rng.uniform(-math.pi, math.pi)))
+                pose = Pose(x, y, rng.uniform(-math.pi, math.pi))
+                open_ids.append(len(poses))
+                fails.append(0)
+                poses.append(pose)
+                hashed.setdefault((cx, cy), []).append(pose)
                 break
             else:
+                ok = False
+            if len(poses) <= k:
                 ok = False
                 break
         if ok:
@@ -647,12 +761,10 @@ def _random_placement(sc: Scenario, count, region, region_test, rng: random.Rand
 
 
 def load_scenario(path: str | Path) -> Scenario:
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise ScenarioError([Diagnostic("E300", f"cannot read scenario file: {e}",
-                                        Span(str(path), 1, 1, 1, 1))]) from None
+    from rmr.fleet.schema import read_text
+    text, problem = read_text(str(path), "E300")
+    if problem is not None:
+        raise ScenarioError([problem])
     sc, diags = parse_scenario(text, str(path))
     if sc is None:
         raise ScenarioError(diags)

@@ -56,6 +56,7 @@ def test_loss_is_a_probability_below_one_with_a_correct_message(value):
     ("--latency", str(10 ** 9)), ("--duplication", "1"), ("--duplication", "nan"),
     ("--capacity", "0"), ("--capacity", "x"), ("--work-budget", "0"),
     ("--work-budget", "1e3"), ("--profile", "../etc/passwd"), ("--profile", ""),
+    ("--profile", "x.toml"),
     ("--max-in-flight-link", "0"), ("--max-in-flight", "-1"),
     ("--max-firings-per-instant", "0"), ("--wall-limit", "0"), ("--wall-limit", "nan"),
 ])
@@ -256,3 +257,16 @@ def test_an_empty_program_shows_its_w006(tmp_path):
     r = run(empty)
     assert "warning[W006]" in r.output
     assert r.exit_code == 0
+
+
+def test_the_tables_never_print_a_program_string_raw(tmp_path):
+    # found by fuzz_bytecode (crashes/bytecode/ff2b0cb2c35540ad.bin): string
+    # constants reached the terminal raw; also rich markup in a string
+    prog = tmp_path / "s.rmr"
+    prog.write_text('type say(robot, string).\nsay(R, "a\\nb[red]x[/red]").\n', encoding="utf-8")
+    r = run(prog, "--robots", 1)
+    assert r.exit_code == 0, r.output
+    assert "[red]x[/red]" in r.output                  # markup shown, not applied
+    assert not re.search("[\x00-\x08\x0b-\x1f\x7f-\x9f]", r.output)
+    j = run(prog, "--robots", 1, "--json")
+    assert j.stdout.isascii()
