@@ -402,7 +402,7 @@ def print_robot_lines(console, result) -> None:
         if r.fault:
             facts += f"; stopped: {r.fault.code} {r.fault.message}"
         lines.append(f"{r.id} | {goals or '-'} | {actions or '-'} | {facts or '-'} | {r.firings}")
-    console.file.write(visible("\n".join(lines)) + "\n")    # control characters escaped
+    console.file.write("\n".join(visible(line) for line in lines) + "\n")   # nothing raw
 
 
 def _goal_cell(goals: list[dict]) -> str:
