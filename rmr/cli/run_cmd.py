@@ -67,7 +67,7 @@ def _errors(n: int) -> str:
 
 # ------------------------------------------------------------------ loading
 
-def load_program(path: str, renderer: Renderer, engine: str | None = None):
+def load_program(path: str, renderer: Renderer, engine: str | None = None, include_paths=()):
     """An .rmr (checked, lowered, encoded, then decoded and verified) or an
     .rmrb (decoded and verified): the VM only ever sees verified bytecode.
     `engine`: "c" or "py" (rmr.vm.engine), None for the default."""
@@ -86,7 +86,7 @@ def load_program(path: str, renderer: Renderer, engine: str | None = None):
         except OSError as e:
             raise RunError("E207", f"cannot read {path}: {e.strerror}") from None
     else:
-        data = compile_source(path, renderer)
+        data = compile_source(path, renderer, include_paths)
     try:
         program = decode(data)
     except BytecodeError as e:
@@ -103,14 +103,14 @@ def load_program(path: str, renderer: Renderer, engine: str | None = None):
 RUN_WARNINGS = {"W006"}
 
 
-def compile_source(path: str, renderer: Renderer) -> bytes:
+def compile_source(path: str, renderer: Renderer, include_paths=()) -> bytes:
     from rmr.codegen.encode import EncodeError, encode
     from rmr.codegen.lower import LoweringError, lower
     from rmr.typecheck import check_file
 
     if not Path(path).is_file():
         raise RunError("E207", f"no such program: {path}")
-    checked = check_file(path)
+    checked = check_file(path, include_paths=include_paths)
     for d in checked.diagnostics:
         if d.code in RUN_WARNINGS:
             click.echo(renderer.render(d), err=True)
@@ -198,7 +198,7 @@ def physical_scenario_path(world: str) -> str | None:
 
 def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency, profile,
                      capacity, work_budget, report, trace_path, view_path, renderer,
-                     limits=None, engine=None) -> int:
+                     limits=None, engine=None, include_paths=()) -> int:
     import dataclasses
 
     from rmr.fleet.fleet import FleetError, FleetLimits
@@ -240,7 +240,7 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
     until_ms, cap, budget = _limits(scenario, until, capacity, work_budget,
                                     profile or scenario.get("profile") or sc.body.profile)
 
-    loaded = load_program(scenario["program"], renderer, engine)
+    loaded = load_program(scenario["program"], renderer, engine, include_paths)
     names = tuple(f"r{i}" for i in range(1, sc.count + 1))
     lat_ms = round(sc.radio.latency * 1000)
     config = PhysicalConfig(robots=names, seed=the_seed, until_ms=until_ms,
@@ -543,6 +543,10 @@ def _options():
         click.option("--wall-limit", "wall_limit",
                      type=_opt("--wall-limit", "wall_seconds", S.LIMITS), default=None,
                      help="Wall-clock seconds the run may take [600]."),
+        click.option("--include-path", "-I", "include_paths", multiple=True,
+                     type=click.Path(file_okay=False), metavar="DIR",
+                     help="Also let `include` read files under DIR (repeatable); otherwise "
+                          "includes stay in the program's directory tree and the stdlib."),
         click.option("--engine", type=click.Choice(["c", "py"]), default=None,
                      help="The VM: c (compiled; the default when built) or py (the reference)."),
         click.option("--json", "as_json", is_flag=True,
@@ -623,7 +627,7 @@ def run(program, transport="logical", choices_path=None, strict=False, show_all=
 def _run(program, renderer, *, robots=None, seed=None, until=None, loss=None, latency=None,
          duplication=None, world=None, profile=None, capacity=None, work_budget=None,
          max_link=None, max_flight=None, max_instant=None, wall_limit=None, report=None,
-         trace_path=None, view_path=None, engine=None) -> int:
+         trace_path=None, view_path=None, engine=None, include_paths=()) -> int:
     from rmr.fleet.fleet import Fleet, FleetConfig, FleetError
     from rmr.fleet.network import NetworkConfig
     from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world, world_from_values
@@ -641,7 +645,7 @@ def _run(program, renderer, *, robots=None, seed=None, until=None, loss=None, la
     if physical is not None:
         return run_physical_cmd(scenario, physical, robots, seed, until, loss, latency,
                                 profile, capacity, work_budget, report, trace_path, view_path,
-                                renderer, limits, engine)
+                                renderer, limits, engine, include_paths)
     if view_path:
         raise RunError("E207", "--view replays a physical run: give --world a scenario with "
                        "an [arena] (e.g. --world corridor)")
@@ -660,7 +664,7 @@ def _run(program, renderer, *, robots=None, seed=None, until=None, loss=None, la
     until_ms, cap, budget = _limits(scenario, until, capacity, work_budget,
                                     profile or scenario.get("profile") or DEFAULT_PROFILE)
 
-    loaded = load_program(scenario["program"], renderer, engine)
+    loaded = load_program(scenario["program"], renderer, engine, include_paths)
     config = FleetConfig(robots=names, seed=the_seed, until_ms=until_ms, network=network,
                          world=the_world, capacity=cap or DEFAULT_CAPACITY,
                          work_budget=budget or DEFAULT_WORK_BUDGET, limits=limits)

@@ -157,3 +157,20 @@ def test_a_2_mb_string_literal_compiles_or_is_coded(tmp_path):
     r = cli("rmrc", ["compile", str(src), "-o", str(tmp_path / "big.rmrb")])
     assert "ushort" not in r.output
     assert r.exit_code == 0 or r.codes & {"E110", "E111"}, r.output
+
+
+def test_rmr_run_confines_includes_and_include_path_widens_them(tmp_path):
+    from click.testing import CliRunner
+
+    from rmr.cli.rmr import rmr
+    (tmp_path / "lib").mkdir()
+    (tmp_path / "lib" / "defs.rmr").write_text("type ready(robot).\n")
+    (tmp_path / "app").mkdir()
+    prog = tmp_path / "app" / "prog.rmr"
+    prog.write_text('include "../lib/defs.rmr".\nready(r1).\nready(R) -o done(R).\n')
+    refused = CliRunner().invoke(rmr, ["run", str(prog), "--robots", "1"])
+    assert refused.exit_code == 1 and "E016" in refused.output
+    widened = CliRunner().invoke(rmr, ["run", str(prog), "--robots", "1", "--json",
+                                       "--include-path", str(tmp_path / "lib")])
+    assert widened.exit_code == 0, widened.output
+    assert '"done(r1)"' in widened.output
