@@ -45,6 +45,9 @@ NOT_RUN_HERE = {
     "make vsix": "tests/packaging/test_vscode_package.py runs it",
     "npm run package": "tests/packaging/test_vscode_package.py runs it (`make vsix`)",
     "code --install-extension": "needs VS Code; the .vsix named must be the one `make vsix` makes",
+    "rmr router": "runs until stopped; tests/net/ start routers on free loopback ports",
+    "rmr robot": "a robot process runs until stopped; tests/net/ run fleets of them",
+    "make firmware": "tests/firmware/ builds and runs the images it makes, for every MCU",
 }
 
 
@@ -98,9 +101,19 @@ def check_with_click(argv: list[str], fragment: bool = False) -> None:
     with click.Context(group) as ctx:
         cmd = group.get_command(ctx, argv[1])
     assert cmd is not None, f"no command `{argv[0]} {argv[1]}`"
+    name, rest = argv[1], argv[2:]
+    while isinstance(cmd, click.Group):          # `rmr fleet certs …`: down to the subcommand
+        if not rest or rest[0].startswith("-"):
+            if fragment:
+                return                           # the group itself, named in prose
+            break
+        with click.Context(cmd) as ctx:
+            sub = cmd.get_command(ctx, rest[0])
+        assert sub is not None, f"no command `{' '.join(argv[:2])} {rest[0]}`"
+        cmd, name, rest = sub, rest[0], rest[1:]
     options = {o: p for p in cmd.params for o in (*p.opts, *p.secondary_opts)}
     args, arguments = [], [p for p in cmd.params if isinstance(p, click.Argument)]
-    words = [w.strip("[]") for w in argv[2:] if w.strip("[]") not in ("", "...")]
+    words = [w.strip("[]") for w in rest if w.strip("[]") not in ("", "...")]
     for i, word in enumerate(words):
         word = word.removesuffix("...")
         if word.startswith("-") and word != "-":
@@ -110,20 +123,36 @@ def check_with_click(argv: list[str], fragment: bool = False) -> None:
         before = options.get(words[i - 1]) if i else None
         param = before if before is not None and not getattr(before, "is_flag", False) else \
             (arguments[0] if arguments else None)
-        if PLACEHOLDER.match(word) and param is not None:
-            word = sample_value(param, word)
+        if param is not None and (PLACEHOLDER.match(word) or "|" in word or word == "…"):
+            word = sample_value(param, word)        # FILE, N, c|py, …: a value of its type
         if param is not None and param in arguments and param is not before:
             arguments = arguments[1:] if param.nargs == 1 else arguments
         args.append(word)
     try:
-        cmd.make_context(argv[1], args, resilient_parsing=False)
+        cmd.make_context(name, args, resilient_parsing=False)
     except click.MissingParameter:
         if not fragment:
+            raise
+    except click.BadOptionUsage as e:
+        # prose may name an option without its value (`--cluster`, `--sign`)
+        if not (fragment and "requires an argument" in str(e)):
             raise
 
 
 def sample_value(param: click.Parameter, word: str) -> str:
+    """A value the parameter's type accepts, standing for a placeholder."""
     t = param.type
+    alternatives = [w for w in word.split("|") if w] if "|" in word else []
+    if alternatives and isinstance(t, click.Choice):
+        assert all(a in t.choices for a in alternatives), f"{word}: not all of {t.choices}"
+        return alternatives[0]
+    if not isinstance(t, (click.Choice, click.types.StringParamType, click.Path)):
+        for candidate in ("1", "0.5", "sample"):
+            try:
+                t.convert(candidate, param, None)
+                return candidate
+            except (click.BadParameter, ValueError, TypeError):
+                continue
     if isinstance(t, click.Choice):
         return str(t.choices[0])
     if isinstance(t, (click.types.IntParamType, click.types.FloatParamType, click.IntRange,
@@ -195,7 +224,8 @@ def lsp_session(argv: list[str], cwd: Path, env: dict) -> None:
 
 
 def run_command(argv: list[str], cwd: Path, expect: int, quoted: list[str]) -> None:
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "RMR_LSP_TOKEN": TOKEN, "NO_COLOR": "1"}
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "RMR_LSP_TOKEN": TOKEN, "NO_COLOR": "1",
+           "RMR_FLEET_HOME": str(cwd / "fleets")}     # `rmr fleet` keys stay in the test's directory
     if argv[:2] == ["rmr", "lsp"]:
         return lsp_session(argv, cwd, env)
     if argv[:2] == ["make", "demo"]:
