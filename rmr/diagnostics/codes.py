@@ -582,6 +582,14 @@ CODES: dict[str, Code] = {c.code: c for c in [
         line), a side or spacing smaller than a robot's diameter, or a value
         that is not a number.
         """),
+    _row("E405", "native action raised an exception", """
+        The robot-side code of a native action (`form_circle`, `form_shape`,
+        `form_line`, or one a package registers) raised an exception when it
+        was created or at one of its ticks. The host stops the robot and
+        fails that action at that robot, with the exception's type and text
+        in the reason; the rest of the run goes on. This is a bug in the
+        native: report it with the scenario and the seed.
+        """),
     # ------------------------------------------------------------ verification (E5xx, owner: rmr/verify)
     _row("E500", "a run never reaches quiescence", """
         `rmrc verify` found an infinite run: a cycle of states the fleet can

@@ -81,7 +81,7 @@ from typing import Any
 from rmr.formation.agreement import AgreementEcho, digest
 from rmr.formation.cardinality import Bitmaps
 from rmr.formation.circle import TAU, MoveToCircle, UniformTransformation
-from rmr.formation.consensus import CircleParameters, LeaderKnowledge, agree_on_circle
+from rmr.formation.consensus import CircleParameters, LeaderKnowledge, agree_on_circle, fit_circle
 from rmr.formation.hull import HullKnowledge, Joint, RoundGossip
 from rmr.formation.link import ReliableLinks
 from rmr.formation.network import Hello, gabriel_neighbours
@@ -108,6 +108,11 @@ CIRCLE_DEFAULTS = dict(
     still_time=1.0, linger=0.75,
     stuck_time=3.0,           # s without an Act before Algorithm 5 restarts from where the robot is
     agree_timeout=30.0, max_time=600.0,
+    # after agreement the circle must form within move_time + per_robot * n
+    # seconds, else E403 (a formation that cannot finish says so, long
+    # before a run's time limit)
+    move_time=60.0, per_robot=6.0,
+    map_margin=0.03,          # m a robot's body on the circle keeps from walls and obstacles
 )
 
 # the thesis' §4.4 parameters (l = 10, k = 4, gamma = 1.2, no margin,
@@ -582,6 +587,14 @@ class FormCircle:
         if elapsed > o["max_time"]:
             return self._fail(io, f"E403: uniform circle not formed within {o['max_time']} s "
                                   f"(phase {self.phase})")
+        if self.agreed_at is not None and self.phase in ("move", "uniform"):
+            budget = float(o["move_time"]) + float(o["per_robot"]) * self.n
+            if io.time - self.agreed_at > budget:
+                settled = bin(self.settled_mask).count("1")
+                return self._fail(io, f"E403: uniform circle not formed within {budget:g} s of "
+                                      f"the agreement (phase {self.phase}, {settled} of "
+                                      f"{self.n} robots known settled, {self.restarts} "
+                                      "restarts of Algorithm 5 at this robot)")
         if self.phase == "average":                 # stand still, average the pose
             self.body.stop(io)
             self.samples.append(self.body.xy)
@@ -684,7 +697,17 @@ class FormCircle:
                                   f"(n estimate {self.circle.n_estimate:.1f}: FM "
                                   f"{self.circle.fm_estimate:.1f}, area "
                                   f"{self.circle.area_estimate:.1f})")
-        r_eff = self.R + o["margin"] / 2
+        # room on the map (walls, static obstacles): move the circle, or
+        # shrink it down to n positions, alike at every robot
+        fitted, why = fit_circle(self.circle, n, self.env.map_clearance,
+                                 self.R + float(o["map_margin"]), self.env.map_bounds)
+        if fitted is None:
+            return self._fail(io, f"E402: {why}")
+        self.circle = fitted
+        # the safety margin never exceeds what a slot leaves between two
+        # bodies (the thesis' slot of 2R leaves none)
+        margin = max(0.0, min(float(o["margin"]), self.circle.slot - 2 * self.R))
+        r_eff = self.R + margin / 2
         self.mover = MoveToCircle(self.circle, r_eff, occupied_within=2 * r_eff)
         self.agreed_at = io.time
         self.phase = "move"
@@ -738,7 +761,7 @@ class FormCircle:
             return RUNNING
         self.body.drive_to(io, self.virtual, o["position_tolerance"], speed=0.05)
         if bin(self.settled_mask).count("1") >= self.n:
-            self.spreader = UniformTransformation(self.circle, self.R + o["margin"] / 2, self.n,
+            self.spreader = UniformTransformation(self.circle, self.mover.robot_radius, self.n,
                                                   tolerance=o["uniform_tolerance"],
                                                   on_circle_tolerance=o["on_circle"] * self.R,
                                                   balance=bool(o["balance"]))

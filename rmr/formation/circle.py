@@ -74,7 +74,7 @@ def _motion_is_safe(start: Position, end: Position, sensed: Sequence[Position],
     same time can end up slightly too close; they may still back away)."""
     for q in sensed:
         closest = segment_distance(q, start, end)
-        if closest >= 2.0 * robot_radius:
+        if closest >= 2.0 * robot_radius - 1e-9:
             continue
         if closest >= math.dist(q, start) - 1e-12:
             continue
@@ -166,14 +166,22 @@ class MoveToCircle:
         return me
 
     def _way_is_clear(self, me: Position, target: Position, sensed: Sequence[Position]) -> bool:
+        """No robot within `occupied` (at most one slot) of the target, and
+        none ahead within the corridor of the way there -- except where the
+        way comes closest to it at the target itself: that is the slot's
+        own business (a neighbour one slot away, on a circle of touching
+        slots as the thesis' 2R, must not block the position between)."""
         corridor = 2.0 * self.robot_radius * CORRIDOR
         tx, ty = target[0] - me[0], target[1] - me[1]
-        occupied = self.circle.slot if self.occupied_within is None else self.occupied_within
+        occupied = self.circle.slot if self.occupied_within is None else \
+            min(self.occupied_within, self.circle.slot)
         for q in sensed:
-            if math.dist(q, target) < occupied * (1.0 - 1e-9):
+            at_target = math.dist(q, target)
+            if at_target < occupied * (1.0 - 1e-9):
                 return False
             ahead = (q[0] - me[0]) * tx + (q[1] - me[1]) * ty > 0.0
-            if ahead and segment_distance(q, me, target) < corridor:
+            closest = segment_distance(q, me, target)
+            if ahead and closest < corridor and closest < at_target - 1e-9:
                 return False
         return True
 

@@ -156,3 +156,61 @@ def count_robots(leaders: Mapping[int, int], links: Mapping[int, Iterable[int]],
     robots = [EchoCount(i, frozenset(links.get(i, ())), leaders[i]) for i in sorted(leaders)]
     ledger = run_protocols(robots, links, asynchronous=asynchronous, seed=seed)
     return {r.robot: r.total for r in robots}, ledger
+
+
+# ---------------------------------------------------------------- room on the map
+
+def circle_radius(slot: float, positions: float) -> float:
+    """Radius of the circle that holds `positions` slots of chord `slot`."""
+    return (slot / 2.0) / math.sin(math.pi / max(2.0, positions))
+
+
+def fit_circle(circle: CommonCircle, n: int, clearance, need: float,
+               bounds: tuple[float, float, float, float] | None = None,
+               step: float = 0.05) -> tuple[CommonCircle | None, str]:
+    """Move and shrink the agreed circle so that it has room on the map:
+    every point within radius + `need` of the centre is clear of walls and
+    static obstacles (clearance(x, y) = distance to the nearest one). The
+    radius stays between the one that holds exactly n robots and the agreed
+    one; the centre is the nearest point to the agreed centre (on a `step`
+    lattice around it, within `bounds`) where the agreed radius fits, else
+    where a radius >= the n-robot one fits (the nearest such centre). Deterministic in the
+    agreed data and the map, so every robot moves the circle alike; at
+    most ((x1 - x0) / step + 1) * ((y1 - y0) / step + 1) clearance
+    evaluations. (None, why) when no place has room for n robots."""
+    if clearance is None:
+        return circle, ""
+    r_min = circle_radius(circle.slot, n)
+    r_want = max(circle.radius, r_min)
+    cx, cy = circle.centre
+
+    def fitted(x, y, r):
+        positions = math.pi / math.asin(min(1.0, (circle.slot / 2.0) / r))
+        return CommonCircle((x, y), r, max(positions, float(n)), circle.fm_estimate,
+                            circle.area_estimate, circle.slot)
+
+    room = clearance(cx, cy) - need
+    if room >= r_want - 1e-12:
+        return circle, ""
+    if bounds is None:
+        return None, (f"no room for the circle: its centre ({cx:.2f}, {cy:.2f}) is "
+                      f"{room + need:.2f} m from a wall or obstacle, a circle of {n} robots "
+                      f"needs {r_min + need:.2f} m")
+    x0, y0, x1, y1 = bounds
+    kx0, kx1 = math.ceil((x0 - cx) / step), math.floor((x1 - cx) / step)
+    ky0, ky1 = math.ceil((y0 - cy) / step), math.floor((y1 - cy) / step)
+    cands = sorted(((i * i + j * j, i, j) for i in range(kx0, kx1 + 1)
+                    for j in range(ky0, ky1 + 1)))
+    best_small = None                  # the nearest centre with room for n robots
+    for _, i, j in cands:
+        x, y = cx + i * step, cy + j * step
+        r = clearance(x, y) - need
+        if r >= r_want - 1e-12:
+            return fitted(x, y, r_want), ""
+        if r >= r_min and best_small is None:
+            best_small = (x, y, r)
+    if best_small is not None:
+        x, y, r = best_small
+        return fitted(x, y, min(r, r_want)), ""
+    return None, (f"no place on the map has room for a circle of {n} robots (radius "
+                  f"{r_min:.2f} m plus {need:.2f} m of clearance)")

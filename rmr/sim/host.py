@@ -65,7 +65,7 @@ from rmr.fleet.network import Network
 from rmr.fleet.wire import ACK_SIZE, message_size
 from rmr.sim import _kernels
 from rmr.sim.motion import Navigator
-from rmr.sim.natives import DONE, FAILED, NATIVES, NativeEnv, RobotIO, load_natives
+from rmr.sim.natives import DONE, FAILED, NATIVES, NativeEnv, RobotIO, load_natives, native_fault
 from rmr.sim.planning import (Grid, PathPlan, direct_or_plan, plan_path, polyline_length,
                               scenario_grid, segment_free)
 from rmr.sim.radio import MessagePool
@@ -527,8 +527,14 @@ class PhysicalFleet(Fleet):
             om[rows] = np.clip(4.0 * wrap_angle(faces - r.pose[rows, 2]),
                                -self.world.max_turn_rate, self.world.max_turn_rate)
         if overrides:
-            for i, (vi, wi) in overrides.items():
-                v[i], om[i] = vi, wi
+            rows = np.array(sorted(overrides))
+            cmd = np.array([overrides[i] for i in rows.tolist()])
+            # the body guard of moveto's avoidance: a native's own command
+            # never drives into what the robot senses ahead (or behind)
+            av = nav.avoidance
+            cmd[(cmd[:, 0] > 0) & av.guard(r, rows), 0] = 0.0
+            cmd[(cmd[:, 0] < 0) & av.guard(r, rows, backwards=True), 0] = 0.0
+            v[rows], om[rows] = cmd[:, 0], cmd[:, 1]
         self.world.command(v, om)
         self._nav_events()
         for i in sorted(self._engaged):
@@ -605,11 +611,13 @@ class PhysicalFleet(Fleet):
         env = NativeEnv(rid, i, body.radius, body.max_speed, body.control_rate,
                         self.scenario.radio.range, self.scenario.sensing.range,
                         (self.config.seed * 1_000_003 + i) & 0x7FFFFFFF,
-                        {name: dict(settings)} if settings else {})
+                        {name: dict(settings)} if settings else {},
+                        map_clearance=self.scenario.clearance,
+                        map_bounds=(0.0, 0.0, self.scenario.width, self.scenario.height))
         try:
             impl = self.natives[name](args, env)
         except Exception as e:          # a native that cannot start fails its action
-            self._fail(i, pred, args, f"{type(e).__name__}: {e}")
+            self._fail(i, pred, args, native_fault(name, e))
             return
         self.running.setdefault(i, []).append(_Running(pred, args, name, impl))
 
@@ -637,7 +645,8 @@ class PhysicalFleet(Fleet):
                 try:
                     status = run.impl.tick(io)
                 except Exception as e:
-                    status, io.reason = FAILED, f"{type(e).__name__}: {e}"
+                    status, io.reason = FAILED, native_fault(run.name, e)
+                    io.velocity, io.goal = (0.0, 0.0), None
                 for dst, payload, size in io.outbox:
                     j = None if dst is None else self.index.get(dst)
                     if dst is not None and j is None:

@@ -12,8 +12,13 @@ never the world. The physical host (rmr/sim/host.py):
   robot's running native of the same name (`io.inbox`), and puts what it
   queues in `io.outbox` on the radio with its stated size;
 * drives the robot each tick from what the native set: `io.goal` (planned
-  path + field-of-view avoidance, as `moveto`), or `io.velocity` (v, omega,
-  the native does its own safety), or neither (stand still);
+  path + field-of-view avoidance, as `moveto`), or `io.velocity` (v, omega)
+  under the same body guard as `moveto` (motion.Navigator's avoidance: no
+  forward or backward motion into a sensed robot or obstacle, whatever the
+  native asked), or neither (stand still);
+* turns a native's exception (at creation or in `tick`) into a failure of
+  its action with code E405 and the exception's text, in one place
+  (`native_fault`);
 * completes the action when `tick` returns DONE (the VM then inserts what
   the action `ensures`) and fails it on FAILED (recorded, with `io.reason`).
 
@@ -42,6 +47,11 @@ class NativeEnv:
     sensing_range: float            # m
     seed: int                       # this robot's own seed
     options: dict = field(default_factory=dict)   # per-action settings from the scenario
+    # the map the robot carries (as `moveto` plans on the grid): distance
+    # from a point to the nearest arena wall or static obstacle; static
+    # geometry known before the run, never the robots' state. None: no map
+    map_clearance: Callable[[float, float], float] | None = None
+    map_bounds: tuple[float, float, float, float] | None = None   # x0, y0, x1, y1 of the arena
 
 
 @dataclass
@@ -69,6 +79,14 @@ NativeFactory = Callable[[tuple, NativeEnv], NativeAction]
 
 # action name -> factory; filled by the modules that implement natives
 NATIVES: dict[str, NativeFactory] = {}
+
+
+NATIVE_FAULT = "E405"
+
+
+def native_fault(name: str, error: BaseException) -> str:
+    """The reason a native's action fails with when the native raised."""
+    return f"{NATIVE_FAULT}: native {name} raised {type(error).__name__}: {error}"
 
 
 def native(name: str) -> Callable[[NativeFactory], NativeFactory]:

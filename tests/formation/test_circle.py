@@ -116,3 +116,42 @@ def test_balance_evens_out_a_short_gap_behind():
     moved = balanced.act(me, [ahead, behind], 0.01)
     assert moved != me and bearing(c, moved) < 0.0       # clockwise, never backwards
     assert bearing(c, moved) >= -(1.009 - 0.9) / 2 * g - 1e-12
+
+
+@pytest.mark.parametrize("n, seed", [(6, 0), (6, 4), (8, 6), (10, 3)])
+def test_thesis_parameters_form_the_circle_whenever_the_estimate_is_not_below_n(n, seed):
+    """The thesis' slot of 2R (robots touching on the circle): a position
+    between two settled neighbours one slot away is still reachable (the
+    corridor test once needed 2.1R there and boxed every such position in)."""
+    from rmr.formation.run import THESIS_SETTINGS, run_seed
+    report = run_seed(n, seed, THESIS_SETTINGS)
+    assert math.floor(report.n_estimate + 1e-9) >= n       # the premise of these cases
+    assert report.success, report.reason
+    assert report.min_separation >= 2.0 - 1e-9
+
+
+def test_fit_circle_moves_the_circle_off_walls_and_obstacles_or_says_why():
+    from rmr.formation.consensus import circle_radius, fit_circle
+    slot = 2 * R + 0.06
+    want = circle_radius(slot, 10)
+    c = CommonCircle((0.2, 0.2), want, 10.0, 10.0, 1e9, slot)
+    box = (0.0, 0.0, 1.5, 1.5)
+    obstacle = (0.6, 0.6, 0.9, 0.9)
+
+    def clearance(x, y):
+        d = min(x, y, 1.5 - x, 1.5 - y)
+        dx = max(obstacle[0] - x, 0.0, x - obstacle[2])
+        dy = max(obstacle[1] - y, 0.0, y - obstacle[3])
+        return min(d, math.hypot(dx, dy))
+
+    need = R + 0.03
+    fitted, why = fit_circle(c, 6, clearance, need, box)
+    assert fitted is not None, why
+    assert clearance(*fitted.centre) >= fitted.radius + need - 1e-9
+    assert math.floor(fitted.n_estimate + 1e-9) >= 6
+    assert circle_radius(slot, 6) - 1e-9 <= fitted.radius <= want + 1e-9
+    # no place on a 0.5 m floor holds 30 robots: E402's reason, in bounded time
+    none, why = fit_circle(CommonCircle((0.25, 0.25), circle_radius(slot, 30), 30.0, 30.0, 1e9,
+                                        slot), 30, lambda x, y: min(x, y, 0.5 - x, 0.5 - y),
+                           need, (0.0, 0.0, 0.5, 0.5))
+    assert none is None and "room for a circle of 30 robots" in why

@@ -434,3 +434,51 @@ def test_until_stops_a_physical_run_there():
     assert out["time"] == 5.0
     assert not any("location(" + x["id"] + ", t)" in x["facts"] for x in out["robots"])
     assert out["assertions"][0]["pending"] == 6            # all lined up, none through yet
+
+
+def test_a_native_that_raises_fails_its_action_with_e405_and_the_run_goes_on():
+    from rmr.sim.natives import native
+
+    @native("test_raises")
+    class Raises:
+        def __init__(self, args, env):
+            self.env = env
+
+        def tick(self, io):
+            if self.env.robot == "r1":
+                raise ZeroDivisionError("division by zero")
+            io.velocity = (0.0, 1.0)
+            return "done" if io.time > 0.5 else "running"
+
+    program = compile_text("type action test_raises(robot R) ensures ok(R).\n"
+                           "go(R).\ngo(R) -o test_raises(R).\n")
+    res = physical(program, scenario(TWO)).run()
+    failed = next(a["failed"] for a in res.robot("r1").actions if "failed" in a)
+    assert failed.startswith("E405: native test_raises raised ZeroDivisionError")
+    assert "ok(r2)" in res.robot("r2").facts and "ok(r1)" not in res.robot("r1").facts
+    assert not res.stopped_at_limit
+
+
+def test_a_natives_own_velocity_goes_through_the_body_guard():
+    """Two robots face each other 6 cm apart and a native drives both
+    straight ahead for 3 s; a third drives into the wall: the body guard of
+    moveto's avoidance stops them all short of contact."""
+    from rmr.sim.natives import native
+
+    @native("test_ram")
+    class Ram:
+        def __init__(self, args, env):
+            pass
+
+        def tick(self, io):
+            io.velocity = (0.3, 0.0)
+            return "done" if io.time > 3.0 else "running"
+
+    text = TWO.replace("positions = [[0.3, 0.3, 0.0], [0.5, 0.3, 3.14]]",
+                       "positions = [[0.3, 0.3, 0.0], [0.5, 0.3, 3.14159], [1.0, 1.2, 1.5708]]")
+    program = compile_text("type action test_ram(robot R) ensures rammed(R).\n"
+                           "go(R).\ngo(R) -o test_ram(R).\n")
+    res = physical(program, scenario(text)).run()
+    assert all(f"rammed({r.id})" in r.facts for r in res.robots)
+    assert res.contacts == 0 and res.obstacle_contacts == 0
+    assert res.poses[2][1] > 1.3                       # it did drive, up to the wall
