@@ -314,7 +314,10 @@ def print_physical_summary(result, sc, view_path) -> None:
                   f"{result.deadlines_met} met / {result.deadlines_missed} missed, "
                   f"contacts {result.contacts} robot-robot / {result.obstacle_contacts} "
                   f"robot-obstacle, radio {radio.get('messages', 0)} messages "
-                  f"({radio.get('bytes', 0)} bytes, {radio.get('lost', 0)} lost)")
+                  f"({radio.get('bytes', 0)} bytes in {radio.get('frames', 0)} frames); "
+                  f"per receiver: {radio.get('delivered', 0)} delivered, "
+                  f"{radio.get('lost', 0)} lost ({radio.get('contention', 0)} to contention, "
+                  f"{radio.get('noise', 0)} to noise), {radio.get('out_of_range', 0)} out of range")
     if view_path:
         console.print(f"replay: {view_path}")
 

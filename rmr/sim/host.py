@@ -882,8 +882,10 @@ class PhysicalFleet(Fleet):
             base.seed, base.robots, base.assertions, base.network, base.time_ms, base.warnings,
             base.events, base.faults, base.unimplemented, hit_limit, poses=poses, contacts=w.contacts_robot,
             obstacle_contacts=w.contacts_obstacle, makespan=self.makespan,
-            radio={"messages": ps.sent, "bytes": ps.bytes, "delivered": ps.delivered,
-                   "lost": ps.lost, "out_of_range": ps.out_of_range},
+            radio={"messages": ps.sent, "bytes": ps.bytes, "frames": ps.frames,
+                   "delivered": ps.delivered, "lost": ps.lost + ps.contention,
+                   "contention": ps.contention, "noise": ps.lost,
+                   "out_of_range": ps.out_of_range},
             corridor_order=list(self.gate_entries), armed=list(self.armed_log),
             physics_steps=w.steps, stopped_at_limit=stopped)
 
