@@ -200,11 +200,10 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
                      limits=None, engine=None) -> int:
     import dataclasses
 
-    from rmr.fleet.fleet import FleetError, FleetLimits
-    from rmr.fleet.network import NetworkConfig
-    from rmr.sim.host import PhysicalConfig, PhysicalFleet
+    from rmr.fleet.fleet import FleetError
+    from rmr.sim.host import PhysicalFleet
     from rmr.sim.scenario import ScenarioError, load_scenario, with_count
-    from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET
+    from rmr.sim.scene import physical_config
 
     try:
         sc = load_scenario(scenario_path)
@@ -236,14 +235,8 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
                                     profile or scenario.get("profile") or sc.body.profile)
 
     loaded = load_program(scenario["program"], renderer, engine)
-    names = tuple(f"r{i}" for i in range(1, sc.count + 1))
-    lat_ms = round(sc.radio.latency * 1000)
-    config = PhysicalConfig(robots=names, seed=the_seed, until_ms=until_ms,
-                            network=NetworkConfig(latency_ms=lat_ms, rto_ms=max(50, 4 * lat_ms)),
-                            capacity=cap or DEFAULT_CAPACITY,
-                            work_budget=budget or DEFAULT_WORK_BUDGET, scenario=sc,
-                            limits=limits or FleetLimits(),
-                            pose_trace_s=0.1 if trace_path else 0.0)
+    config = physical_config(sc, the_seed, until_ms, capacity=cap, work_budget=budget,
+                             limits=limits, pose_trace=bool(trace_path))
     recorder = None
     if view_path:
         from rmr.sim.replay import Recorder

@@ -33,8 +33,9 @@ and drivers that are not robot code:
                     messages
     experiments.py  the chapter-4 sweeps behind `rmr experiment NAME`
                     (worker processes, CSV, matplotlib PNG)
-    native_run.py   a stand-in host: natives on the pymunk world with the
-                    radio message pool, without a VM; its referee
+    scenes.py       formation plans as RMR programs, run through the one
+                    physical host (rmr.sim.scene, as `rmr run --world`); the
+                    referee that watches it
     demo.py         the uniform circle sample on the physical host
 
 Robot code (the first five modules) sees only its own position, the
@@ -44,7 +45,7 @@ and use it only to deliver messages, schedule robots and judge results.
 
 May import: the Python standard library and numpy (rich for the progress
 bar in experiments.py). The algorithm modules import nothing from the rest of
-rmr; actions.py, native_run.py and demo.py (the adapters) import rmr.sim, and
+rmr; actions.py, scenes.py and demo.py (the adapters) import rmr.sim, and
 rmr.sim never imports this package: actions.py is named in the `rmr.natives`
 entry-point group (pyproject.toml), which `rmr.sim.natives.load_natives` loads.
 scipy (the assignment bound in run.py, the tests) and matplotlib

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from rmr.formation.native_run import circle_quality
+from rmr.formation.scenes import circle_quality
 
 GAP_TOLERANCE = 0.05
 RADIAL_TOLERANCE = 0.25          # robot radii

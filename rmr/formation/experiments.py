@@ -11,8 +11,8 @@ output directory.
     formation   the whole pipeline (run.py) over seeds and sizes 6 to 100, with
                 the defaults and with the thesis' parameters
     fm          Flajolet-Martin accuracy against Theorem 4.3.1 for several k
-    natives     the native form_circle, each robot on its own with the lossy
-                radio, on the pymunk world (native_run.py), 6 to 30 robots,
+    natives     the native form_circle through the physical host, as `rmr run
+                --world` runs it (scenes.py), 6 to 30 robots,
                 with the defaults and with the thesis' parameters
 """
 
@@ -148,7 +148,7 @@ def native_scenario(n: int, seed: int):
 
 
 def native_job(job: tuple[str, int, int]) -> list[dict]:
-    from rmr.formation.native_run import circle_quality, run_natives
+    from rmr.formation.scenes import circle_quality, run_natives
     config, n, seed = job
     started = time.perf_counter()
     options = {"thesis": True} if config == "thesis" else {}

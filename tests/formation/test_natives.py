@@ -1,5 +1,6 @@
 """The native formation actions, each robot on its own, on the pymunk world
-with a lossy radio (rmr/formation/native_run.py stands in for the host)."""
+with a lossy radio, through the physical host (rmr/formation/scenes.py
+writes the plan as an RMR program and runs it as `rmr run --world` does)."""
 
 import math
 import random
@@ -12,7 +13,7 @@ import pytest
 from rmr.formation.actions import FormCircle, FormShape, Refused
 from rmr.formation.agreement import AgreementEcho
 from rmr.formation.link import ReliableLinks
-from rmr.formation.native_run import circle_quality, run_natives, scenario_variant, shape_error
+from rmr.formation.scenes import circle_quality, run_natives, scenario_variant, shape_error
 from rmr.formation.shapes import assignment, min_slot_distance, shape_slots
 from rmr.sim.natives import FAILED, NATIVES, NativeEnv, RobotIO, load_natives
 

@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from rmr.cli.rmr import rmr
 from rmr.formation.demo import judge, run_circle_demo
-from rmr.formation.native_run import shape_error
+from rmr.formation.scenes import shape_error
 
 ROOT = Path(__file__).resolve().parents[2]
 SAMPLES = ROOT / "samples"
