@@ -113,6 +113,8 @@ CIRCLE_DEFAULTS = dict(
     # before a run's time limit)
     move_time=60.0, per_robot=6.0,
     map_margin=0.03,          # m a robot's body on the circle keeps from walls and obstacles
+    start_spread=0.0,         # s: each robot starts up to this late (its own seeded draw), to
+                              # test robots that start the action apart
 )
 
 # the thesis' §4.4 parameters (l = 10, k = 4, gamma = 1.2, no margin,
@@ -497,6 +499,7 @@ class FormCircle:
         self.sent_frames = 0
         self.sent_bytes = 0
         self.rng = random.Random(env.seed)
+        self.wake_at: float | None = None
 
     # -------------------------------------------------------- radio
 
@@ -566,6 +569,14 @@ class FormCircle:
     def tick(self, io: RobotIO) -> str:
         o = self.o
         if self.t0 is None:
+            if self.wake_at is None:
+                spread = float(o["start_spread"])
+                self.wake_at = io.time + (self.rng.uniform(0.0, spread) if spread > 0 else 0.0)
+            if io.time < self.wake_at:
+                self.body.update(io)
+                self.body.stop(io)
+                io.inbox.clear()                   # not listening yet
+                return RUNNING
             self.t0 = io.time
         self.body.update(io)
         elapsed = io.time - self.t0
