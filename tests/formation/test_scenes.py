@@ -62,3 +62,28 @@ def test_the_result_for_a_scene_does_not_depend_on_the_command(tmp_path_factory,
     by_cli.pop("schema_version"), by_cli.pop("strict_failures")
     assert by_cli == json.loads(json.dumps(run.result.as_json()))
     assert run.finished == all("in_formation" in " ".join(r["facts"]) for r in by_cli["robots"])
+
+
+def test_robot_side_modules_cannot_reach_the_world():
+    """The robot-side code (natives, the chapter-4 algorithms, avoidance,
+    the scheduler agent) imports neither the world, the host, nor the
+    experiments' referee: what it knows comes through RobotIO / readings."""
+    import ast
+    from pathlib import Path
+    root = Path(__file__).resolve().parents[2] / "rmr"
+    robot_side = [root / "formation" / f"{m}.py" for m in
+                  ("actions", "agreement", "cardinality", "circle", "consensus", "hull",
+                   "link", "network", "shapes")] + [root / "sim" / "avoidance.py",
+                                                    root / "sim" / "scheduler.py"]
+    forbidden = ("rmr.sim.world", "rmr.sim.host", "rmr.sim.scene", "rmr.formation.scenes",
+                 "pymunk")
+    readings_only = {"SensorReadings", "wrap_angle"}     # a data type and a function
+    for path in robot_side:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+            if (isinstance(node, ast.ImportFrom) and node.module == "rmr.sim.world"
+                    and {a.name for a in node.names} <= readings_only):
+                continue
+            for name in names:
+                assert not name.startswith(forbidden), f"{path.name} imports {name}"

@@ -482,3 +482,44 @@ def test_a_natives_own_velocity_goes_through_the_body_guard():
     assert all(f"rammed({r.id})" in r.facts for r in res.robots)
     assert res.contacts == 0 and res.obstacle_contacts == 0
     assert res.poses[2][1] > 1.3                       # it did drive, up to the wall
+
+
+def test_robot_decisions_follow_what_is_sensed_not_the_world(monkeypatch):
+    """A sensing model that lies (every sensed x is 0.3 m too large): the
+    natives' pose and neighbours, and the position facts the VM reads, are
+    the lie, not the world's true state."""
+    import numpy as np
+
+    from rmr.sim.natives import native
+    from rmr.sim.world import World
+    true_sense = World.sense
+
+    def lying(self):
+        r = true_sense(self)
+        r.pose = r.pose.copy()
+        r.pose[:, 0] += 0.3
+        return r
+
+    monkeypatch.setattr(World, "sense", lying)
+    seen = {}
+
+    @native("test_look")
+    class Look:
+        def __init__(self, args, env):
+            self.env = env
+
+        def tick(self, io):
+            seen[self.env.robot] = (io.pose, io.neighbours)
+            return "done"
+
+    program = compile_text("type action test_look(robot R) ensures looked(R).\n"
+                           "go(R).\ngo(R) -o test_look(R).\n"
+                           "position(R, X, Y), never(R) -o at(R).\n")
+    res = physical(program, scenario(TWO)).run()
+    (x1, y1, _), nb1 = seen["r1"]
+    true = np.array(res.poses)
+    assert abs(x1 - (true[0, 0] + 0.3)) < 0.03 and abs(y1 - true[0, 1]) < 0.03
+    assert nb1 and nb1[0][0] == "r2" and abs(nb1[0][1] - (true[1, 0] + 0.3)) < 0.03
+    facts = [f for f in res.robot("r1").facts if f.startswith("position(")]
+    x_fact = float(facts[0][len("position(r1, "):-1].split(",")[0])
+    assert abs(x_fact - (true[0, 0] + 0.3)) < CELL
