@@ -569,12 +569,20 @@ CODES: dict[str, Code] = {c.code: c for c in [
         fell below n. This is what the thesis' parameters (k = 4 bitmaps,
         no margin) do about half the time; the defaults (k = 64, l = 32, a
         3-sigma margin, the dilated hull) make it rare. Choose larger `k` or
-        `fm_margin` in the action's options.
+        `fm_margin` in the action's options. Also: no place on the robots'
+        map (the arena's walls and static obstacles) has room for a circle
+        of n robots; the robots first move the agreed circle to the nearest
+        place with room and shrink it down to n positions, alike at every
+        robot, and fail at once only when even that does not fit.
         """),
     _row("E403", "formation: not formed in time", """
         A formation action ran longer than its `max_time` (form_circle
         600 s, form_shape and form_line 180 s) without every robot of the
-        group in place. The message says which phase it was in.
+        group in place, or, for form_circle, the circle was not formed
+        within `move_time` + `per_robot` x n seconds (60 s + 6 s per robot)
+        of the agreement: robots that cannot reach or even out the circle
+        say so long before a run's time limit. The message says which phase
+        it was in and how many robots were known to have settled.
         """),
     _row("E404", "formation: invalid arguments", """
         A formation action was started with arguments it cannot use: an
