@@ -201,11 +201,10 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
                      limits=None, engine=None, include_paths=()) -> int:
     import dataclasses
 
-    from rmr.fleet.fleet import FleetError, FleetLimits
-    from rmr.fleet.network import NetworkConfig
-    from rmr.sim.host import PhysicalConfig, PhysicalFleet
+    from rmr.fleet.fleet import FleetError
+    from rmr.sim.host import PhysicalFleet
     from rmr.sim.scenario import ScenarioError, load_scenario, with_count
-    from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET
+    from rmr.sim.scene import physical_config
 
     try:
         sc = load_scenario(scenario_path)
@@ -241,14 +240,8 @@ def run_physical_cmd(scenario, scenario_path, robots, seed, until, loss, latency
                                     profile or scenario.get("profile") or sc.body.profile)
 
     loaded = load_program(scenario["program"], renderer, engine, include_paths)
-    names = tuple(f"r{i}" for i in range(1, sc.count + 1))
-    lat_ms = round(sc.radio.latency * 1000)
-    config = PhysicalConfig(robots=names, seed=the_seed, until_ms=until_ms,
-                            network=NetworkConfig(latency_ms=lat_ms, rto_ms=max(50, 4 * lat_ms)),
-                            capacity=cap or DEFAULT_CAPACITY,
-                            work_budget=budget or DEFAULT_WORK_BUDGET, scenario=sc,
-                            limits=limits or FleetLimits(),
-                            pose_trace_s=0.1 if trace_path else 0.0)
+    config = physical_config(sc, the_seed, until_ms, capacity=cap, work_budget=budget,
+                             limits=limits, pose_trace=bool(trace_path))
     recorder = None
     if view_path:
         from rmr.sim.replay import Recorder
@@ -319,7 +312,10 @@ def print_physical_summary(result, sc, view_path) -> None:
                   f"{result.deadlines_met} met / {result.deadlines_missed} missed, "
                   f"contacts {result.contacts} robot-robot / {result.obstacle_contacts} "
                   f"robot-obstacle, radio {radio.get('messages', 0)} messages "
-                  f"({radio.get('bytes', 0)} bytes, {radio.get('lost', 0)} lost)")
+                  f"({radio.get('bytes', 0)} bytes in {radio.get('frames', 0)} frames); "
+                  f"per receiver: {radio.get('delivered', 0)} delivered, "
+                  f"{radio.get('lost', 0)} lost ({radio.get('contention', 0)} to contention, "
+                  f"{radio.get('noise', 0)} to noise), {radio.get('out_of_range', 0)} out of range")
     if view_path:
         console.print(f"replay: {shown(view_path)}")
 
