@@ -7,7 +7,7 @@
   signing    Ed25519 sign and verify per datagram (closed fleet), in-process
   ring       wall time of a 16-process token ring against the logical fleet
 
-    python bench/bench_transport.py [--hops 400] [--facts 2000] [--robots 16]
+    python bench/bench_transport.py [--hops 400] [--facts 1000] [--robots 16]
 """
 
 from __future__ import annotations
@@ -175,7 +175,8 @@ def ring(robots: int, workdir: Path) -> tuple[float, float]:
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--hops", type=int, default=400)
-    ap.add_argument("--facts", type=int, default=2000)
+    ap.add_argument("--facts", type=int, default=1000,
+                    help="facts streamed r1 -> r2 (under the 1,024-per-link in-flight limit)")
     ap.add_argument("--robots", type=int, default=16)
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:

@@ -26,6 +26,9 @@ class NetCliError(click.ClickException):
         click.echo(f"error[{self.code}]: {self.message}", err=True)
 
 
+ROBOT_LIFETIME_S = 10 * 365 * 24 * 3600.0    # "no wall-clock limit" for a robot process
+
+
 def _csv(value: str | None) -> tuple[str, ...]:
     return tuple(x for x in (value or "").split(",") if x)
 
@@ -98,7 +101,7 @@ def robot(program, rid, fleet, robots, connect, listen, multicast, mode, seed, e
           driver, trust, key_path, inject_loss, trace_path, tls_dir):
     """Run one robot of a fleet as this process, until SIGINT/SIGTERM or the
     fleet's stop command."""
-    from rmr.fleet.fleet import FleetConfig, FleetError
+    from rmr.fleet.fleet import FleetConfig, FleetError, FleetLimits
     from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world
     from rmr.net.auth import AuthError, public_hex, read_key
     from rmr.net.keys import check_name
@@ -130,7 +133,10 @@ def robot(program, rid, fleet, robots, connect, listen, multicast, mode, seed, e
         the_world = load_world(world) if world else DEFAULT_WORLD
     except WorldError as e:
         raise NetCliError("E207", str(e)) from None
-    config = FleetConfig(robots=members, seed=seed, world=the_world)
+    # a robot process runs as long as the robot does: no wall-clock budget (E211);
+    # the fleet's growth limits (E208-E210) still hold
+    config = FleetConfig(robots=members, seed=seed, world=the_world,
+                         limits=FleetLimits(wall_seconds=ROBOT_LIFETIME_S))
     options = NodeOptions(fleet, rid, new_incarnation(), epoch if epoch is not None else time.time(),
                           roster, key, inject_loss, driver)
     trace_file = open(trace_path, "w", encoding="utf-8", buffering=1) if trace_path else None
@@ -147,6 +153,8 @@ def robot(program, rid, fleet, robots, connect, listen, multicast, mode, seed, e
             raise NetCliError(e.code, e.message) from None
         node.install_signal_handlers()
         node.serve()
+        if node.limit_error is not None:
+            raise NetCliError(node.limit_error.code, node.limit_error.message)
     finally:
         session.close()
         if trace_file:

@@ -34,7 +34,7 @@ from collections import Counter
 from dataclasses import dataclass, replace
 
 from rmr.codegen import ir
-from rmr.fleet.fleet import Fleet, FleetConfig
+from rmr.fleet.fleet import Fleet, FleetConfig, FleetLimitError
 from rmr.fleet.network import Network
 from rmr.net import codec, keys
 from rmr.net.auth import Roster, sign, verifies
@@ -329,7 +329,11 @@ class RobotNode(Fleet):
         try:
             while not self.stopping.is_set():
                 with self.lock:
-                    clock.run_once(0.0)
+                    try:
+                        clock.run_once(0.0)
+                    except FleetLimitError as e:
+                        self._limit_reached(e)
+                        break
                     self.publish_status()
                 clock.wait(0.05)
         finally:
@@ -346,8 +350,22 @@ class RobotNode(Fleet):
         hand-off to the robot's thread, so a datagram costs no wake-up)."""
         with self.lock:
             self.queue.now = max(self.queue.now, self.queue.wall_ms())
-            action(*args)
+            try:
+                action(*args)
+            except FleetLimitError as e:
+                self._limit_reached(e)
         self.queue._wake.set()          # the loop re-reads the next deadline
+
+    limit_error: FleetLimitError | None = None
+
+    def _limit_reached(self, e: FleetLimitError) -> None:
+        """A fleet limit (E208-E210: messages in flight, firings per instant)
+        ends this robot process with its code, as it ends a logical run."""
+        self.limit_error = e
+        self._emit({"event": "error", "robot": self.options.me, "code": e.code,
+                    "message": e.message})
+        self.stopping.set()
+        self.queue._wake.set()
 
     def _start_robot(self) -> None:
         self._start(self.options.me)

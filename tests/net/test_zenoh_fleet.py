@@ -162,3 +162,13 @@ def test_a_fleet_still_busy_at_the_wall_clock_limit_is_E252():
     doc = json.loads(proc.stdout)
     assert doc["transport"]["quiescent"] is False
     assert len(doc["robots"][0]["actions"]) >= 2          # it was shuttling when stopped
+
+
+def test_a_burst_beyond_the_link_limit_is_E208_not_an_internal_error():
+    # 2,000 facts to one peer at one instant: more than 1,024 unacknowledged on r1->r2
+    proc = subprocess.run([sys.executable, "-m", "rmr.cli.rmr", "run",
+                           str(ROOT / "tests/net/programs/burst.rmr"), "--robots", "2",
+                           "--transport", "zenoh", "--until", "60"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=120)
+    assert proc.returncode == 1, proc.stderr
+    assert "E208" in proc.stderr and "internal error" not in proc.stderr
