@@ -11,7 +11,9 @@ robot first arrives), makespan (when all arrived), the last arrival, how
 many robots stand at their goals at the end (a parked robot that gave way
 returns) and how often parked robots gave way.
 
-    .venv/bin/python bench/bench_avoidance.py [--seeds 5] [--replay DIR]
+    .venv/bin/python bench/bench_avoidance.py [--seeds 5] [--replay DIR] [--markdown]
+
+`--markdown` prints only the per-scene table of docs/simulation.md.
 """
 
 from __future__ import annotations
@@ -98,11 +100,14 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=5)
     ap.add_argument("--replay", type=Path, default=None, help="write one replay per scene here")
+    ap.add_argument("--markdown", action="store_true",
+                    help="print only the per-scene Markdown table of docs/simulation.md")
     args = ap.parse_args(argv)
+    say = (lambda *a, **k: None) if args.markdown else print
     scenes = [("random-10", lambda s: random_scene(10, s)),
               ("random-30", lambda s: random_scene(30, s)),
               ("antipodal-12", lambda s: antipodal_scene(12, s))]
-    print(f"{'scene':14} {'seed':>4} {'reached':>9} {'contacts':>8} {'obst.':>5} "
+    say(f"{'scene':14} {'seed':>4} {'reached':>9} {'contacts':>8} {'obst.':>5} "
           f"{'makespan s':>10} {'last s':>6} {'at goal':>7} {'give-way':>8} {'stops':>6} "
           f"{'replans':>7} {'wall s':>6}")
     total = {"reached": 0, "robots": 0, "contacts": 0}
@@ -123,18 +128,27 @@ def main(argv=None):
             for k in total:
                 total[k] += res[k]
             p = per.setdefault(name, {"reached": 0, "robots": 0, "contacts": 0,
-                                      "obstacle_contacts": 0, "makespans": []})
+                                      "obstacle_contacts": 0, "makespans": [],
+                                      "lasts": [], "home": 0, "give_ways": []})
             for k in ("reached", "robots", "contacts", "obstacle_contacts"):
                 p[k] += res[k]
             if not math.isnan(res["makespan"]):
                 p["makespans"].append(res["makespan"])
+            if not math.isnan(res["last"]):
+                p["lasts"].append(res["last"])
+            p["home"] += res["home"]
+            p["give_ways"].append(res["give_ways"])
             failed |= res["contacts"] > 0
             ms = f"{res['makespan']:.1f}" if not math.isnan(res["makespan"]) else "-"
             last = f"{res['last']:.1f}" if not math.isnan(res["last"]) else "-"
-            print(f"{name:14} {seed:>4} {res['reached']:>4}/{res['robots']:<4} "
+            say(f"{name:14} {seed:>4} {res['reached']:>4}/{res['robots']:<4} "
                   f"{res['contacts']:>8} {res['obstacle_contacts']:>5} {ms:>10} {last:>6} "
                   f"{res['home']:>7} {res['give_ways']:>8} "
                   f"{res['stops']:>6} {res['replans']:>7} {res['wall']:>6.1f}", flush=True)
+    rate = total["reached"] / total["robots"]
+    if args.markdown:
+        markdown(per, total, args.seeds)
+        return 1 if failed or rate < 0.9 else 0
     print()
     for name, p in per.items():
         ms = p["makespans"]
@@ -143,10 +157,29 @@ def main(argv=None):
         print(f"{name:14} {p['reached']}/{p['robots']} goals "
               f"({100 * p['reached'] / p['robots']:.1f} %), contacts {p['contacts']} robot-robot, "
               f"{p['obstacle_contacts']} robot-obstacle; {span}")
-    rate = total["reached"] / total["robots"]
     print(f"\ntotal: {total['reached']}/{total['robots']} goals reached within {LIMIT:.0f} s "
           f"({100 * rate:.1f} %), robot-robot contacts {total['contacts']}")
     return 1 if failed or rate < 0.9 else 0
+
+
+def markdown(per: dict, total: dict, seeds: int) -> None:
+    print(f"| scene | goals reached in {LIMIT:.0f} s | makespan (all arrived) | "
+          f"at goal at {LIMIT:.0f} s / end | parked robots gave way | contacts robot / obstacle |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for name, p in per.items():
+        ms, last = p["makespans"], p["lasts"]
+        if ms:
+            span = (f"{min(ms):.1f}-{max(ms):.1f} s, median {float(np.median(ms)):.1f} s "
+                    f"({len(ms)}/{seeds} runs)")
+        else:
+            span = (f"- (no run had all {p['robots'] // seeds} in {LIMIT:.0f} s); last arrival "
+                    f"{min(last):.0f}-{max(last):.0f} s" if last else "- (no arrival)")
+        print(f"| {name} | {p['reached']}/{p['robots']} ({100 * p['reached'] / p['robots']:.1f} %) "
+              f"| {span} | {p['home']}/{p['robots']} | {min(p['give_ways'])}-{max(p['give_ways'])} "
+              f"times a run | {p['contacts']} / {p['obstacle_contacts']} |")
+    print(f"| all | **{total['reached']}/{total['robots']} "
+          f"({100 * total['reached'] / total['robots']:.1f} %)** | | | | {total['contacts']} / "
+          f"{sum(p['obstacle_contacts'] for p in per.values())} |")
 
 
 if __name__ == "__main__":

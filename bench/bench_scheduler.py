@@ -9,7 +9,10 @@ pool (2 % loss, 5 ms latency). Reported: the share of deadlines met,
 averaged over seeds, for the distributed EDF list and for first-come-
 first-served.
 
-    .venv/bin/python bench/bench_scheduler.py [--seeds 20] [--csv out.csv]
+    .venv/bin/python bench/bench_scheduler.py [--seeds 20] [--csv out.csv] [--markdown]
+
+`--markdown` prints only the table of docs/simulation.md (robots across,
+EDF and FCFS deadlines met and the share of members served down).
 
 `--curve DIR` instead measures the execution time of the corridor program
 (samples/corridor.rmr, VMs on the physical host) against the number of
@@ -161,12 +164,16 @@ def main(argv=None):
     ap.add_argument("--curve", type=Path, default=None,
                     help="write the execution-time-versus-robots curve (Fig. 3.14) here")
     ap.add_argument("--max", type=int, default=50, help="largest fleet of the curve")
+    ap.add_argument("--markdown", action="store_true",
+                    help="print only the Markdown table of docs/simulation.md")
     args = ap.parse_args(argv)
     if args.curve:
         curve(args.curve, args.max)
         return
     rows = []
-    print(f"{'robots':>6} {'EDF met %':>10} {'FCFS met %':>11} {'served':>7}")
+    served_share = []
+    if not args.markdown:
+        print(f"{'robots':>6} {'EDF met %':>10} {'FCFS met %':>11} {'served':>7}")
     for n in (2, 4, 6, 8, 10, 12, 14, 16, 18, 20):
         res = {}
         served = 0
@@ -178,8 +185,16 @@ def main(argv=None):
                 served += s
             res[policy] = 100.0 * met / (n * args.seeds)
         rows.append((n, res["edf"], res["fcfs"]))
-        print(f"{n:>6} {res['edf']:>10.1f} {res['fcfs']:>11.1f} {served / (2 * n * args.seeds):>7.0%}",
-              flush=True)
+        served_share.append(served / (2 * n * args.seeds))
+        if not args.markdown:
+            print(f"{n:>6} {res['edf']:>10.1f} {res['fcfs']:>11.1f} "
+                  f"{served / (2 * n * args.seeds):>7.0%}", flush=True)
+    if args.markdown:
+        print("| robots | " + " | ".join(str(r[0]) for r in rows) + " |")
+        print("| --- |" + " --- |" * len(rows))
+        print("| EDF % | " + " | ".join(f"{r[1]:.1f}" for r in rows) + " |")
+        print("| FCFS % | " + " | ".join(f"{r[2]:.1f}" for r in rows) + " |")
+        print("| served % | " + " | ".join(f"{100 * s:.0f}" for s in served_share) + " |")
     if args.csv:
         with open(args.csv, "w", newline="") as f:
             w = csv.writer(f)

@@ -21,7 +21,10 @@ start-up (VM creation, first activation, first plans), which is not in the
 rate. PiBot's control rate is 60 Hz, so sensing and control run on every
 physics step.
 
-    .venv/bin/python bench/bench_sim_throughput.py [--seconds 2] [--sizes 10,100,1000,10000]
+    .venv/bin/python bench/bench_sim_throughput.py [--seconds 2] [--sizes 10,100,1000,10000] [--markdown]
+
+`--markdown` prints only the table of docs/simulation.md: the real-time
+factor of each part and the robot-steps per second of `full`.
 """
 
 from __future__ import annotations
@@ -155,7 +158,11 @@ def main(argv=None):
     ap.add_argument("--sizes", default="10,100,1000,10000")
     ap.add_argument("--control-rates", default="60,10",
                     help="control rates (Hz) to measure; 60 is PiBot's, 10 ARGoS' default tick")
+    ap.add_argument("--markdown", action="store_true",
+                    help="print only the Markdown table of docs/simulation.md")
     args = ap.parse_args(argv)
+    if args.markdown:
+        return markdown(args)
     print(f"PiBot: radius {PIBOT.radius} m, profile control rate {PIBOT.control_rate:.0f} Hz, "
           f"physics 60 Hz; {AREA_PER_ROBOT} m^2 per robot\n")
     print(f"{'robots':>7} {'control':>8} {'part':>9} {'robot-steps/s':>14} {'x real time':>12}")
@@ -171,6 +178,22 @@ def main(argv=None):
                   f"{out['native_contacts']} contacts; full: start-up {out['startup']:.2f} s, "
                   f"{out['completions']} moveto completions, {out['moving']} robots moving, "
                   f"{out['contacts']} robot-robot contacts)", flush=True)
+
+
+def _factor(x: float) -> str:
+    return f"{x:,.0f}" if x >= 100 else f"{x:.3g}"
+
+
+def markdown(args) -> None:
+    print("| robots | control | physics | +sensing | native | **full** | full robot-steps/s |")
+    print("| ---: | ---: | ---: | ---: | ---: | ---: | ---: |")
+    for rate in [float(r) for r in args.control_rates.split(",")]:
+        for n in [int(s) for s in args.sizes.split(",")]:
+            sim_s, out = measure(n, args.seconds if n <= 1000 else max(1.0, args.seconds / 2),
+                                 control_rate=rate)
+            parts = [_factor(sim_s / out[part]) for part in ("physics", "+sensing", "native")]
+            print(f"| {n:,} | {rate:g} Hz | {' | '.join(parts)} | **{_factor(sim_s / out['full'])}** "
+                  f"| {n * sim_s * 60 / out['full']:,.0f} |", flush=True)
 
 
 if __name__ == "__main__":

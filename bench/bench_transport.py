@@ -7,7 +7,10 @@
   signing    Ed25519 sign and verify per datagram (closed fleet), in-process
   ring       wall time of a 16-process token ring against the logical fleet
 
-    python bench/bench_transport.py [--hops 400] [--facts 2000] [--robots 16]
+    python bench/bench_transport.py [--hops 400] [--facts 2000] [--robots 16] [--markdown]
+
+It prints one Markdown table (docs/distributed.md); `--markdown` says so
+to bench/docblocks.py and changes nothing.
 """
 
 from __future__ import annotations
@@ -177,6 +180,8 @@ def main(argv=None) -> int:
     ap.add_argument("--hops", type=int, default=400)
     ap.add_argument("--facts", type=int, default=2000)
     ap.add_argument("--robots", type=int, default=16)
+    ap.add_argument("--markdown", action="store_true",
+                    help="the output is already the Markdown table (for bench/docblocks.py)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:
         workdir = Path(d)

@@ -2,6 +2,10 @@
 
     python bench/bench_verify.py            # token ring N = 3..8, s_to_t N = 2..6 (and 9)
     python bench/bench_verify.py --quick    # N up to 4 (CI smoke run)
+    python bench/bench_verify.py --markdown --table clones   # one table, nothing else
+
+`--table tools|clones` measures and prints only that table; `--markdown`
+leaves out the total wall time, so that the output is the table alone.
 
 Models (generated here, one per N):
   token ring  `token(r1, 2N)` travels the ring `!next(ri, ri+1)`, one hop per
@@ -203,6 +207,10 @@ def cell(r: dict | None) -> str:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--quick", action="store_true", help="N up to 4")
+    ap.add_argument("--table", choices=("tools", "clones"), default=None,
+                    help="only this table: rmr/Maude/SPIN, or the ways a state is copied")
+    ap.add_argument("--markdown", action="store_true",
+                    help="the tables alone, without the total wall time")
     args = ap.parse_args()
     top = 4 if args.quick else None
     models = [("token ring", range(3, (top or 8) + 1), token_ring_rmr, token_ring_maude,
@@ -212,9 +220,12 @@ def main() -> None:
     if not args.quick:          # one larger graph, so that every tool's rate is measurable
         models.append(("s_to_t (throughput)", (9,), lambda n: S_TO_T, s_to_t_maude,
                        s_to_t_promela))
-    print("| model | N | rmr full states | rmr states | maude states | spin states | "
-          "rmr full s | rmr s | maude s | spin s | rmr full states/s | maude states/s |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    if args.table != "clones":
+        print("| model | N | rmr full states | rmr states | maude states | spin states | "
+              "rmr full s | rmr s | maude s | spin s | rmr full states/s | maude states/s |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    else:
+        models = []
     t_all = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
@@ -230,8 +241,12 @@ def main() -> None:
                 print(f"| {name} | {n} | {cell(full)} | {cell(reduced)} | {cell(maude)} | "
                       f"{cell(spin)} | {secs(full)} | {secs(reduced)} | {secs(maude)} | "
                       f"{secs(spin)} | {rate(full)} | {rate(maude)} |", flush=True)
-        clone_table(work, args.quick)
-    print(f"\ntotal wall time {time.perf_counter() - t_all:.1f} s")
+        if args.table != "tools":
+            if args.table is None:
+                print()
+            clone_table(work, args.quick)
+    if not args.markdown:
+        print(f"\ntotal wall time {time.perf_counter() - t_all:.1f} s")
 
 
 def clone_table(work: Path, quick: bool) -> None:
@@ -242,7 +257,7 @@ def clone_table(work: Path, quick: bool) -> None:
     cases = [("s_to_t", root / "s_to_t.rmr", 4 if quick else 6),
              ("s_to_t_moveto", root / "s_to_t_moveto.rmr", 3 if quick else 4),
              ("countdown", root / "countdown.rmr", 2)]
-    print("\n| model | N | states | pickle states/s | deepcopy states/s | replay states/s |")
+    print("| model | N | states | pickle states/s | deepcopy states/s | replay states/s |")
     print("|---|---|---|---|---|---|")
     for name, path, n in cases:
         program, _ = load_source(str(path))
