@@ -55,11 +55,14 @@ def test_block_command_exists_with_its_flags(block):
         assert (ROOT / script).exists(), f"{_id(block)}: {script} does not exist"
     flags = [w.split("=")[0] for w in shlex.split(block.cmd) if w.startswith("--")]
     if flags:
-        help_argv = [w for w in argv if not w.startswith("-") or w in ("-m",)][:3] + ["--help"]
-        if argv[1] == "-m":
-            help_argv = argv[:3] + ["--help"]
-        elif script:
-            help_argv = [argv[0], script, "--help"]
+        # the command and its subcommands (`-m rmr.cli.rmr firmware size`): the words
+        # up to the first option or file argument
+        head = argv[:3] if argv[1] == "-m" else argv[:2]
+        for word in argv[len(head):]:
+            if word.startswith("-") or "/" in word or "." in word:
+                break
+            head.append(word)
+        help_argv = head + ["--help"]
         out = subprocess.run(help_argv, cwd=ROOT, capture_output=True, text=True, timeout=120,
                              env={**os.environ, "NO_COLOR": "1", "COLUMNS": "200"})
         assert out.returncode == 0, out.stderr[-500:]
