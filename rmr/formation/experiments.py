@@ -70,6 +70,9 @@ def hull_job(job: tuple[int, int]) -> list[dict]:
 FORMATION_CONFIGS = {
     "default": FormationSettings(),
     "thesis": replace(THESIS_SETTINGS, max_ticks=3000),
+    # the thesis' k, l and γ with only the slot widened from 2R to 2.2R
+    "thesis-2.2R": replace(THESIS_SETTINGS, max_ticks=3000,
+                           circle=replace(THESIS_SETTINGS.circle, slot_radii=2.2)),
 }
 
 
@@ -218,7 +221,8 @@ def experiment_jobs(name: str, quick: bool) -> tuple[Callable, list]:
         sizes = [6, 8, 10, 15, 20, 30] + ([40, 50] if quick else [40, 50, 75, 100])
         seeds = 5 if quick else 20
         jobs = [("default", n, s) for n in sizes for s in range(seeds)]
-        jobs += [("thesis", n, s) for n in sizes[:6] for s in range(min(seeds, 5))]
+        jobs += [(config, n, s) for config in ("thesis", "thesis-2.2R")
+                 for n in sizes[:6] for s in range(min(seeds, 5))]
         return formation_job, sorted(jobs, key=lambda j: -j[1])
     if name == "fm":
         seeds = 200 if quick else 1000
@@ -246,7 +250,8 @@ def run_jobs(function: Callable, jobs: list, workers: int, label: str,
     results: list[list[dict] | None] = [None] * len(jobs)
     columns = (TextColumn(f"[bold]{label}"), BarColumn(), MofNCompleteColumn(),
                TimeElapsedColumn(), TimeRemainingColumn())
-    with Progress(*columns) as progress:
+    from rich.console import Console
+    with Progress(*columns, console=Console(stderr=True)) as progress:
         task = progress.add_task(label, total=len(jobs))
         if cluster is not None:
             for i, result in _on_cluster(function, jobs, cluster):
