@@ -142,7 +142,12 @@ def main(argv: list[str] | None = None) -> int:
             if (b.speed == "slow" and not args.all) or (args.key and b.key not in args.key):
                 continue
             print(f"{path.relative_to(ROOT)}: {b.key}: {b.cmd}", file=sys.stderr)
-            out = run(b)
+            try:
+                out = run(b)
+            except BlockError as e:         # the block keeps what it held; the others go on
+                print(f"  {e}", file=sys.stderr)
+                status = 1
+                continue
             if args.check:
                 if shape(out) != shape(b.body):
                     print(f"  shape changed", file=sys.stderr)
