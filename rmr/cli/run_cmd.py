@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import sys
 import tomllib
 from dataclasses import dataclass
@@ -131,11 +132,14 @@ def compile_source(path: str, renderer: Renderer, include_paths=()) -> bytes:
 
 # ------------------------------------------------------------------ scenarios
 
-def read_scenario(path: str) -> dict:
+def read_scenario(path: str, include_paths=()) -> dict:
     """A run scenario (`rmr run FILE.toml`): every key checked against
     `schema.RUN`, each problem located at its line (E207); `program` and
-    `world` resolved relative to the file."""
-    from rmr.fleet.schema import RUN, check_file, read_text
+    `world` resolved relative to the file, and confined, as includes are:
+    they must lie in the scenario's directory tree, an `--include-path`
+    directory or the shipped samples (a scenario from elsewhere cannot
+    make `rmr run` read /etc/passwd)."""
+    from rmr.fleet.schema import RUN, KeyLines, check_file, read_text
 
     text, problem = read_text(path)
     if problem is not None:
@@ -146,10 +150,34 @@ def read_scenario(path: str) -> dict:
                        checked.diagnostics)
     data = checked.values
     base = Path(path).parent
-    data["program"] = str(base / data["program"])
-    if "world" in data:
-        data["world"] = str(base / data["world"])
+    roots = [base, *map(Path, include_paths), _samples_dir()]
+    problems = []
+    for key in ("program", "world"):
+        if key not in data:
+            continue
+        target = base / data[key]
+        if key == "world" and not target.exists() and "/" not in data[key]:
+            continue                    # a shipped scenario's name (corridor, testbed)
+        if not any(_inside(target, r) for r in roots):
+            line = KeyLines(text).line((key,))
+            problems.append(Diagnostic(
+                "E207", f"`{key} = {visible(str(data[key]))!s}` is outside the scenario's "
+                "directory tree; move it beside the scenario or allow its directory with "
+                "--include-path", Span(path, line, 1, line, 2)))
+        data[key] = str(target)
+    if problems:
+        raise RunError("", f"{path}: {_errors(len(problems))}; nothing was run", problems)
     return data
+
+
+def _samples_dir() -> Path:
+    from importlib import resources
+    return Path(str(resources.files("rmr.samples")))
+
+
+def _inside(path: Path, root: Path) -> bool:
+    real, top = os.path.realpath(path), os.path.realpath(root)
+    return real == top or real.startswith(top.rstrip(os.sep) + os.sep)
 
 
 def robot_names(robots) -> tuple[str, ...]:
@@ -629,7 +657,8 @@ def _run(program, renderer, *, robots=None, seed=None, until=None, loss=None, la
     from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world, world_from_values
     from rmr.vm.machine import DEFAULT_CAPACITY, DEFAULT_WORK_BUDGET
 
-    scenario = read_scenario(program) if program.endswith(".toml") else {"program": program}
+    scenario = (read_scenario(program, include_paths) if program.endswith(".toml")
+                else {"program": program})
     net = dict(scenario.get("network") or {})
     for key, value in (("loss", loss), ("latency_ms", latency), ("duplication", duplication)):
         if value is not None:

@@ -270,3 +270,25 @@ def test_the_tables_never_print_a_program_string_raw(tmp_path):
     assert not re.search("[\x00-\x08\x0b-\x1f\x7f-\x9f]", r.output)
     j = run(prog, "--robots", 1, "--json")
     assert j.stdout.isascii()
+
+
+def test_a_scenario_cannot_reach_files_outside_its_tree(tmp_path):
+    """`program =` and `world =` are confined like includes (issue 11)."""
+    from click.testing import CliRunner
+
+    from rmr.cli.rmr import rmr
+    (tmp_path / "outside").mkdir()
+    (tmp_path / "outside" / "prog.rmr").write_text("p(r1).\np(R) -o q(R).\n")
+    (tmp_path / "proj").mkdir()
+    scenario = tmp_path / "proj" / "run.toml"
+    scenario.write_text('robots = 1\nprogram = "/etc/passwd"\n')
+    r = CliRunner().invoke(rmr, ["run", str(scenario)])
+    assert r.exit_code == 1 and "E207" in r.output and f"{scenario}:2:" in r.output
+    assert "root:" not in r.output                      # nothing of the file is shown
+    scenario.write_text('robots = 1\nprogram = "../outside/prog.rmr"\n')
+    refused = CliRunner().invoke(rmr, ["run", str(scenario)])
+    assert refused.exit_code == 1 and "outside the scenario's directory tree" in refused.output
+    allowed = CliRunner().invoke(rmr, ["run", str(scenario), "--json",
+                                       "--include-path", str(tmp_path / "outside")])
+    assert allowed.exit_code == 0, allowed.output
+    assert '"q(r1)"' in allowed.output
