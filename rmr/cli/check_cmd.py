@@ -7,7 +7,7 @@ import sys
 import click
 
 from rmr.diagnostics import CODES
-from rmr.diagnostics.render import Renderer, summary, to_json
+from rmr.diagnostics.render import Renderer, summary, to_json, visible
 from rmr.typecheck import check_file
 
 
@@ -39,7 +39,7 @@ def check(files, fmt, werror, quiet, include_paths):
         if fmt == "text" and not quiet:
             rules = sum(1 for s in program.main.statements if s.__class__.__name__ == "Rule") \
                 if program.main else 0
-            click.echo(f"{path}: {summary(diags)} ({rules} rule{'s' if rules != 1 else ''})",
+            click.echo(f"{visible(path)}: {summary(diags)} ({rules} rule{'s' if rules != 1 else ''})",
                        err=bool(diags) and False)
     if fmt == "text" and not quiet and len(files) > 1:
         click.echo(f"checked {len(files)} files: {summary(total)}")

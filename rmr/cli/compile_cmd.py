@@ -7,12 +7,12 @@ import sys
 
 import click
 
-from rmr.diagnostics.render import Renderer, summary
+from rmr.diagnostics.render import Renderer, summary, visible
 
 
 def _error(path: str, code: str, message: str) -> None:
     """Errors that have no source position (files, bytecode, targets)."""
-    click.echo(f"{path}: error[{code}]: {message}", err=True)
+    click.echo(f"{visible(path)}: error[{code}]: {visible(message)}", err=True)
 
 
 def _write(path: str, data: bytes) -> bool:
@@ -77,7 +77,8 @@ def compile_(source, output, target, no_debug, emit, quiet, include_paths, sign_
         if d.is_error or not quiet:
             click.echo(renderer.render(d), err=True)
     if not result.ok:
-        click.echo(f"{source}: {summary(list(result.diagnostics))}; nothing written", err=True)
+        click.echo(f"{visible(source)}: {summary(list(result.diagnostics))}; nothing written",
+                   err=True)
         sys.exit(1)
     from rmr.codegen.verify import verify
     refused = verify(result.bytecode)
@@ -105,7 +106,7 @@ def compile_(source, output, target, no_debug, emit, quiet, include_paths, sign_
             sys.exit(1)
     if not quiet:
         p = result.program
-        click.echo(f"{out}: {len(result.bytecode)} bytes, {len(p.rules)} rule{'s' if len(p.rules) != 1 else ''} "
+        click.echo(f"{visible(out)}: {len(result.bytecode)} bytes, {len(p.rules)} rule{'s' if len(p.rules) != 1 else ''} "
                    f"({sum(r.generated for r in p.rules)} generated), {len(p.predicates)} predicates")
         click.echo(fit.report())
 

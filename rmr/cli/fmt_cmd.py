@@ -17,7 +17,7 @@ import sys
 import click
 
 from rmr.diagnostics import sort_key
-from rmr.diagnostics.render import Renderer
+from rmr.diagnostics.render import Renderer, visible
 from rmr.parser.formatter import FormatError, format_source
 from rmr.parser.parse import MAX_FILE_BYTES, decode_source
 
@@ -39,7 +39,7 @@ def read_input(path: str) -> bytes | None:
         with open(path, "rb") as f:
             return f.read(MAX_FILE_BYTES + 1)
     except OSError as e:
-        click.echo(f"{path}: cannot read: {e.strerror}", err=True)
+        click.echo(f"{visible(path)}: cannot read: {e.strerror}", err=True)
         return None
 
 
@@ -68,7 +68,7 @@ def write_back(path: str, formatted: str) -> bool:
         with open(path, "w", encoding="utf-8", newline="") as f:
             f.write(formatted)
     except OSError as e:
-        click.echo(f"{path}: cannot write: {e.strerror}", err=True)
+        click.echo(f"{visible(path)}: cannot write: {e.strerror}", err=True)
         return False
     click.echo(f"reformatted {path}")
     return True
