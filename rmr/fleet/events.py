@@ -74,9 +74,14 @@ class EventQueue:
         if event.keeps_alive:
             self._live -= 1
         event.cancelled = True
-        self.now = event.time
+        self.now = self._time_of(event)
         event.action(*event.args)
         return event
+
+    def _time_of(self, event: Event) -> int:
+        """The clock while `event` runs: its own time (virtual time; the
+        wall-clock queue of rmr/net overrides it)."""
+        return event.time
 
     def run(self, until: int | None = None) -> None:
         while True:

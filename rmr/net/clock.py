@@ -15,20 +15,17 @@ thread runs as an event.
 from __future__ import annotations
 
 import collections
-import heapq
 import threading
 import time
 from typing import Any, Callable
 
-from rmr.fleet.events import Event
+from rmr.fleet.events import Event, EventQueue
 
 
-class WallClock:
+class WallClock(EventQueue):
     def __init__(self, epoch: float | None = None) -> None:
+        super().__init__()
         self.epoch = time.time() if epoch is None else epoch
-        self._heap: list[Event] = []
-        self._seq = 0
-        self._live = 0
         self.now = self.wall_ms()
         self._posted: collections.deque = collections.deque()
         self._wake = threading.Event()
@@ -36,45 +33,16 @@ class WallClock:
     def wall_ms(self) -> int:
         return int((time.time() - self.epoch) * 1000)
 
-    # ---------------------------------------------------------------- EventQueue's interface
+    # ---------------------------------------------------------------- EventQueue, on the wall clock
 
     def schedule(self, at: int, action: Callable[..., None], *args: Any,
                  keeps_alive: bool = True, phase: int = 0) -> Event:
-        event = Event(max(int(at), self.now), phase, self._seq, action, args,
-                      keeps_alive=keeps_alive)
-        self._seq += 1
-        if keeps_alive:
-            self._live += 1
-        heapq.heappush(self._heap, event)
-        return event
+        """As EventQueue's, but a time already past runs as soon as possible."""
+        return super().schedule(max(int(at), self.now), action, *args,
+                                keeps_alive=keeps_alive, phase=phase)
 
-    def after(self, delay: int, action: Callable[..., None], *args: Any) -> Event:
-        return self.schedule(self.now + max(0, int(delay)), action, *args)
-
-    def cancel(self, event: Event) -> None:
-        if not event.cancelled:
-            event.cancelled = True
-            if event.keeps_alive:
-                self._live -= 1
-
-    def pending(self) -> int:
-        return self._live
-
-    def next_time(self) -> int | None:
-        while self._heap and self._heap[0].cancelled:
-            heapq.heappop(self._heap)
-        return self._heap[0].time if self._heap else None
-
-    def step(self) -> Event | None:
-        if self.next_time() is None:
-            return None
-        event = heapq.heappop(self._heap)
-        if event.keeps_alive:
-            self._live -= 1
-        event.cancelled = True
-        self.now = max(event.time, self.wall_ms())
-        event.action(*event.args)
-        return event
+    def _time_of(self, event: Event) -> int:
+        return max(event.time, self.wall_ms())
 
     # ---------------------------------------------------------------- other threads
 
