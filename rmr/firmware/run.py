@@ -19,16 +19,14 @@ from rmr.fleet.fleet import (Fleet, FleetConfig, RobotReport, RunResult, goal_re
                              unimplemented_warning)
 from rmr.fleet.network import NetworkStats
 from rmr.fleet.world import DEFAULT_WORLD
-from rmr.vm.errors import VMFault, Where
+from rmr.vm.cengine import fault_of
+from rmr.vm.errors import VMFault
 from rmr.vm.machine import LoadedProgram
 from rmr.vm.values import Text, robot_seed
 
 ROBOT = "r1"
 _F32 = struct.Struct("<f")
 _ANSI = re.compile(r"\x1b\[[0-9;]*m")
-_ARITH = {2: "integer division by zero", 3: "integer remainder by zero",
-          4: "float overflow (beyond binary32 range)", 5: "float division by zero",
-          6: "float remainder by zero"}
 
 
 @dataclass
@@ -106,22 +104,9 @@ def emulate(mcu: Mcu, elf: Path, timeout: float = 120.0) -> Console:
 
 def _fault(program: LoadedProgram, words: _Words, f: list[int], capacity: int, work_budget: int) -> VMFault:
     code, where, index, detail, value, time_ms, pred = f[:7]
-    w = (program.rules[index].where if where == 1 else
-         program.assertions[index].where if where == 2 else None)
-    if code == 200:
-        message = (f"integer overflow: {value} is outside the 32-bit range" if detail == 1
-                   else _ARITH.get(detail, "arithmetic error"))
-    elif code == 202:
-        fact = words.fact(pred, f[7:])
-        message = (f"fact store full: inserting {program.fact_text(pred, fact)} "
-                   f"would exceed the capacity of {capacity} facts")
-        w = w or Where("a fact from the host")
-    elif code == 203:
-        message = (f"work budget of {work_budget} steps per event exceeded "
-                   "(the rules keep firing or matching without reaching quiescence)")
-    else:
-        message = "the VM ran out of memory (the firmware's arena)"
-    return VMFault(f"E{code}", message, ROBOT, w, time_ms)
+    return fault_of(program, ROBOT, code, where, index, detail, value, time_ms,
+                    lambda: program.fact_text(pred, words.fact(pred, f[7:])), capacity,
+                    work_budget, "the VM ran out of memory (the firmware's arena)")
 
 
 def result_of(program: LoadedProgram, console: Console, seed: int, capacity: int,

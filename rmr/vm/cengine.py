@@ -169,26 +169,9 @@ class CVM:
 
     def _fault(self) -> VMFault:
         code, where, index, detail, value, time_ms, pred, words = self.native.fault()
-        p = self.program
-        if where == 1:
-            w = p.rules[index].where
-        elif where == 2:
-            w = p.assertions[index].where
-        else:
-            w = None
-        if code == 200:
-            message = (f"integer overflow: {value} is outside the 32-bit range" if detail == 1
-                       else _ARITH.get(detail, "arithmetic error"))
-        elif code == 202:
-            message = (f"fact store full: inserting {p.fact_text(pred, words)} "
-                       f"would exceed the capacity of {self.capacity} facts")
-            w = w or Where("a fact from the host")
-        elif code == 203:
-            message = (f"work budget of {self.work_budget} steps per event exceeded "
-                       "(the rules keep firing or matching without reaching quiescence)")
-        else:
-            message = "the C VM ran out of memory (its arena and the host's blocks)"
-        return VMFault(f"E{code}", message, self.robot, w, time_ms)
+        return fault_of(self.program, self.robot, code, where, index, detail, value, time_ms,
+                        lambda: self.program.fact_text(pred, words), self.capacity,
+                        self.work_budget, "the C VM ran out of memory (its arena and the host's blocks)")
 
     # ---------------------------------------------------------------- the thesis' loop
 
@@ -303,3 +286,26 @@ class CVM:
 
 
 __all__ = ["CProgram", "CVM", "built"]
+
+
+def fault_of(program, robot: str, code: int, where: int, index: int, detail: int, value: int,
+             time_ms: int, fact_text, capacity: int, work_budget: int,
+             out_of_memory: str) -> VMFault:
+    """A C VM's fault report as the VMFault the Python VM raises, worded as it
+    words them (`fact_text()` gives the E202 fact; `where`: 1 a rule, 2 an
+    assertion, else the host). Used by this engine and the firmware runner."""
+    w = (program.rules[index].where if where == 1 else
+         program.assertions[index].where if where == 2 else None)
+    if code == 200:
+        message = (f"integer overflow: {value} is outside the 32-bit range" if detail == 1
+                   else _ARITH.get(detail, "arithmetic error"))
+    elif code == 202:
+        message = (f"fact store full: inserting {fact_text()} "
+                   f"would exceed the capacity of {capacity} facts")
+        w = w or Where("a fact from the host")
+    elif code == 203:
+        message = (f"work budget of {work_budget} steps per event exceeded "
+                   "(the rules keep firing or matching without reaching quiescence)")
+    else:
+        message = out_of_memory
+    return VMFault(f"E{code}", message, robot, w, time_ms)
