@@ -433,6 +433,10 @@ def parse_toml(text: str) -> dict:
         raise TomlError(msg, line, col) from None
     except RecursionError:
         raise TomlError("values nested too deeply", 1, 1) from None
+    except ValueError as e:         # e.g. an integer of over 4,300 digits (int() refuses it)
+        line = next((n for n, ln in enumerate(text.split("\n"), 1)
+                     if re.search(r"\d{4000}", ln)), 1)
+        raise TomlError(f"a value that cannot be read ({str(e).split(';')[0]})", line, 1) from None
 
 
 def check_file(text: str, file: str, schema: dict, codes: dict = RUN_CODES) -> Checked:

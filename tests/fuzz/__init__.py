@@ -220,6 +220,7 @@ class Worker:
         self.module_name = module_name
         self.proc = None
         self.conn = None
+        self.base = 0
 
     def start(self):
         ctx = multiprocessing.get_context("fork")
@@ -228,6 +229,10 @@ class Worker:
         self.proc.start()
         child.close()
         self.conn = parent
+        # the forked worker starts with the parent's pages (a test run that has
+        # imported everything is large): the limit is on what an input adds
+        time.sleep(0.05)
+        self.base = _rss_bytes(self.proc.pid)
 
     def stop(self):
         if self.proc is not None and self.proc.is_alive():
@@ -255,7 +260,7 @@ class Worker:
                 except (EOFError, OSError):
                     break
                 status, payload = reply
-                if peak > RSS_LIMIT:
+                if peak > RSS_LIMIT + self.base:
                     self.stop()             # ru_maxrss never falls: start afresh
                     return "finding", Finding("rss", f"resident memory reached {peak >> 20} MB",
                                               "rss")
@@ -270,7 +275,7 @@ class Worker:
                 return "finding", Finding("hang", f"one input took over {HANG_SECONDS:g} s of CPU "
                                           f"({time.monotonic() - t0:.1f} s wall)", "hang")
             rss = _rss_bytes(pid)
-            if rss > RSS_LIMIT:
+            if rss > RSS_LIMIT + self.base:
                 self.stop()
                 return "finding", Finding("rss", f"resident memory reached {rss >> 20} MB", "rss")
         code = self.proc.exitcode

@@ -23,11 +23,7 @@ import resource
 import signal
 import threading
 
-try:
-    from tests.fuzz import Finding
-except ImportError:               # the framework's package is not on this branch yet
-    class Finding(Exception):
-        """An input that makes the server misbehave."""
+from tests.fuzz import Finding
 
 NAME = "lsp"
 TIME_LIMIT_S = 5.0
@@ -275,7 +271,7 @@ def one(data: bytes) -> None:
         except SystemExit:
             ends = True
     except _Hang:
-        raise Finding(f"the server took over {TIME_LIMIT_S} s on this input") from None
+        raise Finding("hang", f"the server took over {TIME_LIMIT_S} s on this input") from None
     finally:
         if timer:
             signal.setitimer(signal.ITIMER_REAL, 0)
@@ -283,7 +279,7 @@ def one(data: bytes) -> None:
         root.removeHandler(handler)
     for r in handler.records:
         if r.exc_info or r.levelno >= logging.ERROR:
-            raise Finding(f"server logged {r.levelname}: {r.getMessage()[:300]}"
+            raise Finding("log", f"server logged {r.levelname}: {r.getMessage()[:300]}"
                           + (" (with a traceback)" if r.exc_info else ""))
     answered = set()
     for body in _split_prefix(bytes(out)):
@@ -292,9 +288,9 @@ def one(data: bytes) -> None:
             answered.add(json.dumps(msg["id"]))
     missing = [i for i in wanted if json.dumps(i) not in answered]
     if missing:
-        raise Finding(f"no response to the requests with ids {missing[:5]}")
+        raise Finding("silence", f"no response to the requests with ids {missing[:5]}")
     if not ends and _split(data) is not None and json.dumps("probe") not in answered:
-        raise Finding("the server stopped answering (the final probe got no response)")
+        raise Finding("silence", "the server stopped answering (the final probe got no response)")
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     if rss > RSS_LIMIT_KB:
-        raise Finding(f"peak RSS {rss // 1024} MB is over 1 GB")
+        raise Finding("rss", f"peak RSS {rss // 1024} MB is over 1 GB")
