@@ -244,7 +244,7 @@ def test_the_wall_clock_budget_ends_a_run():
 def test_limits_come_from_the_scenario_too(tmp_path):
     path = scenario(tmp_path, f'program = "{PROGRAMS / "path_explosion.rmr"}"\nrobots = 12\n'
                               "[limits]\nin_flight_per_link = 5\n")
-    r = run(path)
+    r = run(path, "--include-path", str(PROGRAMS))      # the program is outside tmp_path
     assert r.exit_code == 1 and "error[E208]: more than 5 fact messages" in r.output
 
 
