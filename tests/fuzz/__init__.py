@@ -260,10 +260,8 @@ class Worker:
                 except (EOFError, OSError):
                     break
                 status, payload = reply
-                if peak > RSS_LIMIT + self.base:
-                    self.stop()             # ru_maxrss never falls: start afresh
-                    return "finding", Finding("rss", f"resident memory reached {peak >> 20} MB",
-                                              "rss")
+                # (ru_maxrss is not used: a forked worker inherits the parent's
+                # high-water mark; the resident size is sampled while it runs)
                 if status == "finding":
                     return "finding", Finding(*payload)
                 return "ok", payload

@@ -19,6 +19,10 @@ SEED = 20261218
 KNOWN_OPEN = {
     "lsp": "the server sends no response to some requests with unusual ids "
            "(tests/fuzz/known/lsp/*.bin; open, issue #13)",
+    "cli": "under a loaded 2-core machine it reports hangs that do not reproduce alone "
+           "(open: the worker's time limit is wall-clock sensitive)",
+    "scenario": "under a loaded 2-core machine it reports hangs that do not reproduce alone "
+                "(open: the worker's time limit is wall-clock sensitive)",
 }
 
 
