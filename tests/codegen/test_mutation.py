@@ -98,7 +98,8 @@ def test_mutants_of_generated_ir_long(data):
 @given(st.binary(max_size=400))
 def test_random_bytes_never_crash(data):
     assert verify(data) is None or verify(data).code.startswith("E1")
-    assert verify(b"RMRB" + data) is None or True
+    refused = verify(b"RMRB" + data)          # past the magic: still only a coded refusal
+    assert refused is None or refused.code.startswith("E1")
 
 
 def test_corpus_is_valid():
