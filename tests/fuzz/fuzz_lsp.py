@@ -7,7 +7,8 @@ costs milliseconds, not a process start. A finding is:
 - a traceback or an ERROR in the server's log (a handler or the checker failed);
 - a request whose frame was intact that got no response (silence);
 - a final probe request that gets no response (the server stopped answering);
-- more than 5 s for one input (hang), or a peak RSS over 1 GB.
+- more than 5 s for one input (hang), or an input that raises the peak RSS
+  by over 1 GB.
 
 The interface is tests/fuzz's (NAME, seeds, one, mutate; see the framework).
 """
@@ -17,6 +18,7 @@ from __future__ import annotations
 import asyncio
 import json
 import logging
+import os
 import random
 import re
 import resource
@@ -233,11 +235,21 @@ def _split_prefix(data: bytes) -> list[bytes]:
     return out
 
 
+def _resident_kb() -> int:
+    try:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") // 1024
+    except (OSError, IndexError, ValueError):
+        return 0
+
+
 def one(data: bytes) -> None:
     from rmr.lsp.server import build_server, serve
     probe = frame(_req("probe", "workspace/symbol", {"query": ""}))
     wanted, ends = _requests_in(data)
     out = bytearray()
+    rss_before_kb = _resident_kb()
+    peak_before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
 
     class Writer:
         def write(self, b: bytes):
@@ -291,6 +303,11 @@ def one(data: bytes) -> None:
         raise Finding("silence", f"no response to the requests with ids {missing[:5]}")
     if not ends and _split(data) is not None and json.dumps("probe") not in answered:
         raise Finding("silence", "the server stopped answering (the final probe got no response)")
-    rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    if rss > RSS_LIMIT_KB:
-        raise Finding("rss", f"peak RSS {rss // 1024} MB is over 1 GB")
+    # the limit is on what this input added: ru_maxrss is the process's
+    # high-water mark (a test run that loaded everything may already be over
+    # 1 GB), so only a peak raised during this call, above where it started,
+    # counts
+    peak_after = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    if peak_after > peak_before and peak_after - rss_before_kb > RSS_LIMIT_KB:
+        raise Finding("rss", f"this input raised the peak RSS by "
+                      f"{(peak_after - rss_before_kb) // 1024} MB (over 1 GB)")
