@@ -319,50 +319,78 @@ static int plan(planner *pl, rmr_program *p, const uint8_t *code, uint32_t len)
     }
     /* comprehension bodies need pattern scratch too */
     if (p->max_pat < 64) p->max_pat = 64;
-    /* per predicate: triggers, rebuilds, goals, assertions; the fact layout */
+    /* per predicate: triggers, rebuilds, goals, assertions; the fact layout.
+       Two passes over rules, goals and assertions (count, then fill), so
+       loading is linear in the program; a trigger list stays in rule-id,
+       then pattern, order. */
     for (i = 0; i < p->npreds; i++) {
         pred_plan *pp = &p->preds[i];
-        uint32_t nt = 0, nr = 0, ng = 0, ns = 0, nf = 0, r, k;
-        trigger *trig;
-        uint16_t *reb, *gl, *st, *fi;
-        for (r = 0; r < p->nrules; r++) {
-            const body *b = &p->rules[r].body;
-            uint32_t cons = 0;
-            for (k = 0; k < b->npat; k++)
-                if (b->preds[k] == i) { nt++; cons += b->consumes[k]; }
-            if (cons >= 2) nr++;
-        }
-        for (r = 0; r < p->ngoals; r++) ng += p->goal_rows[r].pred == i;
-        for (r = 0; r < p->nassertions; r++) {
-            ns += RMRB_INSTR_B(p->assertions[r].start[0]) == i;
-            nf += RMRB_INSTR_B(p->assertions[r].finish[0]) == i;
-        }
-        trig = palloc(pl, sizeof(trigger) * (nt ? nt : 1));
-        reb = palloc(pl, 2 * (nr ? nr : 1));
-        gl = palloc(pl, 2 * (ng ? ng : 1));
-        st = palloc(pl, 2 * (ns ? ns : 1));
-        fi = palloc(pl, 2 * (nf ? nf : 1));
-        if (pl->err) return pl->err;
-        pp->trig = trig; pp->rebuild = reb; pp->goal_ids = gl; pp->starts = st; pp->finishes = fi;
-        nt = nr = ng = ns = nf = 0;
-        for (r = 0; r < p->nrules; r++) {
-            const body *b = &p->rules[r].body;
-            uint32_t cons = 0;
-            for (k = 0; k < b->npat; k++)
-                if (b->preds[k] == i) {
-                    trig[nt].rule = (uint16_t)r;
-                    trig[nt].pattern = (uint16_t)k;
-                    nt++;
-                    cons += b->consumes[k];
+        pp->ntrig = pp->nrebuild = pp->ngoal = pp->nstart = pp->nfinish = 0;
+    }
+    {
+        int fill;
+        for (fill = 0; fill < 2; fill++) {
+            uint32_t r, k, j;
+            for (r = 0; r < p->nrules; r++) {
+                const body *b = &p->rules[r].body;
+                for (k = 0; k < b->npat; k++) {
+                    uint32_t cons = 0;
+                    pred_plan *pp;
+                    if (b->preds[k] >= p->npreds) continue;
+                    pp = &p->preds[b->preds[k]];
+                    if (fill) {
+                        trigger *t = (trigger *)pp->trig + pp->ntrig;
+                        t->rule = (uint16_t)r;
+                        t->pattern = (uint16_t)k;
+                    }
+                    pp->ntrig++;
+                    /* the rule counts once per predicate, at its first pattern */
+                    for (j = 0; j < k && b->preds[j] != b->preds[k]; j++) {}
+                    if (j < k) continue;
+                    for (j = k; j < b->npat; j++)
+                        if (b->preds[j] == b->preds[k]) cons += b->consumes[j];
+                    if (cons >= 2) {
+                        if (fill) ((uint16_t *)pp->rebuild)[pp->nrebuild] = (uint16_t)r;
+                        pp->nrebuild++;
+                    }
                 }
-            if (cons >= 2) reb[nr++] = (uint16_t)r;
+            }
+            for (r = 0; r < p->ngoals; r++) {
+                pred_plan *pp;
+                if (p->goal_rows[r].pred >= p->npreds) continue;
+                pp = &p->preds[p->goal_rows[r].pred];
+                if (fill) ((uint16_t *)pp->goal_ids)[pp->ngoal] = (uint16_t)r;
+                pp->ngoal++;
+            }
+            for (r = 0; r < p->nassertions; r++) {
+                uint32_t s0 = RMRB_INSTR_B(p->assertions[r].start[0]);
+                uint32_t f0 = RMRB_INSTR_B(p->assertions[r].finish[0]);
+                if (s0 < p->npreds) {
+                    pred_plan *pp = &p->preds[s0];
+                    if (fill) ((uint16_t *)pp->starts)[pp->nstart] = (uint16_t)r;
+                    pp->nstart++;
+                }
+                if (f0 < p->npreds) {
+                    pred_plan *pp = &p->preds[f0];
+                    if (fill) ((uint16_t *)pp->finishes)[pp->nfinish] = (uint16_t)r;
+                    pp->nfinish++;
+                }
+            }
+            if (fill) break;
+            for (i = 0; i < p->npreds; i++) {
+                pred_plan *pp = &p->preds[i];
+                pp->trig = palloc(pl, sizeof(trigger) * (pp->ntrig ? pp->ntrig : 1));
+                pp->rebuild = palloc(pl, 2 * (pp->nrebuild ? pp->nrebuild : 1));
+                pp->goal_ids = palloc(pl, 2 * (pp->ngoal ? pp->ngoal : 1));
+                pp->starts = palloc(pl, 2 * (pp->nstart ? pp->nstart : 1));
+                pp->finishes = palloc(pl, 2 * (pp->nfinish ? pp->nfinish : 1));
+                if (pl->err) return pl->err;
+                pp->ntrig = pp->nrebuild = pp->ngoal = pp->nstart = pp->nfinish = 0;
+            }
         }
-        for (r = 0; r < p->ngoals; r++) if (p->goal_rows[r].pred == i) gl[ng++] = (uint16_t)r;
-        for (r = 0; r < p->nassertions; r++) {
-            if (RMRB_INSTR_B(p->assertions[r].start[0]) == i) st[ns++] = (uint16_t)r;
-            if (RMRB_INSTR_B(p->assertions[r].finish[0]) == i) fi[nf++] = (uint16_t)r;
-        }
-        pp->ntrig = nt; pp->nrebuild = nr; pp->ngoal = ng; pp->nstart = ns; pp->nfinish = nf;
+    }
+    for (i = 0; i < p->npreds; i++) {
+        pred_plan *pp = &p->preds[i];
         pp->gidx = (uint16_t)p->nglobal_idx;
         p->nglobal_idx += 1u + pp->nidx;
         pp->links_off = (uint16_t)((sizeof(fact) + 4u * pp->arity + 7u) & ~7u);
