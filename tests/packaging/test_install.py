@@ -126,3 +126,29 @@ def test_installed_package_writes_a_replay(installed, tmp_path):
         "assert 'window.replay' in page and '__DATA__' not in page\n")
     r = run_installed(installed, code, tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
+
+
+def test_every_package_of_the_source_tree_is_installed(installed):
+    """Each directory of rmr/ holding an __init__.py is a package a plain
+    install carries (rmr.verify was missing: `rmrc verify` failed after
+    `pip install .`)."""
+    packages = sorted(str(p.parent.relative_to(ROOT)).replace(os.sep, ".")
+                      for p in (ROOT / "rmr").rglob("__init__.py"))
+    assert "rmr.verify" in packages
+    missing = [p for p in packages if not (installed / p.replace(".", os.sep) / "__init__.py").is_file()]
+    assert not missing, f"not installed by `pip install .`: {missing}"
+
+
+def test_installed_rmrc_verifies_a_sample(installed, tmp_path):
+    code = (
+        "from importlib import resources\n"
+        "from click.testing import CliRunner\n"
+        "from rmr.cli.rmrc import rmrc\n"
+        "path = str(resources.files('rmr.samples') / 's_to_t_moveto.rmr')\n"
+        "r = CliRunner().invoke(rmrc, ['verify', path, '--robots', '2'])\n"
+        "print(r.exit_code)\n"
+        "print(r.output)\n")
+    r = run_installed(installed, code, tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    status, _, output = r.stdout.partition("\n")
+    assert status == "0", output
