@@ -29,7 +29,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from rmr.sim.motion import Navigator, Simulation  # noqa: E402
+from rmr.sim.motion import Navigator  # noqa: E402
+from rmr.sim.loop import Simulation  # noqa: E402
 from rmr.sim.planning import scenario_grid  # noqa: E402
 from rmr.sim.scenario import Pose, load_scenario, shipped_scenario  # noqa: E402
 from rmr.sim.world import World  # noqa: E402

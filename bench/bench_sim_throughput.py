@@ -41,7 +41,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from rmr.sim.motion import Navigator, Simulation  # noqa: E402
+from rmr.sim.motion import Navigator  # noqa: E402
+from rmr.sim.loop import Simulation  # noqa: E402
 from rmr.sim.scenario import PIBOT, Pose, parse_scenario  # noqa: E402
 from rmr.sim.world import World  # noqa: E402
 

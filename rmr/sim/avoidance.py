@@ -47,7 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rmr.sim import _kernels
-from rmr.sim.world import SensorReadings, wrap_angle
+from rmr.sim.sensing import SensorReadings, wrap_angle
 
 DRIVE, WAIT = 0, 1
 

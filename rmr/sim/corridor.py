@@ -23,7 +23,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from rmr.sim.motion import Navigator, Simulation
+from rmr.sim.motion import Navigator
+from rmr.sim.loop import Simulation
 from rmr.sim.planning import follower_plan, plan_path, scenario_grid
 from rmr.sim.radio import MessagePool
 from rmr.sim.replay import Recorder, write_replay

@@ -8,8 +8,11 @@ when it has stalled in front of a waypoint a neighbour stands on. A robot
 that has arrived stays parked, and gives way (`GiveWay`): it steps aside
 for a neighbour pressing to get past it, then returns.
 
-`Simulation` is the loop a host runs: physics at the world's rate (60 Hz),
-sensing and control at the profile's control rate.
+A robot-side part: the navigator is given the robots' bodies (`Body`),
+the map's planning grid and each control tick's `SensorReadings`, never
+the world; it plans, follows and checks arrival from the sensed poses
+(`pose`, the last sweep's). The loop that steps a world and a navigator
+together is rmr/sim/loop.py.
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from rmr.sim import _kernels
 from rmr.sim.avoidance import Avoidance, AvoidanceParams
 from rmr.sim.planning import (Grid, PathPlan, direct_or_plan, follower_plan, plan_path,
                               polyline_length, segment_free)
-from rmr.sim.world import SensorReadings, World
+from rmr.sim.sensing import SensorReadings
 
 
 # states of a robot that has arrived (Navigator.park)
@@ -49,17 +52,47 @@ class GiveWay:
     drift: float = 0.05           # m a parked robot may be pushed off home before it drives back
 
 
+@dataclass(frozen=True, slots=True)
+class Body:
+    """What a robot knows of its own body (the profile), fleet-wide."""
+    n: int
+    radius: float
+    max_speed: float
+    max_turn_rate: float
+    control_rate: float
+
+    @staticmethod
+    def of(world) -> "Body":
+        b = world.scenario.body
+        return Body(world.n, world.radius, world.max_speed, world.max_turn_rate,
+                    b.control_rate)
+
+
 class Navigator:
-    def __init__(self, world: World, grid: Grid | None, params: AvoidanceParams = AvoidanceParams(),
+    """moveto's motion for a whole fleet. `body` is a `Body` (or a world, of
+    which only its bodies and the poses it places the robots at are read:
+    a robot knows where it starts); after that a robot's pose is what it
+    senses (`observe`)."""
+
+    def __init__(self, body, grid: Grid | None, params: AvoidanceParams = AvoidanceParams(),
                  *, seed: int = 0, arrive_tol: float = 0.02, waypoint_tol: float = 0.05,
                  replan_dist: float = 0.15, stall_time: float = 3.0,
                  give_way: GiveWay = GiveWay(), memory: float = 0.0,
                  around_range: float = 0.3, detour_factor: float = math.inf):
-        self.world = world
+        if not isinstance(body, Body):              # a world: its bodies and start poses
+            start = np.array(body.pose, dtype=float)
+            body = Body.of(body)
+        else:
+            start = np.zeros((body.n, 3))
+        self.body = body
+        self.radius = body.radius
         self.grid = grid
-        n = self.n_robots = world.n
-        self.avoidance = Avoidance(n, world.radius, world.max_speed, world.max_turn_rate,
-                                   params, seed, world.scenario.body.control_rate)
+        n = self.n_robots = body.n
+        # each robot's own pose estimate: its last sensed pose (observe)
+        self.pose = start
+        self.now = 0.0                          # the robots' clock, s
+        self.avoidance = Avoidance(n, body.radius, body.max_speed, body.max_turn_rate,
+                                   params, seed, body.control_rate)
         self.arrive_tol = arrive_tol
         self.waypoint_tol = waypoint_tol
         self.replan_dist = replan_dist
@@ -102,7 +135,7 @@ class Navigator:
         self.plans[i] = plan
         if not plan.found:
             self.active[i] = False
-            self.events.append((self.world.time, i, "unreachable"))
+            self.events.append((self.now, i, "unreachable"))
             return plan
         self.next_wp[i] = 1 if len(plan.waypoints) > 1 else 0
         self.n_wp[i] = len(plan.waypoints)
@@ -113,13 +146,22 @@ class Navigator:
         self.park[i] = NOT_PARKED
         self.arrived_at[i] = math.nan
         self.best_left[i] = math.dist(plan.waypoints[0], plan.waypoints[-1])
-        self.progress_at[i] = self.world.time
+        self.progress_at[i] = self.now
         return plan
+
+    def observe(self, r: SensorReadings) -> None:
+        """A sensing sweep: the robots' pose estimates and clock."""
+        self.pose = r.pose
+        self.now = float(r.time)
+
+    def start(self, i: int, plan: PathPlan) -> PathPlan:
+        """Follow a plan made elsewhere (moveto's, a native's goal)."""
+        return self._start(i, plan)
 
     def goto(self, i: int, target, start=None) -> PathPlan:
         """Plan robot i's path to target (A* on the grid, or a straight line
         when there is no grid) and start following it."""
-        start = tuple(self.world.pose[i, :2]) if start is None else start
+        start = tuple(self.pose[i, :2].tolist()) if start is None else start
         target = (float(target[0]), float(target[1]))
         if self.grid is None:
             plan = PathPlan(True, (start, target), (), math.dist(start, target))
@@ -129,7 +171,7 @@ class Navigator:
 
     def follow(self, i: int, leader: PathPlan, target) -> PathPlan:
         """Follower: reuse the leader's grid path (§3.4.4)."""
-        start = tuple(self.world.pose[i, :2])
+        start = tuple(self.pose[i, :2].tolist())
         return self._start(i, follower_plan(self.grid, leader, start, tuple(target)))
 
     def stop(self, i: int) -> None:
@@ -141,6 +183,7 @@ class Navigator:
         return bool((self.park >= ASIDE).any())
 
     def control(self, r: SensorReadings, dt: float):
+        self.observe(r)
         pos = r.pose[:, :2]
         # the per-robot tests in one compiled pass (_kernels.navigate), then
         # plain Python for the few robots with an event this tick
@@ -195,7 +238,7 @@ class Navigator:
         """Parked robots: step aside for a neighbour pressing to get past,
         wait, return. Returns (targets, robots driving) for the avoidance
         controller; (None, None) when no parked robot drives."""
-        gw, R, now = self.gw, self.world.radius, r.time
+        gw, R, now = self.gw, self.radius, r.time
         n = self.n_robots
         park = self.park
         pos = r.pose[:, :2]
@@ -254,7 +297,7 @@ class Navigator:
         """Robot i steps aside from the close neighbours pressing on it:
         sideways rather than straight away (the one pressing most likely
         wants to go where i stands), towards free space, right first."""
-        gw, R = self.gw, self.world.radius
+        gw, R = self.gw, self.radius
         sel = r.nb_robot == i
         f, l = r.nb_fwd[sel], r.nb_left[sel]
         d = np.hypot(f, l)
@@ -290,7 +333,7 @@ class Navigator:
         if self.next_wp[i] >= self.n_wp[i] - 1:
             return False                  # the goal itself: wait (or it gives way)
         tx, ty = self.target[i]
-        keep = 2 * self.world.radius + 0.02
+        keep = 2 * self.radius + 0.02
         return any(math.hypot(x - tx, y - ty) < keep for _, x, y in r.neighbour_positions(i))
 
     def _skip_waypoint(self, i: int, r: SensorReadings) -> None:
@@ -309,7 +352,7 @@ class Navigator:
     def _replan_around(self, i: int, r: SensorReadings) -> None:
         g = self.grid
         blocked = g.blocked.copy()
-        keep_out = 2 * self.world.radius + 0.02
+        keep_out = 2 * self.radius + 0.02
         cx = (np.arange(g.nx) + 0.5) * g.cell_w
         cy = (np.arange(g.ny) + 0.5) * g.cell_h
         px, py = r.pose[i, 0], r.pose[i, 1]
@@ -341,37 +384,5 @@ class Navigator:
         p = self.plans[i]
         if p is None or not p.found:
             return math.inf
-        pts = [tuple(self.world.pose[i, :2])] + list(p.waypoints[self.next_wp[i]:])
+        pts = [tuple(self.pose[i, :2].tolist())] + list(p.waypoints[self.next_wp[i]:])
         return polyline_length(pts)
-
-
-class Simulation:
-    """Physics at the world's rate; sensing and control at the control rate."""
-
-    def __init__(self, world: World, navigator: Navigator, recorder=None):
-        self.world = world
-        self.navigator = navigator
-        self.recorder = recorder
-        self.control_period = 1.0 / world.scenario.body.control_rate
-        self._next_control = 0.0
-        self.readings: SensorReadings | None = None
-        self.after_control = None       # (sim, v, w) -> (v, w): a host's own commands
-
-    def step(self) -> None:
-        w = self.world
-        if w.time + 1e-9 >= self._next_control:
-            self.readings = w.sense()
-            v, om = self.navigator.control(self.readings, self.control_period)
-            if self.after_control is not None:
-                v, om = self.after_control(self, v, om)
-            w.command(v, om)
-            self._next_control += self.control_period
-        w.step()
-        if self.recorder is not None:
-            self.recorder.frame(self)
-
-    def run(self, until: float, stop_when=None) -> None:
-        while self.world.time < until - 1e-9:
-            self.step()
-            if stop_when is not None and stop_when(self):
-                break

@@ -116,3 +116,22 @@ def load_natives() -> dict[str, NativeFactory]:
 
 
 _providers_loaded = False
+
+
+class Outcomes:
+    """Actions the robot-side parts (moveto, the natives) finished, for the
+    host to complete or fail in the robot's VM: (robot, pred, args, None)
+    for done, (..., reason) for failed, in the order they happened."""
+
+    def __init__(self) -> None:
+        self.items: list[tuple[int, int, tuple, str | None]] = []
+
+    def done(self, i: int, pred: int, args: tuple) -> None:
+        self.items.append((i, pred, args, None))
+
+    def fail(self, i: int, pred: int, args: tuple, reason: str) -> None:
+        self.items.append((i, pred, args, reason))
+
+    def take(self) -> list[tuple[int, int, tuple, str | None]]:
+        out, self.items = self.items, []
+        return out

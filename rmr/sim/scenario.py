@@ -11,7 +11,8 @@ A scenario is a TOML file::
                  region = [x0, y0, x1, y1] or area = "NAME" (grid, random),
                  spacing (grid), radius / max_speed / max_turn_rate /
                  control_rate (override the profile)
-    [sensing]    range, position_noise, heading_noise, neighbor_noise
+    [sensing]    range, position_noise, heading_noise, neighbor_noise,
+                 position_bias_x, position_bias_y (a constant localization error)
     [radio]      range, loss, bandwidth (bytes/s), latency (s)
     [actions.NAME]  settings for the native of action NAME (any keys)
 
@@ -189,6 +190,10 @@ class Sensing:
     position_noise: float = 0.0   # std of the localization error, m
     heading_noise: float = 0.0    # std, rad
     neighbor_noise: float = 0.0   # std of each relative-position coordinate, m
+    # a constant error of the localization (a miscalibrated beacon): what the
+    # robot senses is its true position plus this, on top of the noise
+    position_bias_x: float = 0.0  # m
+    position_bias_y: float = 0.0  # m
 
 
 @dataclass(frozen=True, slots=True)
@@ -283,6 +288,8 @@ FIELDS = {
         "position_noise": Number("std, m", 0.0, 1.0),
         "heading_noise": Number("std, rad", 0.0, math.pi),
         "neighbor_noise": Number("std, m", 0.0, 1.0),
+        "position_bias_x": Number("m", -10.0, 10.0),
+        "position_bias_y": Number("m", -10.0, 10.0),
     },
     "radio": {
         "range": Number("m", 0.0, MAX_ARENA_M, lo_open=True),
@@ -514,7 +521,9 @@ def parse_scenario(text: str, file: str = "<scenario>") -> tuple[Scenario | None
         range=number(sensing_t, "sensing", "range", body.sensing_range),
         position_noise=number(sensing_t, "sensing", "position_noise", 0.0),
         heading_noise=number(sensing_t, "sensing", "heading_noise", 0.0),
-        neighbor_noise=number(sensing_t, "sensing", "neighbor_noise", 0.0))
+        neighbor_noise=number(sensing_t, "sensing", "neighbor_noise", 0.0),
+        position_bias_x=number(sensing_t, "sensing", "position_bias_x", 0.0),
+        position_bias_y=number(sensing_t, "sensing", "position_bias_y", 0.0))
     radio_t = table("radio", False)
     radio = Radio(
         range=number(radio_t, "radio", "range", body.comm_range),

@@ -16,9 +16,6 @@ robot's body frame: `fwd` along its heading, `left` to its left.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass
-
 import numpy as np
 import pymunk
 import pymunk.autogeometry
@@ -26,6 +23,7 @@ import pymunk.batch as batch
 
 from rmr.sim import _kernels
 from rmr.sim.scenario import Scenario
+from rmr.sim.sensing import SensorReadings, wrap_angle
 
 PHYSICS_RATE = 60.0
 _POSE = batch.BodyFields.POSITION | batch.BodyFields.ANGLE
@@ -38,10 +36,6 @@ _NO_NOISE = np.empty(0)
 _NO_NOISE2 = np.empty((0, 2))
 
 VERLET_SKIN = 0.10      # m, of the neighbour list kept between rebuilds
-
-
-def wrap_angle(a):
-    return (a + np.pi) % (2 * np.pi) - np.pi
 
 
 def pairs_within(xy: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
@@ -83,41 +77,6 @@ def pairs_within(xy: np.ndarray, r: float) -> tuple[np.ndarray, np.ndarray]:
     i = np.concatenate(I)
     j = np.concatenate(J)
     return np.concatenate([i, j]), np.concatenate([j, i])
-
-
-@dataclass(slots=True)
-class SensorReadings:
-    """One sensing sweep of the whole fleet, stored flat; row i of `pose`
-    and the pairs whose `nb_robot == i` are robot i's own readings."""
-    time: float
-    pose: np.ndarray        # (n, 3): sensed x, y, theta
-    nb_robot: np.ndarray    # (P,) the sensing robot
-    nb_other: np.ndarray    # (P,) the neighbour it senses
-    nb_fwd: np.ndarray      # (P,) neighbour centre, body frame, m
-    nb_left: np.ndarray
-    ob_robot: np.ndarray    # (Q,) the sensing robot
-    ob_fwd: np.ndarray      # (Q,) nearest point of an obstacle or wall, body frame, m
-    ob_left: np.ndarray
-    ed_robot: np.ndarray    # (E,) the sensing robot: obstacle and wall edges in range
-    ed_a: np.ndarray        # (E, 2) one end of the edge, body frame (fwd, left)
-    ed_b: np.ndarray        # (E, 2) the other end
-
-    def neighbours(self, i: int) -> list[tuple[int, float, float]]:
-        """Robot i's neighbours as (robot, fwd, left)."""
-        sel = self.nb_robot == i
-        return list(zip(self.nb_other[sel].tolist(), self.nb_fwd[sel].tolist(),
-                        self.nb_left[sel].tolist()))
-
-    def obstacles(self, i: int) -> list[tuple[float, float]]:
-        sel = self.ob_robot == i
-        return list(zip(self.ob_fwd[sel].tolist(), self.ob_left[sel].tolist()))
-
-    def neighbour_positions(self, i: int) -> list[tuple[int, float, float]]:
-        """Robot i's estimate of its neighbours' positions in the arena
-        frame: its own sensed pose composed with the relative readings."""
-        x, y, th = self.pose[i]
-        c, s = math.cos(th), math.sin(th)
-        return [(j, x + f * c - l * s, y + f * s + l * c) for j, f, l in self.neighbours(i)]
 
 
 class World:
@@ -292,6 +251,9 @@ class World:
                else _NO_NOISE2)
         nth = self.rng.normal(0.0, noise.heading_noise, n) if noise.heading_noise > 0 else _NO_NOISE
         x, y, c, s, sensed = _kernels.sense_poses(self.pose, nxy, nth)
+        if noise.position_bias_x or noise.position_bias_y:
+            sensed[:, 0] += noise.position_bias_x
+            sensed[:, 1] += noise.position_bias_y
         xy = np.column_stack([x, y])
         ui, uj = self._verlet_pairs(x, y, noise.range)
         i, j, fwd, left = _kernels.neighbours(x, y, c, s, ui, uj, noise.range)

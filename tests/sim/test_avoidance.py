@@ -4,7 +4,8 @@ import numpy as np
 from hypothesis import assume, given, settings, strategies as st
 
 from rmr.sim.avoidance import Avoidance, AvoidanceParams, _sweep_to_segment
-from rmr.sim.motion import Navigator, Simulation
+from rmr.sim.motion import Navigator
+from rmr.sim.loop import Simulation
 from rmr.sim.planning import scenario_grid
 from rmr.sim.scenario import parse_scenario
 from rmr.sim.world import SensorReadings, World

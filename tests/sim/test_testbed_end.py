@@ -17,7 +17,8 @@ import pytest
 from click.testing import CliRunner
 
 from rmr.cli.rmr import rmr
-from rmr.sim.motion import PARKED, Navigator, Simulation
+from rmr.sim.motion import PARKED, Navigator
+from rmr.sim.loop import Simulation
 from rmr.sim.planning import scenario_grid
 from rmr.sim.scenario import load_scenario, parse_scenario, shipped_scenario
 from rmr.sim.world import World
