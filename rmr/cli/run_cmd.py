@@ -343,7 +343,10 @@ def print_physical_summary(result, sc, view_path) -> None:
                   f"({radio.get('bytes', 0)} bytes in {radio.get('frames', 0)} frames); "
                   f"per receiver: {radio.get('delivered', 0)} delivered, "
                   f"{radio.get('lost', 0)} lost ({radio.get('contention', 0)} to contention, "
-                  f"{radio.get('noise', 0)} to noise), {radio.get('out_of_range', 0)} out of range")
+                  f"{radio.get('noise', 0)} to noise), {radio.get('out_of_range', 0)} out of range"
+                  + (f"; parking: {radio['parking_messages']} claims, "
+                     f"{radio.get('parking_yields', 0)} slots given up"
+                     if radio.get("parking_messages") else ""))
     if view_path:
         console.print(f"replay: {shown(view_path)}")
 

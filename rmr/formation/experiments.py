@@ -22,7 +22,7 @@ import csv
 import math
 import multiprocessing
 import time
-from dataclasses import asdict, replace
+
 from pathlib import Path
 from typing import Callable
 
@@ -31,7 +31,7 @@ import numpy as np
 from rmr.formation.cardinality import SIGMA_INFINITY, error_bound, log2_estimates
 from rmr.formation.hull import distributed_hull
 from rmr.formation.network import build_network, range_graph
-from rmr.formation.run import FormationSettings, THESIS_SETTINGS, random_placement, run_seed
+from rmr.formation.run import FormationSettings, random_placement
 
 EXPERIMENTS = ("fig4.4", "formation", "fm", "natives")
 
@@ -67,24 +67,55 @@ def hull_job(job: tuple[int, int]) -> list[dict]:
     return rows
 
 
+# the configurations of the formation sweep: form_circle's options ([actions.form_circle])
 FORMATION_CONFIGS = {
-    "default": FormationSettings(),
-    "thesis": replace(THESIS_SETTINGS, max_ticks=3000),
+    "default": {},
+    "thesis": {"thesis": True},
     # the thesis' k, l and γ with only the slot widened from 2R to 2.2R
-    "thesis-2.2R": replace(THESIS_SETTINGS, max_ticks=3000,
-                           circle=replace(THESIS_SETTINGS.circle, slot_radii=2.2)),
+    "thesis-2.2R": {"thesis": True, "slot_radii": 2.2},
 }
+
+
+def formation_run(config: str, n: int, seed: int, until: float | None = None):
+    """One run of the formation sweep: form_circle on the physical host (the
+    host `rmr run --world` uses), on `native_scenario(n, seed)`."""
+    from rmr.formation.scenes import run_natives
+    return run_natives(native_scenario(n, seed), [("form_circle", (0.06,))],
+                       options=FORMATION_CONFIGS[config],
+                       until=max(400.0, 40.0 * n) if until is None else until)
 
 
 def formation_job(job: tuple[str, int, int]) -> list[dict]:
     config, n, seed = job
     started = time.perf_counter()
-    report = run_seed(n, seed, FORMATION_CONFIGS[config])
-    row = {"config": config, **asdict(report)}
-    row["distance_ratio"] = report.distance_ratio
-    row["n_ratio"] = report.n_estimate / n
+    row = circle_row(formation_run(config, n, seed))
+    row = {"config": config, "n": n, "seed": seed, **row}
     row["wall_seconds"] = round(time.perf_counter() - started, 3)
     return [row]
+
+
+def circle_row(run) -> dict:
+    """The referee's measures of a form_circle run (scenes.NativeRun)."""
+    from rmr.formation.scenes import circle_quality
+    n = run.n
+    q = circle_quality(run.poses, 0.07)
+    robots = [r[0] for r in run.natives]
+    agreed = [r.agreed_at for r in robots if r.agreed_at is not None]
+    success = (run.finished and q["worst_gap_error"] <= 0.05 and q["radial_error"] <= 0.25 * 0.07
+               and run.closest >= 0.14 and run.contacts == 0 and run.obstacle_contacts == 0)
+    circle = robots[0].circle
+    n_hat = circle.n_estimate if circle is not None else math.nan
+    return dict(success=success, reason="; ".join(run.failures[:1]),
+                seconds=round(run.time, 2),
+                agreed_at=round(max(agreed), 2) if agreed else math.nan,
+                radius=q["radius"], radius_error=q["radial_error"] / 0.07,
+                worst_gap_error=q["worst_gap_error"], min_separation=run.closest / 0.07,
+                contacts=run.contacts + run.obstacle_contacts,
+                messages_per_robot=run.messages / n, bytes_per_robot=run.message_bytes / n,
+                retransmissions=sum(r.link.stats.retransmissions for r in robots),
+                restarts=sum(r.restarts for r in robots), n_ratio=n_hat / n,
+                fm_estimate=circle.fm_estimate if circle is not None else math.nan,
+                distance_ratio=run.distance_ratio)
 
 
 def fm_job(job: tuple[int, int, int, int]) -> list[dict]:
@@ -134,44 +165,41 @@ latency = 0.005
 """
 
 
-def native_scenario(n: int, seed: int):
+def native_scenario_text(n: int, seed: int, options: dict | None = None) -> str:
     """An arena that holds the circle n robots form (radius about
     0.043 n m with the default slot and margin), the robots placed at random
-    in its middle, the radio reaching across the circle."""
-    from rmr.sim.scenario import parse_scenario
+    in its middle, the radio reaching across the circle; `options` as its
+    [actions.form_circle] table."""
     radius = 0.1 / math.sin(math.pi / (1.4 * n))
     side = round(max(3.0, 2 * radius + 1.6), 2)
     half = max(0.4, 0.17 * math.sqrt(n))
-    sc, diags = parse_scenario(NATIVE_SCENARIO.format(
+    text = NATIVE_SCENARIO.format(
         n=n, seed=seed, side=side, lo=round(side / 2 - half, 3), hi=round(side / 2 + half, 3),
-        radio=round(2 * radius + 0.6, 2)))
+        radio=round(2 * radius + 0.6, 2))
+    if options:
+        text += "[actions.form_circle]\n" + "".join(
+            f"{k} = {str(v).lower() if isinstance(v, bool) else v}\n" for k, v in options.items())
+    return text
+
+
+def native_scenario(n: int, seed: int):
+    from rmr.sim.scenario import parse_scenario
+    sc, diags = parse_scenario(native_scenario_text(n, seed))
     if sc is None:
         raise ValueError("; ".join(d.message for d in diags))
     return sc
 
 
 def native_job(job: tuple[str, int, int]) -> list[dict]:
-    from rmr.formation.scenes import circle_quality, run_natives
+    from rmr.formation.scenes import run_natives
     config, n, seed = job
     started = time.perf_counter()
     options = {"thesis": True} if config == "thesis" else {}
     run = run_natives(native_scenario(n, seed), [("form_circle", (0.06,))], options=options,
                       until=max(400.0, 40.0 * n))
-    q = circle_quality(run.poses, 0.07)
-    robots = [r[0] for r in run.natives]
-    agreed = [r.agreed_at for r in robots if r.agreed_at is not None]
-    success = (run.finished and q["worst_gap_error"] <= 0.05 and q["radial_error"] <= 0.25 * 0.07
-               and run.closest >= 0.14 and run.contacts == 0)
-    n_hat = robots[0].circle.n_estimate if robots[0].circle is not None else math.nan
-    return [dict(config=config, n=n, seed=seed, success=success, reason="; ".join(run.failures[:1]),
-                 seconds=round(run.time, 2),
-                 agreed_at=round(max(agreed), 2) if agreed else math.nan,
-                 radius=q["radius"], radius_error=q["radial_error"] / 0.07,
-                 worst_gap_error=q["worst_gap_error"], min_separation=run.closest / 0.07,
-                 contacts=run.contacts, messages_per_robot=run.messages / n,
-                 bytes_per_robot=run.message_bytes / n,
-                 retransmissions=sum(r.link.stats.retransmissions for r in robots),
-                 restarts=sum(r.restarts for r in robots), n_ratio=n_hat / n,
+    row = circle_row(run)
+    row.pop("fm_estimate"), row.pop("distance_ratio")
+    return [dict(config=config, n=n, seed=seed, **row,
                  wall_seconds=round(time.perf_counter() - started, 2))]
 
 
@@ -394,7 +422,7 @@ def summarize_formation(rows: list[dict]) -> list[dict]:
 
             out.append(dict(
                 config=config, n=n, runs=len(sel), success_rate=len(ok) / len(sel),
-                seconds=mean("seconds"), ticks=mean("ticks_to_circle") + mean("ticks_to_uniform"),
+                seconds=mean("seconds"), agreed_at=mean("agreed_at"),
                 radius_error=max((r["radius_error"] for r in ok), default=math.nan),
                 worst_gap_error=max((r["worst_gap_error"] for r in ok), default=math.nan),
                 min_separation=min(float(r["min_separation"]) for r in sel),

@@ -95,6 +95,18 @@ class NativeRun:
     stage_poses: dict[str, np.ndarray]  # action label -> true poses when its last robot finished
     natives: list[list[object]]         # the instances, per robot (for inspection)
     result: object = None               # the host's PhysicalRunResult
+    distance: float = math.nan          # m, driven by the whole fleet
+    start: np.ndarray | None = None     # true positions at the start
+
+    @property
+    def distance_ratio(self) -> float:
+        """Distance driven over the least total straight-line distance from
+        the start to the final positions (any assignment)."""
+        from rmr.formation.run import optimal_assignment_cost
+        if self.start is None:
+            return math.nan
+        bound = optimal_assignment_cost(self.start, self.poses[:, :2])
+        return self.distance / bound if bound > 1e-9 else math.nan
 
     @property
     def messages_per_robot(self) -> float:
@@ -112,9 +124,17 @@ class Referee:
         self.stage_poses: dict[str, np.ndarray] = {}
         self.names: list[list[str]] = [[] for _ in range(n)]
         self.ended: list[list[tuple[str, float]]] = [[] for _ in range(n)]
+        self.start: np.ndarray | None = None    # true positions at the first step
+        self.last: np.ndarray | None = None
+        self.distance = 0.0                     # m, driven by the whole fleet
 
     def frame(self, host) -> None:
         xy = host.world.pose[:, :2]
+        if self.start is None:
+            self.start = xy.copy()
+        else:
+            self.distance += float(np.hypot(*(xy - self.last).T).sum())
+        self.last = xy.copy()
         if len(xy) > 1:
             diff = xy[:, None, :] - xy[None, :, :]
             d = np.hypot(diff[..., 0], diff[..., 1])
@@ -175,7 +195,8 @@ def run_natives(scenario: Scenario, plan: Sequence[tuple[str, tuple]], *,
     return NativeRun(n, (res.time_ms or 0) / 1000, finished, failures, np.array(res.poses),
                      referee.closest, res.contacts, res.obstacle_contacts,
                      radio["messages"], radio["bytes"], radio["lost"], logs,
-                     referee.stage_poses, referee.instances, res)
+                     referee.stage_poses, referee.instances, res, referee.distance,
+                     referee.start)
 
 
 # ---------------------------------------------------------------- referee's measures

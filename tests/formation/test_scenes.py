@@ -64,6 +64,27 @@ def test_the_result_for_a_scene_does_not_depend_on_the_command(tmp_path_factory,
     assert run.finished == all("in_formation" in " ".join(r["facts"]) for r in by_cli["robots"])
 
 
+@settings(max_examples=2, deadline=None, suppress_health_check=list(HealthCheck))
+@given(seed=st.integers(0, 50), config=st.sampled_from(["default", "thesis-2.2R"]))
+def test_the_formation_experiment_runs_on_the_host_rmr_run_uses(tmp_path_factory, seed,
+                                                                config):
+    """`rmr experiment formation`'s runs are `rmr run --world` runs: the
+    same scene (its arena, robots and form_circle options) through the CLI
+    gives the experiment's result, whole."""
+    from rmr.formation.experiments import FORMATION_CONFIGS, formation_run, native_scenario_text
+    tmp = tmp_path_factory.mktemp("formation")
+    n, until = 4, 90
+    (tmp / "scene.toml").write_text(native_scenario_text(n, seed, FORMATION_CONFIGS[config]))
+    (tmp / "plan.rmr").write_text(plan_program([("form_circle", (0.06,))]))
+    out = CliRunner().invoke(run_cli, [str(tmp / "plan.rmr"), "--world", str(tmp / "scene.toml"),
+                                       "--until", str(until), "--json"])
+    assert out.exit_code in (0, 1), out.output
+    by_cli = json.loads(out.output)
+    by_cli.pop("schema_version"), by_cli.pop("strict_failures")
+    run = formation_run(config, n, seed, until=until)
+    assert by_cli == json.loads(json.dumps(run.result.as_json()))
+
+
 def test_robot_side_modules_cannot_reach_the_world():
     """The robot-side code (natives, the chapter-4 algorithms, avoidance,
     the scheduler agent) imports neither the world, the host, nor the

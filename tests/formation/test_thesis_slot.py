@@ -1,15 +1,12 @@
 """The formation sweep's `thesis-2.2R` configuration: the thesis' k, l and γ
 with only the slot widened; a run whose FM estimate leaves room forms."""
 
-from dataclasses import replace
-
 from rmr.formation.experiments import FORMATION_CONFIGS, formation_job
 
 
 def test_only_the_slot_differs_from_the_thesis():
     thesis, wide = FORMATION_CONFIGS["thesis"], FORMATION_CONFIGS["thesis-2.2R"]
-    assert wide.circle.slot_radii == 2.2 and thesis.circle.slot_radii == 2.0
-    assert replace(wide, circle=thesis.circle) == thesis
+    assert thesis == {"thesis": True} and wide == {**thesis, "slot_radii": 2.2}
 
 
 def test_with_room_on_the_circle_the_wider_slot_forms():
