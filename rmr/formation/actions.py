@@ -80,7 +80,7 @@ from typing import Any
 
 from rmr.formation.agreement import AgreementEcho, digest
 from rmr.formation.cardinality import Bitmaps
-from rmr.formation.circle import TAU, MoveToCircle, UniformTransformation
+from rmr.formation.circle import TAU, MoveToCircle, UniformTransformation, on_circle
 from rmr.formation.consensus import CircleParameters, LeaderKnowledge, agree_on_circle, fit_circle
 from rmr.formation.hull import HullKnowledge, Joint, RoundGossip
 from rmr.formation.link import ReliableLinks
@@ -432,7 +432,7 @@ def knowledge_bytes(knowledge: Joint) -> int:
 
 
 def _status_size(mask: int) -> int:
-    return 1 + 2 + 2 + 1 + max(1, (mask.bit_length() + 7) // 8) + 2 + 1
+    return 1 + 2 + 2 + 1 + max(1, (mask.bit_length() + 7) // 8) + 2 + 1 + 2
 
 
 @dataclass
@@ -443,6 +443,7 @@ class CircleStatus:
     ok: bool
     still_for: float
     all_done: bool
+    position: int = -1              # the circle position it settled on (Algorithm 5), or -1
 
 
 class FormCircle:
@@ -500,6 +501,8 @@ class FormCircle:
         self.sent_bytes = 0
         self.rng = random.Random(env.seed)
         self.wake_at: float | None = None
+        self.detour: float | None = None       # the position angle it drives to by the map
+        self.detours = 0
 
     # -------------------------------------------------------- radio
 
@@ -525,10 +528,10 @@ class FormCircle:
                 if self.phase in ("average", "hello"):
                     self.hellos[idx] = (x, y)
             elif kind == "S":
-                _, _, idx, phase, mask, ok, still, all_done = payload
+                _, _, idx, phase, mask, ok, still, all_done, position = payload
                 self.names.setdefault(idx, sender)
                 self.settled_mask |= mask
-                self.status[idx] = CircleStatus(io.time, phase, ok, still, all_done)
+                self.status[idx] = CircleStatus(io.time, phase, ok, still, all_done, position)
             elif kind in ("D", "A"):
                 if len(payload) == 5:
                     self.names.setdefault(payload[2], sender)
@@ -763,6 +766,9 @@ class FormCircle:
                 self.restarts += 1
                 self.progress_at = io.time
                 self.stuck_after = self.o["stuck_time"] * (1.0 + self.rng.random())
+            if self.detour is not None or self._map_blocks(io):
+                self._detour(io)
+                return RUNNING
             self._virtual_step(io, self.mover)
             there = math.dist(self.body.xy, self.virtual) <= o["position_tolerance"]
             if self.mover.settled and there:
@@ -779,6 +785,65 @@ class FormCircle:
             self.phase = "uniform"
             self.uniform_at = io.time
         return RUNNING
+
+    def _map_blocks(self, io: RobotIO) -> bool:
+        """Algorithm 5's next Act (its straight way in, or its lane) would take
+        the robot into a wall or a static obstacle of its map."""
+        clearance = self.env.map_clearance
+        if clearance is None or self.virtual is None:
+            return False
+        m = self.mover
+        if m.settled or math.dist(self.body.xy, self.virtual) > self.o["catch_up"]:
+            return False
+        probe = MoveToCircle(m.circle, m.robot_radius, m.target_angle, m.settled, m.shifts,
+                             m.in_lane, m.lane_used, m.occupied_within)
+        nxt = probe.act(self.virtual, self._positions(io), self.o["step"])
+        if nxt == self.virtual:
+            return False
+        need = self.R + 0.01
+        steps = max(1, int(math.dist(self.virtual, nxt) / 0.01))
+        return any(clearance(self.virtual[0] + (nxt[0] - self.virtual[0]) * k / steps,
+                             self.virtual[1] + (nxt[1] - self.virtual[1]) * k / steps) < need
+                   for k in range(1, steps + 1))
+
+    def _detour(self, io: RobotIO) -> None:
+        """The way Algorithm 5 would take is blocked by the map: drive to a
+        free position of the circle by the robot's planner (A* on its map and
+        the avoidance of moveto, io.goal), then hand back to Algorithm 5 for
+        the last centimetres. Free: no sensed robot within a slot of it."""
+        m = self.mover
+        count = m.positions
+        sensed = self._positions(io)
+        occupied = m.occupied_within or m.circle.slot
+        # positions other robots said (by radio) they settled on
+        taken = {st.position for i, st in self.status.items()
+                 if i != self.me and st.position >= 0 and st.phase == "move"}
+
+        def free(angle):
+            if round(angle / (TAU / count)) % count in taken:
+                return False
+            p = on_circle(m.circle, angle)
+            return all(math.dist(p, q) >= occupied for q in sensed)
+
+        here = self.body.xy
+        angles = [TAU / count * k for k in range(count)]
+        angles = [a for a in angles if free(a)] or angles
+        best = min(angles, key=lambda a: math.dist(here, on_circle(m.circle, a)))
+        if self.detour is None or not free(self.detour) or \
+                math.dist(here, on_circle(m.circle, best)) < \
+                math.dist(here, on_circle(m.circle, self.detour)) - 0.05:
+            self.detour = best
+            self.detours += 1
+        goal = on_circle(m.circle, self.detour)
+        self.progress_at = io.time
+        if math.dist(self.body.xy, goal) <= 0.03:
+            # there (by the planner's tolerance): Algorithm 5 takes the last step
+            m.target_angle, m.in_lane, m.lane_used = self.detour, False, False
+            self.detour, self.virtual = None, self.body.xy
+            self.body.stop(io)
+            return
+        self.body.command = (0.0, 0.0)
+        io.goal = goal
 
     def _uniform(self, io: RobotIO) -> str:
         o = self.o
@@ -825,8 +890,11 @@ class FormCircle:
 
     def _broadcast_status(self, io: RobotIO) -> None:
         still = 0.0 if self.ok_since is None else io.time - self.ok_since
+        m = self.mover
+        position = (round(m.target_angle / (TAU / m.positions)) % m.positions
+                    if m is not None and m.settled and self.phase == "move" else -1)
         payload = ("S", self.tag, self.me, self.phase, self.settled_mask,
-                   self.ok_since is not None, round(still, 2), self.phase == "linger")
+                   self.ok_since is not None, round(still, 2), self.phase == "linger", position)
         self._send(io, None, payload, _status_size(self.settled_mask))
         self.next_status = io.time + self.o["status_period"] * (0.9 + 0.2 * self.rng.random())
 
