@@ -21,10 +21,11 @@ what it adds is the world:
   thesis' convention (radians clockwise from +y); neighbours as the set of
   robots within sensing range. Changes are computed as array differences;
   only robots whose facts changed are activated.
-* Actions. `moveto(R, A)` is this module's own, driven for the whole
-  fleet at once: A's parking slot (a free point inside A, distinct per robot),
-  a path (A*, or the straight line when it is free), field-of-view
-  avoidance (motion.Navigator). The formation natives come from
+* Actions. `moveto(R, A)` is the host's own (moveto.py), driven for the
+  whole fleet at once from each robot's sensed pose: A's parking slot (a
+  free point inside A, agreed by radio among the robots: parking.py), a
+  path (A*, or the straight line when it is free), field-of-view avoidance
+  (motion.Navigator). The formation natives come from
   `load_natives()`; they tick at the control rate with a `RobotIO`.
 * Radio. Fact messages travel over `radio.MessagePool` (range, loss,
   bandwidth, latency), sized by their encoding (rmr/fleet/wire.py), under
