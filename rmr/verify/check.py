@@ -213,7 +213,7 @@ def verify(program, config: ModelConfig, options: Options = Options(),
             verdicts.append(Verdict(f"--always {p.text}", True if complete else None,
                                     message="holds in every state" + _within(complete)))
     for k, p in enumerate(eventually):
-        how, states = avoid(g, lambda i, k=k: not g.good[i][k])
+        how, states = avoid(g, lambda i, k=k: not g.good[i][k], cyclic=bool(comps))
         if how in ("terminal", "cycle"):
             loop = None
             if how == "cycle":
@@ -236,19 +236,17 @@ def verify(program, config: ModelConfig, options: Options = Options(),
         file = debug.files[span.file] if span is not None else None
         applies = [r for r in model.robots if owner is None or owner == r]
 
-        def reached(i, gid=gid, applies=applies):
-            open_ = g.goals_open[i]
-            return not any((r, gid) in open_ for r in applies)
-
-        def judge(reached):
-            if not any(reached(i) for i in range(len(g.keys))):
+        def judge(missing: list[bool]):
+            """missing[i]: state i has not reached the goal."""
+            if all(missing):
                 return "none", None
-            how, states = avoid(g, lambda i: not reached(i))
+            how, states = avoid(g, missing.__getitem__, cyclic=bool(comps))
             if how in ("terminal", "cycle"):
                 return "some", states, how
             return "every", None
 
-        verdict, *rest = judge(reached)
+        opens = g.goals_open
+        verdict, *rest = judge([any((r, gid) in o for r in applies) for o in opens])
         cex = None
         if verdict == "some":
             states, how = rest
@@ -256,7 +254,7 @@ def verify(program, config: ModelConfig, options: Options = Options(),
         per_robot = {}
         if len(applies) > 1:
             for r in applies:
-                per_robot[r] = judge(lambda i, r=r: (r, gid) not in g.goals_open[i])[0]
+                per_robot[r] = judge([(r, gid) in o for o in opens])[0]
         goals.append(GoalVerdict(gid, text, verdict, complete, span.line if span else None,
                                  file, span.col if span else None, cex, per_robot))
     return Report(config.robots, g, verdicts, goals, options, canon.movable)
@@ -282,7 +280,7 @@ def _concretize(model: Model, canon: Canon, g: Graph, states: list[int], last_ed
         target = g.keys[j]
         last = n == len(states) - 1 and last_edge is not None
         for label, nxt in model.successors(state, model.labels(state)):
-            if canon.key(nxt) != target:
+            if g.key_of(nxt) != target:
                 continue
             if last and not _violates(model, state, nxt, label):
                 continue

@@ -26,8 +26,9 @@ from collections import deque
 from dataclasses import dataclass, field
 
 from rmr.verify.canon import Canon
-from rmr.verify.model import Model, State
-from rmr.verify.props import Property, Waiting, state_facts
+from rmr.verify.compact import Engine
+from rmr.verify.model import Model
+from rmr.verify.props import Property, Waiting
 
 
 @dataclass(frozen=True)
@@ -70,6 +71,7 @@ class Graph:
     folded: int
     seconds: float
     quiescent_facts: list      # per terminal state: per robot sorted facts
+    key_of: object = None      # State -> its key in `keys` (comparable with them)
 
 
 def explore(model: Model, options: Options, always: list[Property] = (),
@@ -79,16 +81,20 @@ def explore(model: Model, options: Options, always: list[Property] = (),
     for p in list(always) + list(eventually):
         fixed |= p.robots_named
     canon = Canon(model, options.symmetry, fixed)
+    engine = Engine(model, canon)
     por = options.por and not always and not eventually
     waiting = Waiting(model.program)
-    init = model.initial()
     g = Graph([], [], [], [], [], set(), set(), set(), [], [], [], False, 0, 0, 0, 0.0, [])
+    g.key_of = engine.concrete_key
     index: dict = {}
-    objects: dict[int, State] = {}
+    objects: dict[int, tuple] = {}           # a state not yet expanded (unless its key is it)
+    plain = engine.plain
+    keep = not plain and options.clone != "replay"
     seen_faults: set = set()
     seen_violations: set = set()
+    props = bool(always or eventually)
 
-    def add(state: State, parent: int | None, label, key) -> int:
+    def add(cs: tuple, parent: int | None, label, key) -> int:
         i = len(g.keys)
         index[key] = i
         g.keys.append(key)
@@ -96,20 +102,19 @@ def explore(model: Model, options: Options, always: list[Property] = (),
         g.label.append(label)
         g.depth.append(0 if parent is None else g.depth[parent] + 1)
         g.succ.append(None)
-        g.goals_open.append(frozenset((rid, gid) for rid, vm in state.vms.items()
-                                      for gid in vm.open_goals))
-        objects[i] = state
-        facts = None
-        if always or eventually:
-            facts = state_facts(state)
-        if eventually:
-            g.good.append(tuple(p.holds(facts, model.robots) for p in eventually))
-        for p in always:
-            if not p.holds(facts, model.robots) and ("always", p.text) not in seen_violations:
-                seen_violations.add(("always", p.text))
-                g.found.append(Found("always", "E504", f"--always '{p.text}' does not hold",
-                                     i, detail={"property": p.text}))
-        for f in state.faulted():
+        g.goals_open.append(engine.open_goals(cs))
+        if keep:
+            objects[i] = cs
+        if props:
+            facts = engine.facts(cs)
+            if eventually:
+                g.good.append(tuple(p.holds(facts, model.robots) for p in eventually))
+            for p in always:
+                if not p.holds(facts, model.robots) and ("always", p.text) not in seen_violations:
+                    seen_violations.add(("always", p.text))
+                    g.found.append(Found("always", "E504", f"--always '{p.text}' does not hold",
+                                         i, detail={"property": p.text}))
+        for f in engine.faults(cs):
             k = (f.code, f.where.name if f.where else "")
             if k not in seen_faults:
                 seen_faults.add(k)
@@ -120,28 +125,36 @@ def explore(model: Model, options: Options, always: list[Property] = (),
                                                 "message": f.message}))
         return i
 
-    add(init, None, None, canon.key(init))
+    init = engine.initial()
+    add(init, None, None, engine.key(init))
+    key_of = engine.key
+    expand = engine.expand
     queue = deque([0])
     while queue:
         i = queue.popleft()
-        state = objects.pop(i, None)
-        if state is None:
-            state = _rebuild(model, g, i)
-        if state.faulted():
+        if plain:
+            cs = g.keys[i]
+        else:
+            cs = objects.pop(i, None)
+            if cs is None:
+                cs = _rebuild(engine, g, i)
+        if engine.faults(cs):
             g.faulted.add(i)
             g.succ[i] = []
             continue
         if options.max_depth is not None and g.depth[i] >= options.max_depth:
             g.frontier.add(i)
             continue
-        labels = model.labels(state)
+        labels = engine.labels(cs)
         if not labels:
             g.terminal.add(i)
             g.succ[i] = []
+            if want_facts or waiting.rules:
+                state = engine.state(cs)
             if want_facts:
                 g.quiescent_facts.append(tuple(tuple(sorted(state.vms[r].facts()))
                                                for r in model.robots))
-            w = waiting.waiting(state)
+            w = waiting.waiting(state) if waiting.rules else None
             if w and "deadlock" not in seen_violations:
                 seen_violations.add("deadlock")
                 rid, rule, pred = w[0]
@@ -150,16 +163,16 @@ def explore(model: Model, options: Options, always: list[Property] = (),
                                      "that no one can still send", i,
                                      detail={"robot": rid, "rule": rule, "waits_for": pred}))
             continue
-        chosen = _ample(model, state, labels) if por else labels
-        succ = model.successors(state, chosen)
-        keys = [canon.key(t) for _, t in succ]
+        chosen = _ample(model, cs, labels) if por else labels
+        succ = expand(cs, chosen)
+        keys = [t for t, _ in succ] if plain else [key_of(t) for t, _ in succ]
         if len(chosen) < len(labels) and any(k in index for k in keys):
             chosen = labels                       # cycle proviso
-            succ = model.successors(state, chosen)
-            keys = [canon.key(t) for _, t in succ]
+            succ = expand(cs, chosen)
+            keys = [t for t, _ in succ] if plain else [key_of(t) for t, _ in succ]
         g.pruned += len(labels) - len(chosen)
         out = []
-        for (label, nxt), key in zip(succ, keys):
+        for label, (nxt, violated), key in zip(chosen, succ, keys):
             g.transitions += 1
             j = index.get(key)
             if j is None:
@@ -168,10 +181,8 @@ def explore(model: Model, options: Options, always: list[Property] = (),
                     continue
                 j = add(nxt, i, label, key)
                 queue.append(j)
-                if options.clone == "replay":
-                    objects.pop(j, None)
-            if label[0] == "timer":
-                _violations(model, state, nxt, label, i, j, g, seen_violations)
+            if violated:
+                _violations(model, label, violated, i, j, g, seen_violations)
             out.append(j)
         if g.truncated and len(out) < len(succ):
             g.frontier.add(i)
@@ -181,7 +192,7 @@ def explore(model: Model, options: Options, always: list[Property] = (),
     return g
 
 
-def _ample(model: Model, state: State, labels: list[tuple]) -> list[tuple]:
+def _ample(model: Model, cs: tuple, labels: list[tuple]) -> list[tuple]:
     by_robot: dict[str, list] = {}
     for lab in labels:
         if lab[0] == "fire":
@@ -202,12 +213,10 @@ def _ample(model: Model, state: State, labels: list[tuple]) -> list[tuple]:
     return labels
 
 
-def _violations(model, state, nxt, label, i, j, g, seen) -> None:
+def _violations(model, label, violated, i, j, g, seen) -> None:
     rid = label[1]
-    before = state.vms[rid].assertion_counts
-    after = nxt.vms[rid].assertion_counts
     for a in model.program.assertions:
-        if after[a.id].violated > before[a.id].violated and ("assertion", a.id) not in seen:
+        if a.id in violated and ("assertion", a.id) not in seen:
             seen.add(("assertion", a.id))
             w = a.where
             g.found.append(Found("assertion", "E503",
@@ -216,15 +225,16 @@ def _violations(model, state, nxt, label, i, j, g, seen) -> None:
                                  detail={"assertion": a.id, "robot": rid, "line": w.line}))
 
 
-def _rebuild(model: Model, g: Graph, i: int) -> State:
+def _rebuild(engine: Engine, g: Graph, i: int) -> tuple:
+    """State i rebuilt by replaying its path from the initial state."""
     path = []
     while g.parent[i] is not None:
         path.append(g.label[i])
         i = g.parent[i]
-    state = model.initial()
+    cs = engine.initial()
     for label in reversed(path):
-        state = model.apply(state, label)
-    return state
+        cs = engine.successor(cs, label)[0]
+    return cs
 
 
 def path_to(g: Graph, i: int) -> list[int]:
@@ -236,8 +246,30 @@ def path_to(g: Graph, i: int) -> list[int]:
 
 # ------------------------------------------------------------------ graph analysis
 
+def acyclic(g: Graph) -> bool:
+    """No cycle in the explored graph (Kahn's algorithm: cheaper than `sccs`)."""
+    succ = g.succ
+    n = len(succ)
+    indegree = [0] * n
+    for out in succ:
+        for w in out or ():
+            indegree[w] += 1
+    ready = [v for v in range(n) if not indegree[v]]
+    done = 0
+    while ready:
+        v = ready.pop()
+        done += 1
+        for w in succ[v] or ():
+            indegree[w] -= 1
+            if not indegree[w]:
+                ready.append(w)
+    return done == n
+
+
 def sccs(g: Graph) -> list[list[int]]:
     """Strongly connected components with a cycle (size > 1 or a self-loop)."""
+    if acyclic(g):
+        return []
     n = len(g.keys)
     index = [-1] * n
     low = [0] * n
@@ -303,10 +335,11 @@ def cycle_from(g: Graph, start: int, members: set[int]) -> list[int]:
     return [start]
 
 
-def avoid(g: Graph, bad) -> tuple[str, list[int]]:
+def avoid(g: Graph, bad, cyclic: bool = True) -> tuple[str, list[int]]:
     """Is there a maximal run that stays in states where `bad(i)` holds?
     ("terminal"|"cycle", the run's states) or ("unknown", []) when only
-    unexplored states could tell, or ("none", [])."""
+    unexplored states could tell, or ("none", []). `cyclic` False: the
+    caller knows `g` has no cycle (nor then has any part of it)."""
     if not bad(0):
         return "none", []
     prev = {0: None}
@@ -327,6 +360,8 @@ def avoid(g: Graph, bad) -> tuple[str, list[int]]:
                 prev[w] = v
                 order.append(w)
                 q.append(w)
+    if not cyclic:
+        return ("unknown", []) if unknown else ("none", [])
     members = set(order)
     sub = Graph(g.keys, g.parent, g.label, g.depth,
                 [[w for w in (g.succ[v] or []) if w in members] if v in members else []

@@ -251,15 +251,15 @@ class Model:
         if state.choices is None:
             state.choices = {}
         got = state.choices.get(rid)
-        if got is not None:
-            return got
-        vm = state.vms[rid]
-        if vm.fault is not None:
-            state.choices[rid] = []
-            return []
-        cached = self._choices.get(vm)         # a stored VM never changes: nor its choices
+        if got is None:
+            vm = state.vms[rid]
+            got = state.choices[rid] = [] if vm.fault is not None else self.vm_choices(vm)
+        return got
+
+    def vm_choices(self, vm: VM):
+        """`choices` of one VM that has no fault (cached: a stored VM never changes)."""
+        cached = self._choices.get(vm)
         if cached is not None:
-            state.choices[rid] = cached
             return cached
         saved = vm.prng
         out: list = []
@@ -283,7 +283,6 @@ class Model:
             vm.prng = saved
         if isinstance(out, list):
             out.sort(key=lambda c: c[0])
-        state.choices[rid] = out
         if self.observe is None:
             self._choices[vm] = out
         return out
@@ -341,29 +340,23 @@ class Model:
 
     # ---------------------------------------------------------------- steps
 
-    def _own(self, state: State, rid: str) -> VM:
-        """Give `state` its own copy of robot rid's VM (copy on write)."""
-        vm = state.vms[rid]
-        if self.observe is None and self.clone == "pickle":
-            vm = self._pickle_copy(vm)
-        else:
-            vm = copy.deepcopy(vm, dict(self._memo))
-        state.vms[rid] = vm
-        return vm
-
     def _next(self, state: State) -> State:
         return State(dict(state.vms), dict(state.fired), dict(state.area),
                      dict(state.channels), state.actions, state.now)
 
-    def apply(self, state: State, label: tuple, picked=None) -> State:
-        """The successor of `state` by `label` (a new State; `state` unchanged).
-        `picked`: the (rule, frame, matched) the draws select, when known."""
-        kind = label[0]
-        nxt = self._next(state)
-        if kind == "fire":
-            _, rid, draws = label
-            vm = self._own(nxt, rid)
-            try:
+    def step(self, vm: VM, fired: frozenset, area, now: int, rid: str, event: tuple,
+             state: State | None = None):
+        """One robot's own part of a transition, on a copy of `vm` (`vm` is
+        unchanged): (its new VM, fired `:-` matches, area, outputs, ids of the
+        assertions the step violated). `event` is ("fire", draws, picked),
+        ("insert", pred, args), ("complete", pred, args) or ("timer",).
+        `state`: the state the step is part of, for the log only."""
+        kind = event[0]
+        vm = self.copy_vm(vm)
+        before = [c.violated for c in vm.assertion_counts] if kind == "timer" else None
+        try:
+            if kind == "fire":
+                _, draws, picked = event
                 if picked is None:
                     saved = vm.prng
                     vm.prng = ChoiceScript(draws, strict=True)
@@ -376,63 +369,73 @@ class Model:
                 rule, frame, matched = picked
                 vm.fire(rule, frame, matched)
                 if not rule.linear:
-                    nxt.fired[rid] = state.fired[rid] | {(rule.id, matched)}
-            except VMFault as fault:
-                self._fault(nxt, vm, rid, fault)
-                return nxt
-            self._route(nxt, rid, vm)
+                    fired = fired | {(rule.id, matched)}
+            elif kind == "insert":
+                vm.now = now
+                vm.insert_fact(event[1], event[2])
+            elif kind == "complete":
+                pred, args = event[1], event[2]
+                if pred == self.moveto:
+                    area = args[1]
+                vm.now = now
+                vm.complete_action(pred, args)
+            elif kind == "timer":
+                vm.fire_timers(now)
+            else:
+                raise ValueError(f"unknown robot event {event!r}")
+        except VMFault as fault:
+            self._fault(now, vm, rid, fault, state)
+            return vm, fired, area, [], ()
+        violated = () if before is None else tuple(
+            a for a, c in enumerate(vm.assertion_counts) if c.violated > before[a])
+        return vm, fired, area, vm.take_outputs(), violated
+
+    def copy_vm(self, vm: VM) -> VM:
+        if self.observe is None and self.clone == "pickle":
+            return self._pickle_copy(vm)
+        return copy.deepcopy(vm, dict(self._memo))
+
+    def apply(self, state: State, label: tuple, picked=None) -> State:
+        """The successor of `state` by `label` (a new State; `state` unchanged).
+        `picked`: the (rule, frame, matched) the draws select, when known."""
+        kind = label[0]
+        nxt = self._next(state)
+        if kind == "fire":
+            rid, event = label[1], ("fire", label[2], picked)
         elif kind == "deliver":
-            _, src, dst = label
-            queue = nxt.channels[(src, dst)]
+            _, src, rid = label
+            queue = nxt.channels[(src, rid)]
             (pred, args), rest = queue[0], queue[1:]
             if rest:
-                nxt.channels[(src, dst)] = rest
+                nxt.channels[(src, rid)] = rest
             else:
-                del nxt.channels[(src, dst)]
+                del nxt.channels[(src, rid)]
             if self.log:
-                self.log({"event": "deliver", "robot": src, "to": dst,
+                self.log({"event": "deliver", "robot": src, "to": rid,
                           "fact": self.program.fact_text(pred, args)}, nxt)
             if self.program.is_action[pred]:
-                self._start_action(nxt, dst, pred, args)
-            else:
-                vm = self._own(nxt, dst)
-                try:
-                    vm.now = nxt.now
-                    vm.insert_fact(pred, args)
-                except VMFault as fault:
-                    self._fault(nxt, vm, dst, fault)
-                    return nxt
-                self._route(nxt, dst, vm)
+                self._start_action(nxt, rid, pred, args)
+                return nxt
+            event = ("insert", pred, args)
         elif kind == "complete":
             _, rid, i = label
             a = state.actions[i]
             nxt.actions = state.actions[:i] + state.actions[i + 1:]
-            if a.pred == self.moveto:
-                nxt.area[rid] = a.args[1]
             if self.log:
                 self.log({"event": "action_done", "robot": rid,
                           "action": self.program.fact_text(a.pred, a.args)}, nxt)
-            vm = self._own(nxt, rid)
-            try:
-                vm.now = nxt.now
-                vm.complete_action(a.pred, a.args)
-            except VMFault as fault:
-                self._fault(nxt, vm, rid, fault)
-                return nxt
-            self._route(nxt, rid, vm)
+            event = ("complete", a.pred, a.args)
         elif kind == "timer":
-            _, rid = label
-            vm = self._own(nxt, rid)
-            try:
-                vm.fire_timers(nxt.now)
-            except VMFault as fault:
-                self._fault(nxt, vm, rid, fault)
-                return nxt
-            self._route(nxt, rid, vm)
+            rid, event = label[1], ("timer",)
         elif kind == "tick":
             nxt.now = label[1]
+            return nxt
         else:
             raise ValueError(f"unknown transition {label!r}")
+        vm, nxt.fired[rid], nxt.area[rid], outputs, _ = self.step(
+            state.vms[rid], state.fired[rid], state.area.get(rid), nxt.now, rid, event, nxt)
+        nxt.vms[rid] = vm
+        self._route(nxt, rid, outputs)
         return nxt
 
     def successors(self, state: State, labels: list[tuple]) -> list[tuple[tuple, State]]:
@@ -444,16 +447,16 @@ class Model:
                 c = self.choices(state, label[1])
                 if isinstance(c, VMFault):
                     nxt = self._next(state)
-                    vm = self._own(nxt, label[1])
-                    self._fault(nxt, vm, label[1], c)
+                    vm = nxt.vms[label[1]] = self.copy_vm(state.vms[label[1]])
+                    self._fault(nxt.now, vm, label[1], c, nxt)
                     out.append((label, nxt))
                     continue
                 picked = next(tuple(x[1:]) for x in c if x[0] == label[2])
             out.append((label, self.apply(state, label, picked)))
         return out
 
-    def _fault(self, state: State, vm: VM, rid: str, fault: VMFault) -> None:
-        fault.time_ms = state.now
+    def _fault(self, now: int, vm: VM, rid: str, fault: VMFault, state=None) -> None:
+        fault.time_ms = now
         vm.fault = fault
         vm.take_outputs()
         self._log_fault(rid, fault, state)
@@ -465,8 +468,8 @@ class Model:
                       "rule": fault.where.name if fault.where else None,
                       "line": fault.where.line if fault.where else None}, state)
 
-    def _route(self, state: State, rid: str, vm: VM) -> None:
-        for out in vm.take_outputs():
+    def _route(self, state: State, rid: str, outputs) -> None:
+        for out in outputs:
             if out.kind == "action":
                 self._start_action(state, rid, out.pred, out.args)
             elif out.to == rid or out.to in state.vms:
@@ -479,7 +482,7 @@ class Model:
                 self.log({"event": "dropped", "robot": rid, "to": out.to,
                           "fact": self.program.fact_text(out.pred, out.args)}, state)
 
-    def duration(self, state: State, rid: str, pred: int, args: tuple) -> tuple[int, int] | None:
+    def duration(self, area, pred: int, args: tuple) -> tuple[int, int] | None:
         """The action's duration range in ms, or None: the host does not run it
         (the logical fleet records it; it never completes)."""
         name = self.program.names[pred]
@@ -487,12 +490,12 @@ class Model:
         if given is not None:
             return given
         if pred == self.moveto:
-            d = self.config.world.travel_ms(state.area.get(rid), args[1])
+            d = self.config.world.travel_ms(area, args[1])
             return (d, d)
         return None
 
     def _start_action(self, state: State, rid: str, pred: int, args: tuple) -> None:
-        span = self.duration(state, rid, pred, args)
+        span = self.duration(state.area.get(rid), pred, args)
         if self.log:
             self.log({"event": "action_start", "robot": rid, "hosted": span is not None,
                       "action": self.program.fact_text(pred, args)}, state)

@@ -153,13 +153,21 @@ def _unify(pattern, value, env: dict) -> bool:
     return v is not _STOP and v == value
 
 
+def fact_index(vm) -> dict:
+    """name -> [args] of one VM's facts."""
+    out: dict = {}
+    for text in vm.facts(generated=True):
+        _, name, args = parse_fact(text)
+        out.setdefault(name, []).append(args)
+    return out
+
+
 def state_facts(state) -> dict:
     """name -> [args] over every robot of the state."""
     out: dict = {}
     for vm in state.vms.values():
-        for text in vm.facts(generated=True):
-            _, name, args = parse_fact(text)
-            out.setdefault(name, []).append(args)
+        for name, rows in fact_index(vm).items():
+            out.setdefault(name, []).extend(rows)
     return out
 
 
