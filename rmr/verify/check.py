@@ -227,8 +227,15 @@ def verify(program, config: ModelConfig, options: Options = Options(),
                                     True if complete and how == "none" else None,
                                     message="every run reaches it" + _within(
                                         complete and how == "none")))
-    # goals
+    # goals. A goal once reached stays reached (the VM never reopens one), so
+    # in an acyclic graph of concrete states (no symmetry folding) a run that
+    # misses it ends in a terminal state that misses it, and it is reached on
+    # no run when no leaf reaches it (every state leads to a leaf).
     goals = []
+    monotone = not comps and not canon.symmetric
+    if monotone and program.goals:
+        leaves = [i for i, out in enumerate(g.succ) if not out or i in g.frontier]
+        terminals = sorted(g.terminal)
     debug = program.ir.debug
     for gid, pred, owner, args in program.goals:
         text = "?" + program.fact_text(pred, ((owner or "R"), *args))
@@ -236,17 +243,25 @@ def verify(program, config: ModelConfig, options: Options = Options(),
         file = debug.files[span.file] if span is not None else None
         applies = [r for r in model.robots if owner is None or owner == r]
 
-        def judge(missing: list[bool]):
-            """missing[i]: state i has not reached the goal."""
-            if all(missing):
+        def judge(missing):
+            """missing(i): state i has not reached the goal."""
+            if monotone:
+                if all(missing(i) for i in leaves):
+                    return "none", None
+                for t in terminals:
+                    if missing(t):
+                        return "some", path_to(g, t), "terminal"
+                return "every", None
+            bad = [missing(i) for i in range(len(g.keys))]
+            if all(bad):
                 return "none", None
-            how, states = avoid(g, missing.__getitem__, cyclic=bool(comps))
+            how, states = avoid(g, bad.__getitem__, cyclic=bool(comps))
             if how in ("terminal", "cycle"):
                 return "some", states, how
             return "every", None
 
         opens = g.goals_open
-        verdict, *rest = judge([any((r, gid) in o for r in applies) for o in opens])
+        verdict, *rest = judge(lambda i: any((r, gid) in opens[i] for r in applies))
         cex = None
         if verdict == "some":
             states, how = rest
@@ -254,7 +269,7 @@ def verify(program, config: ModelConfig, options: Options = Options(),
         per_robot = {}
         if len(applies) > 1:
             for r in applies:
-                per_robot[r] = judge([(r, gid) in o for o in opens])[0]
+                per_robot[r] = judge(lambda i, r=r: (r, gid) in opens[i])[0]
         goals.append(GoalVerdict(gid, text, verdict, complete, span.line if span else None,
                                  file, span.col if span else None, cex, per_robot))
     return Report(config.robots, g, verdicts, goals, options, canon.movable)

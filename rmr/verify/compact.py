@@ -69,6 +69,7 @@ class Engine:
         self.locals: list[Local] = []
         self._numbers: dict = {}
         self.has_goals = bool(model.program.goals)
+        self.faulted = 0                          # how many Locals have a fault
 
     # ---------------------------------------------------------------- locals
 
@@ -79,6 +80,7 @@ class Engine:
         n = self._numbers.get(key)
         if n is None:
             n = self._numbers[key] = len(self.locals)
+            self.faulted += vm.fault is not None
             self.locals.append(Local(rid, vm, fired, area,
                                      [] if vm.fault is not None else self.model.vm_choices(vm)))
         return n

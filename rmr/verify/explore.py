@@ -86,9 +86,11 @@ def explore(model: Model, options: Options, always: list[Property] = (),
     waiting = Waiting(model.program)
     g = Graph([], [], [], [], [], set(), set(), set(), [], [], [], False, 0, 0, 0, 0.0, [])
     g.key_of = engine.concrete_key
+    plain = engine.plain
+    if plain:                                # a state's key is its compact form
+        g.goals_open = _Goals(engine, g.keys)
     index: dict = {}
     objects: dict[int, tuple] = {}           # a state not yet expanded (unless its key is it)
-    plain = engine.plain
     keep = not plain and options.clone != "replay"
     seen_faults: set = set()
     seen_violations: set = set()
@@ -102,7 +104,8 @@ def explore(model: Model, options: Options, always: list[Property] = (),
         g.label.append(label)
         g.depth.append(0 if parent is None else g.depth[parent] + 1)
         g.succ.append(None)
-        g.goals_open.append(engine.open_goals(cs))
+        if not plain:
+            g.goals_open.append(engine.open_goals(cs))
         if keep:
             objects[i] = cs
         if props:
@@ -114,7 +117,7 @@ def explore(model: Model, options: Options, always: list[Property] = (),
                     seen_violations.add(("always", p.text))
                     g.found.append(Found("always", "E504", f"--always '{p.text}' does not hold",
                                          i, detail={"property": p.text}))
-        for f in engine.faults(cs):
+        for f in engine.faults(cs) if engine.faulted else ():
             k = (f.code, f.where.name if f.where else "")
             if k not in seen_faults:
                 seen_faults.add(k)
@@ -138,7 +141,7 @@ def explore(model: Model, options: Options, always: list[Property] = (),
             cs = objects.pop(i, None)
             if cs is None:
                 cs = _rebuild(engine, g, i)
-        if engine.faults(cs):
+        if engine.faulted and engine.faults(cs):
             g.faulted.add(i)
             g.succ[i] = []
             continue
@@ -190,6 +193,25 @@ def explore(model: Model, options: Options, always: list[Property] = (),
     g.folded = canon.folded
     g.seconds = time.perf_counter() - t0
     return g
+
+
+class _Goals:
+    """Per state: frozenset of (robot, goal id) still open, computed when asked."""
+
+    def __init__(self, engine: Engine, states: list) -> None:
+        self.engine, self.states, self.memo = engine, states, {}
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def __getitem__(self, i: int) -> frozenset:
+        got = self.memo.get(i)
+        if got is None:
+            got = self.memo[i] = self.engine.open_goals(self.states[i])
+        return got
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self.states)))
 
 
 def _ample(model: Model, cs: tuple, labels: list[tuple]) -> list[tuple]:
