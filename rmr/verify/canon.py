@@ -152,8 +152,14 @@ class Canon:
 
         sigs = {r: signature(r) for r in movable}
         ordered = sorted(movable, key=lambda r: sigs[r])
-        groups = [list(g) for _, g in itertools.groupby(ordered, key=lambda r: sigs[r])]
         names = sorted(movable, key=self.model.robots.index)
+        if "*" not in repr(sigs):
+            # No robot's part mentions another movable robot: a renaming's key
+            # depends only on which signature lands on which name, and robots
+            # that tie have equal signatures, so one order gives the least key.
+            yield dict(zip(ordered, names))
+            return
+        groups = [list(g) for _, g in itertools.groupby(ordered, key=lambda r: sigs[r])]
         count = 1
         for g in groups:
             for i in range(2, len(g) + 1):
