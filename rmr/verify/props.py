@@ -18,6 +18,7 @@ from rmr.codegen import ir
 from rmr.parser import ast as A
 from rmr.parser import parse
 from rmr.verify.model import parse_fact
+from rmr.vm.code import compile_code, constant_value
 from rmr.vm.values import COMPARE, ArithmeticFault, Text, arith, negate
 
 
@@ -178,11 +179,16 @@ class Waiting:
 
     A predicate is *received* when a fact of it reaches a robot from outside:
     some head sends it to another robot, or an action's completion inserts
-    it. Robot r *waits* when some rule it runs has a body whose patterns of
-    temporary, not received predicates (at least one) all match facts r
-    holds, while a pattern of a received predicate matches nothing (guards
-    are not evaluated). In a terminal state nothing is in flight, so no one
-    can still send the fact r waits for: that is a deadlock."""
+    it. Robot r *waits* on a rule that has at least one temporary and one
+    received pattern when r's facts match the rule's patterns of predicates
+    that are not received, with every guard that reads only what those
+    patterns bind true (a guard that reads a received pattern's variables
+    could still hold), and that match does not extend to a match of the
+    whole body (received patterns and every guard) over r's facts. In a
+    terminal state nothing is in flight, so no one can still send the fact
+    r waits for: that is a deadlock. A rule that matches only with a false
+    guard on what r holds waits for nothing; one whose received fact has
+    arrived but fails a guard still waits for a fact that passes it."""
 
     def __init__(self, program) -> None:
         p = program.ir
@@ -211,8 +217,19 @@ class Waiting:
             local = [m for m in matches if m.pred not in received
                      and not p.predicates[m.pred].persistent]
             remote = [m for m in matches if m.pred in received]
-            if local and remote:
-                self.rules.append((r, matches, remote))
+            if not (local and remote):
+                continue
+            # body items as (Match, None) or (None, (closure, registers read, bind))
+            items = []
+            for b in r.body:
+                if isinstance(b, ir.Match):
+                    args = tuple((pat, constant_value(p, pat.const)) if isinstance(pat, ir.Lit)
+                                 else (pat, None) for pat in b.args)
+                    items.append((b, args))
+                else:
+                    (closure, reads), = compile_code(p, b.code)
+                    items.append((None, (closure, reads, b.bind)))
+            self.rules.append((r, items, remote))
 
     def waiting(self, state) -> list[tuple[str, str, str]]:
         """(robot, rule name, the received predicate it waits for)."""
@@ -223,43 +240,82 @@ class Waiting:
             if vm.fault is not None:
                 continue
             facts: dict[int, list] = {}
-            by_name = {}
-            for text in vm.facts(generated=True):
-                _, name, args = parse_fact(text)
-                by_name.setdefault(name, []).append(args)
-            for rule, matches, remote in self.rules:
-                present = [m for m in matches if m.pred not in self.received]
-                regs: dict = {}
+            for pred, fact, n in vm.store.items():
+                facts.setdefault(pred, []).append((fact, n))
+            for rule, items, remote in self.rules:
+                frame = [None] * rule.nregs
                 if rule.home is not None:
-                    regs[rule.home] = rid
-                if not self._match(present, by_name, regs):
-                    continue
-                for m in remote:
-                    if not by_name.get(self.names[m.pred]):
-                        out.append((rid, self.program.rule_name(rule.id), self.names[m.pred]))
-                        break
-                else:
-                    continue
-                break
+                    frame[rule.home] = rid
+                stuck = self._stuck(items, facts, frame)
+                if stuck is not None:
+                    pred = next((m.pred for m in remote if not any(
+                        self._unify(args, f, list(stuck)) for f, _ in facts.get(m.pred, ())
+                        for b, args in items if b is m)), remote[0].pred)
+                    out.append((rid, self.program.rule_name(rule.id), self.names[pred]))
+                    break
         return out
 
-    def _match(self, matches, facts, regs) -> bool:
-        if not matches:
-            return True
-        m, rest = matches[0], matches[1:]
-        for args in facts.get(self.names[m.pred], ()):
-            r2 = dict(regs)
-            ok = True
-            for pat, v in zip(m.args, args):
-                if isinstance(pat, (ir.Bind, ir.Eq)):
-                    if pat.reg in r2 and r2[pat.reg] != v:
-                        ok = False
-                        break
-                    r2[pat.reg] = v
-                elif isinstance(pat, ir.Lit):
-                    if self.program.constant_value(pat.const) != v:
-                        ok = False
-                        break
-            if ok and self._match(rest, facts, r2):
-                return True
-        return False
+    def _stuck(self, items, facts, frame):
+        """A frame of the rule's non-received patterns (and the guards on
+        them) that no match of the whole body extends, or None."""
+        for local in self._matches(items, 0, facts, frame, {}, local_only=True):
+            if next(self._matches(items, 0, facts, list(local), {}, local_only=False),
+                    None) is None:
+                return local
+        return None
+
+    def _matches(self, items, i, facts, frame, used, local_only):
+        """Frames matching items[i:] (with `local_only`: skip received
+        patterns and guards that read a register nothing bound)."""
+        if i == len(items):
+            yield frame
+            return
+        m, extra = items[i]
+        if m is None:
+            closure, reads, bind = extra
+            if any(frame[r] is None for r in reads):
+                if local_only:
+                    yield from self._matches(items, i + 1, facts, frame, used, local_only)
+                return
+            try:
+                value = closure(frame)
+            except (ArithmeticFault, TypeError, ValueError, ZeroDivisionError):
+                return
+            if bind is None:
+                if value is True:
+                    yield from self._matches(items, i + 1, facts, frame, used, local_only)
+                return
+            if frame[bind] is not None:
+                if frame[bind] == value:
+                    yield from self._matches(items, i + 1, facts, frame, used, local_only)
+                return
+            f2 = list(frame)
+            f2[bind] = value
+            yield from self._matches(items, i + 1, facts, f2, used, local_only)
+            return
+        if local_only and m.pred in self.received:
+            yield from self._matches(items, i + 1, facts, frame, used, local_only)
+            return
+        for fact, n in facts.get(m.pred, ()):
+            if m.consume and used.get((m.pred, fact), 0) >= n:
+                continue
+            f2 = list(frame)
+            if not self._unify(extra, fact, f2):
+                continue
+            u2 = used
+            if m.consume:
+                u2 = dict(used)
+                u2[(m.pred, fact)] = used.get((m.pred, fact), 0) + 1
+            yield from self._matches(items, i + 1, facts, f2, u2, local_only)
+
+    @staticmethod
+    def _unify(args, fact, frame) -> bool:
+        for (pat, lit), value in zip(args, fact):
+            if isinstance(pat, (ir.Bind, ir.Eq)):
+                if frame[pat.reg] is None:
+                    frame[pat.reg] = value
+                elif frame[pat.reg] != value:
+                    return False
+            elif isinstance(pat, ir.Lit) and lit != value:
+                return False
+        return True
