@@ -70,6 +70,7 @@ class Engine:
         self._numbers: dict = {}
         self.has_goals = bool(model.program.goals)
         self.faulted = 0                          # how many Locals have a fault
+        self._watched: dict = {}
 
     # ---------------------------------------------------------------- locals
 
@@ -148,6 +149,18 @@ class Engine:
             for name, rows in loc.facts.items():
                 out.setdefault(name, []).extend(rows)
         return out
+
+    def watched(self, n: int, names: frozenset) -> tuple:
+        """Local n's facts of the predicates `names`, as a sorted tuple."""
+        got = self._watched.get(n)
+        if got is None:
+            loc = self.locals[n]
+            if loc.facts is None:
+                loc.facts = fact_index(loc.vm)
+            got = self._watched[n] = tuple(sorted(
+                (name, tuple(sorted(map(repr, rows)))) for name, rows in loc.facts.items()
+                if name in names))
+        return got
 
     # ---------------------------------------------------------------- transitions
 

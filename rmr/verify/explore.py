@@ -2,10 +2,12 @@
 reductions, and the verdicts read off the graph.
 
 BFS order makes every counterexample a shortest one (in transitions of
-the reduced graph). States are stored by canonical key; a state object is
-kept only until it is expanded (`clone="pickle"` or `"deepcopy"`: a
-successor copies only the VM that changed), or rebuilt from its path
-from the initial state when it is expanded (`clone="replay"`).
+the reduced graph). States are the compact tuples of rmr.verify.compact,
+stored by canonical key (the tuple itself when there is no symmetry or
+clock); when the key is not the state, the state is kept until it is
+expanded, or rebuilt from its path then (`clone="replay"`). A robot's step
+copies its VM by pickle (`clone="pickle"`, `"replay"`) or deepcopy, once
+per local state and step.
 
 Partial-order reduction (persistent sets): when some robot can fire, only
 its firings are explored. They are persistent: a transition outside them
@@ -16,7 +18,15 @@ until it is quiescent, and the clock cannot advance while it can fire.
 Otherwise, when some robot has a message to receive, only the deliveries
 and completions at that robot are explored (the same argument; the clock
 cannot advance while a message is in flight). Cycle proviso: when a reduced
-expansion leads back to a state already seen, the state is expanded fully.
+expansion leads back to a state already seen, the state is expanded fully
+(so every cycle of the reduced graph has a fully expanded state).
+
+With `--always`/`--eventually` properties the reduction stays on under the
+visibility condition: a persistent set is used only when none of its steps
+changes its robot's facts of a predicate a property mentions (else the next
+candidate set is tried, else every transition). With the cycle proviso this
+is the ample-set reduction that preserves next-free LTL (stuttering
+equivalence), which covers both `always P` and `eventually P`.
 """
 
 from __future__ import annotations
@@ -82,7 +92,11 @@ def explore(model: Model, options: Options, always: list[Property] = (),
         fixed |= p.robots_named
     canon = Canon(model, options.symmetry, fixed)
     engine = Engine(model, canon)
-    por = options.por and not always and not eventually
+    por = options.por
+    # names of the predicates the properties read: a step that changes the
+    # acting robot's facts of these is visible (see `_invisible`)
+    watched = frozenset(item.atom.name for p in list(always) + list(eventually)
+                        for item in p.items if hasattr(item, "atom"))
     waiting = Waiting(model.program)
     g = Graph([], [], [], [], [], set(), set(), set(), [], [], [], False, 0, 0, 0, 0.0, [])
     g.key_of = engine.concrete_key
@@ -166,8 +180,17 @@ def explore(model: Model, options: Options, always: list[Property] = (),
                                      "that no one can still send", i,
                                      detail={"robot": rid, "rule": rule, "waits_for": pred}))
             continue
-        chosen = _ample(model, cs, labels) if por else labels
-        succ = expand(cs, chosen)
+        chosen, succ = labels, None
+        if por:
+            for ample in _ample(model, labels):
+                succ = expand(cs, ample)
+                if not watched or _invisible(engine, cs, ample, succ, watched):
+                    chosen = ample
+                    break
+            else:
+                succ = None
+        if succ is None:
+            succ = expand(cs, chosen)
         keys = [t for t, _ in succ] if plain else [key_of(t) for t, _ in succ]
         if len(chosen) < len(labels) and any(k in index for k in keys):
             chosen = labels                       # cycle proviso
@@ -214,25 +237,41 @@ class _Goals:
         return (self[i] for i in range(len(self.states)))
 
 
-def _ample(model: Model, cs: tuple, labels: list[tuple]) -> list[tuple]:
+def _ample(model: Model, labels: list[tuple]) -> list[list[tuple]]:
+    """Persistent subsets of `labels` (proper ones, smallest first; see the
+    module docstring): the firings of one robot, else the deliveries and
+    completions at one robot."""
     by_robot: dict[str, list] = {}
     for lab in labels:
         if lab[0] == "fire":
             by_robot.setdefault(lab[1], []).append(lab)
     if by_robot:
-        return min(by_robot.values(), key=len)
-    local: dict[str, list] = {}
-    delivering = set()
-    for lab in labels:
-        if lab[0] == "deliver":
-            local.setdefault(lab[2], []).append(lab)
-            delivering.add(lab[2])
-        elif lab[0] == "complete":
-            local.setdefault(lab[1], []).append(lab)
-    candidates = [v for r, v in local.items() if r in delivering or not model.timed]
-    if candidates:
-        return min(candidates, key=len)
-    return labels
+        out = sorted(by_robot.values(), key=len)
+    else:
+        local: dict[str, list] = {}
+        delivering = set()
+        for lab in labels:
+            if lab[0] == "deliver":
+                local.setdefault(lab[2], []).append(lab)
+                delivering.add(lab[2])
+            elif lab[0] == "complete":
+                local.setdefault(lab[1], []).append(lab)
+        out = sorted((v for r, v in local.items() if r in delivering or not model.timed), key=len)
+    return [a for a in out if len(a) < len(labels)]
+
+
+def _invisible(engine: Engine, cs: tuple, ample: list[tuple], succ: list, watched) -> bool:
+    """No step of `ample` changes its robot's facts of a watched predicate.
+    (A step changes only its own robot's facts, and how it changes them does
+    not depend on the other robots, so a step invisible here is invisible in
+    every state the other robots' steps lead to: the visibility condition.)"""
+    for label, (nxt, _) in zip(ample, succ):
+        if label[0] == "tick":
+            continue
+        k = engine.position[label[2] if label[0] == "deliver" else label[1]]
+        if engine.watched(cs[0][k], watched) != engine.watched(nxt[0][k], watched):
+            return False
+    return True
 
 
 def _violations(model, label, violated, i, j, g, seen) -> None:

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from rmr.fleet.fleet import FleetConfig, run_fleet
-from rmr.verify import ModelConfig, Options, load_source, verify
+from rmr.verify import ModelConfig, Options, load_source, parse_property, verify
 from rmr.verify.explore import explore
 from rmr.verify.model import Model
 
@@ -92,3 +92,42 @@ def test_verdicts_are_the_same_with_every_reduction_on_and_off(text):
             outcomes.add((tuple((v.name, v.holds) for v in r.verdicts),
                           tuple((x.goal, x.reached) for x in r.goals)))
     assert len(outcomes) == 1, text
+
+
+@st.composite
+def properties(draw):
+    """--always / --eventually properties over the random programs' facts."""
+    out = []
+    for _ in range(draw(st.integers(1, 2))):
+        pred = draw(st.sampled_from(TEMP + ("seen",)))
+        bang = "!" if pred == "seen" else ""
+        owner = draw(st.sampled_from(("R", "r1", "r2")))
+        k = draw(st.integers(0, 3))
+        body = draw(st.sampled_from((f"{bang}{pred}({owner}, {k})",
+                                     f"{bang}{pred}({owner}, N), N >= {k}")))
+        kind = draw(st.sampled_from(("always", "eventually")))
+        if kind == "always" and draw(st.booleans()):
+            body = f"not {body}"
+        out.append(parse_property(kind, body))
+    return out
+
+
+@SETTINGS
+@given(programs(), properties())
+def test_property_verdicts_are_the_same_with_every_reduction_on_and_off(text, props):
+    program = _load(text)
+    if program is None:
+        return
+    config = ModelConfig(robots=ROBOTS)
+    always = [p for p in props if p.kind == "always"]
+    eventually = [p for p in props if p.kind == "eventually"]
+    outcomes = set()
+    for sym in (False, True):
+        for por in (False, True):
+            r = verify(program, config, Options(max_states=20_000, symmetry=sym, por=por),
+                       always, eventually)
+            if not r.complete:
+                return
+            outcomes.add((tuple((v.name, v.holds) for v in r.verdicts),
+                          tuple((x.goal, x.reached) for x in r.goals)))
+    assert len(outcomes) == 1, (text, [p.text for p in props])

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from rmr.verify import ModelConfig, Options, load_source, verify
+from rmr.verify import ModelConfig, Options, load_source, parse_property, verify
 from rmr.verify.canon import Canon
 from rmr.verify.model import Model
 from rmr.verify.props import Waiting
@@ -121,3 +121,25 @@ def test_clone_strategies_explore_the_same_graph():
         r = verify(program, config, Options(clone=clone))
         counts.add((len(r.graph.keys), r.graph.transitions, outcome(r)[0]["assertion 0"]))
     assert len(counts) == 1
+
+
+def test_partial_order_reduction_stays_on_with_properties(tmp_path):
+    """Counting steps do not touch `done`: with properties on `done` the
+    reduction still prunes them, and every verdict is the one without it."""
+    path = tmp_path / "count.rmr"
+    path.write_text("c(R, 0).\nc(R, N), N < 3, M = N + 1 -o c(R, M).\nc(R, 3) -o done(R).\n")
+    program, _ = load_source(str(path))
+    config = ModelConfig(robots=("r1", "r2", "r3"))
+    always = [parse_property("always", "not done(r1)")]
+    eventually = [parse_property("eventually", "done(R)")]
+    runs = {por: verify(program, config, Options(symmetry=False, por=por), always, eventually)
+            for por in (False, True)}
+    full, reduced = runs[False], runs[True]
+    assert reduced.graph.pruned > 0 and len(reduced.graph.keys) < len(full.graph.keys)
+    assert [(v.name, v.holds) for v in reduced.verdicts] == \
+        [(v.name, v.holds) for v in full.verdicts]
+    held = {v.name: v.holds for v in full.verdicts}
+    assert held["--always not done(r1)"] is False and held["--eventually done(R)"] is True
+    # the shortest counterexample is the one without the reduction
+    cex = {v.name: v.counterexample.length for v in runs[True].verdicts if v.counterexample}
+    assert cex == {"--always not done(r1)": 4}
