@@ -1,6 +1,6 @@
 """`rmrc verify` against Maude's `search` and SPIN, on the same models in one run.
 
-    python bench/bench_verify.py            # token ring N = 3..8, s_to_t N = 2..6 (and 9)
+    python bench/bench_verify.py            # token ring N = 3..8, s_to_t N = 2..6 (and 9, 10)
     python bench/bench_verify.py --quick    # N up to 4 (CI smoke run)
     python bench/bench_verify.py --markdown --table clones   # one table, nothing else
 
@@ -28,14 +28,18 @@ Each is checked by
 
 A second table compares the ways a state is copied (--clone).
 
-RMR time is the checker's wall time in process (compilation excluded); Maude
-time is the `in N ms cpu` it reports; SPIN time is pan's elapsed time
-(compilation of pan.c excluded). states/s = states / that time.
+RMR time is the CPU time of `verify` in process (exploration and every
+verdict; compilation excluded), the measure Maude reports: Maude time is the
+`in N ms cpu` of its `search`; SPIN time is pan's elapsed time (compilation
+of pan.c excluded). states/s = states / that time; "rmr/maude" is the ratio
+of the two states/s (the goal: at least 0.5 where Maude's time is
+measurable, i.e. not 0 ms). The load average is printed with the table.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import shutil
 import subprocess
@@ -67,9 +71,9 @@ def run_rmr(source: str, n: int, workdir: Path, reductions: bool) -> dict:
     program, diags = load_source(str(path))
     assert program is not None, [d.message for d in diags]
     config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     report = verify(program, config, Options(symmetry=reductions, por=reductions))
-    seconds = time.perf_counter() - t0
+    seconds = time.process_time() - t0
     assert report.complete and not report.failed
     return {"states": len(report.graph.keys), "seconds": seconds}
 
@@ -200,6 +204,12 @@ def rate(r: dict | None) -> str:
     return f"{r['states'] / r['seconds']:,.0f}" if r["seconds"] > 0 else ">1e6"
 
 
+def ratio(ours: dict | None, theirs: dict | None) -> str:
+    if ours is None or theirs is None or not theirs["seconds"] or not ours["seconds"]:
+        return "-"
+    return f"{(ours['states'] / ours['seconds']) / (theirs['states'] / theirs['seconds']):.2f}"
+
+
 def cell(r: dict | None) -> str:
     return "-" if r is None else f"{r['states']}"
 
@@ -218,12 +228,13 @@ def main() -> None:
               ("s_to_t", range(2, (top or 6) + 1), lambda n: S_TO_T, s_to_t_maude,
                s_to_t_promela)]
     if not args.quick:          # one larger graph, so that every tool's rate is measurable
-        models.append(("s_to_t (throughput)", (9,), lambda n: S_TO_T, s_to_t_maude,
+        models.append(("s_to_t (throughput)", (9, 10), lambda n: S_TO_T, s_to_t_maude,
                        s_to_t_promela))
     if args.table != "clones":
         print("| model | N | rmr full states | rmr states | maude states | spin states | "
-              "rmr full s | rmr s | maude s | spin s | rmr full states/s | maude states/s |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+              "rmr full s | rmr s | maude s | spin s | rmr full states/s | maude states/s | "
+              "rmr/maude |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     else:
         models = []
     t_all = time.perf_counter()
@@ -240,13 +251,15 @@ def main() -> None:
                     return "-" if r is None else f"{r['seconds']:.3f}"
                 print(f"| {name} | {n} | {cell(full)} | {cell(reduced)} | {cell(maude)} | "
                       f"{cell(spin)} | {secs(full)} | {secs(reduced)} | {secs(maude)} | "
-                      f"{secs(spin)} | {rate(full)} | {rate(maude)} |", flush=True)
+                      f"{secs(spin)} | {rate(full)} | {rate(maude)} | {ratio(full, maude)} |",
+                      flush=True)
         if args.table != "tools":
             if args.table is None:
                 print()
             clone_table(work, args.quick)
     if not args.markdown:
-        print(f"\ntotal wall time {time.perf_counter() - t_all:.1f} s")
+        print(f"\ntotal wall time {time.perf_counter() - t_all:.1f} s, load average "
+              f"{os.getloadavg()[0]:.2f}")
 
 
 def clone_table(work: Path, quick: bool) -> None:
@@ -264,10 +277,10 @@ def clone_table(work: Path, quick: bool) -> None:
         config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
         rates, states = [], 0
         for clone in ("pickle", "deepcopy", "replay"):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             report = verify(program, config, Options(symmetry=False, por=False, clone=clone))
             states = len(report.graph.keys)
-            rates.append(f"{states / (time.perf_counter() - t0):,.0f}")
+            rates.append(f"{states / max(time.process_time() - t0, 1e-6):,.0f}")
         print(f"| {name} | {n} | {states} | {' | '.join(rates)} |", flush=True)
 
 
