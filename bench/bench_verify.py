@@ -33,7 +33,7 @@ verdict; compilation excluded), the measure Maude reports: Maude time is the
 `in N ms cpu` of its `search`; SPIN time is pan's elapsed time (compilation
 of pan.c excluded). states/s = states / that time; "rmr/maude" is the ratio
 of the two states/s (the goal: at least 0.5 where Maude's time is
-measurable, i.e. not 0 ms). The load average is printed with the table.
+measurable, i.e. not 0 ms). The load average is printed under the table.
 """
 
 from __future__ import annotations
@@ -238,6 +238,7 @@ def main() -> None:
     else:
         models = []
     t_all = time.perf_counter()
+    load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for name, sizes, rmr_src, maude_src, pml_src in models:
@@ -253,13 +254,15 @@ def main() -> None:
                       f"{cell(spin)} | {secs(full)} | {secs(reduced)} | {secs(maude)} | "
                       f"{secs(spin)} | {rate(full)} | {rate(maude)} | {ratio(full, maude)} |",
                       flush=True)
+        if models:
+            print(f"\nLoad average (1 min) {load0:.2f} at the start, "
+                  f"{os.getloadavg()[0]:.2f} at the end ({os.cpu_count()} cores).")
         if args.table != "tools":
             if args.table is None:
                 print()
             clone_table(work, args.quick)
     if not args.markdown:
-        print(f"\ntotal wall time {time.perf_counter() - t_all:.1f} s, load average "
-              f"{os.getloadavg()[0]:.2f}")
+        print(f"\ntotal wall time {time.perf_counter() - t_all:.1f} s")
 
 
 def clone_table(work: Path, quick: bool) -> None:
