@@ -30,20 +30,31 @@ otherwise the key is `Canon`'s key of the materialized `State`.
 
 from __future__ import annotations
 
+import pickle
+from collections import OrderedDict
+
 from rmr.verify.model import InFlight, Model, State
 from rmr.verify.props import fact_index
 from rmr.vm.errors import VMFault
 
 
+LIVE_VMS = 2048      # VM objects kept alive; the others are kept as their pickle
+
+
 class Local:
-    """One interned robot-local state (see the module docstring)."""
+    """One interned robot-local state (see the module docstring). Its VM is
+    `Engine.vm(n)`: a live object for the recently used ones, else rebuilt
+    from its pickle (memory: a pickle is a few hundred bytes to a few KB,
+    a live VM several times that)."""
 
-    __slots__ = ("rid", "vm", "fired", "area", "fault", "choices", "fire_labels",
-                 "quiescent", "goals", "steps", "facts")
+    __slots__ = ("rid", "data", "parts", "fired", "area", "fault", "choices", "fire_labels",
+                 "quiescent", "goals", "steps", "facts", "deadline")
 
-    def __init__(self, rid: str, vm, fired: frozenset, area, choices) -> None:
+    def __init__(self, rid: str, vm, parts: tuple, fired: frozenset, area, choices) -> None:
         self.rid = rid
-        self.vm = vm
+        self.data = None                           # the VM's pickle, once it is dropped
+        self.parts = parts                         # Canon's part of the VM
+        self.deadline = None if vm.fault else vm.next_deadline()
         self.fired = fired
         self.area = area
         self.fault = vm.fault
@@ -68,6 +79,8 @@ class Engine:
         self.plain = not canon.symmetric and not self.timed   # the tuple is the key
         self.locals: list[Local] = []
         self._numbers: dict = {}
+        self._live: OrderedDict = OrderedDict()     # Local number -> its VM, least recent first
+        self._pinned: dict = {}
         self.has_goals = bool(model.program.goals)
         self.faulted = 0                          # how many Locals have a fault
         self._watched: dict = {}
@@ -75,16 +88,43 @@ class Engine:
     # ---------------------------------------------------------------- locals
 
     def intern(self, rid: str, vm, fired: frozenset, area) -> int:
-        facts, goals, armed = self.canon._of_vm(vm)
+        parts = self.canon._of_vm(vm)
+        facts, goals, armed = parts
         key = (rid, facts, goals, armed, fired, area or "",
                vm.fault.code if vm.fault else "", vm.now if self.timed else 0)
         n = self._numbers.get(key)
         if n is None:
             n = self._numbers[key] = len(self.locals)
             self.faulted += vm.fault is not None
-            self.locals.append(Local(rid, vm, fired, area,
+            self.locals.append(Local(rid, vm, parts, fired, area,
                                      [] if vm.fault is not None else self.model.vm_choices(vm)))
+            self._keep(n, vm)
         return n
+
+    def vm(self, n: int):
+        """Local n's VM (never mutate it)."""
+        vm = self._live.get(n)
+        if vm is not None:
+            self._live.move_to_end(n)
+            return vm
+        loc = self.locals[n]
+        if loc.data is None:
+            return self._pinned[n]
+        vm = pickle.loads(loc.data)
+        self.model._pickle_copy.adopt(vm, loc.data)
+        self.canon._vm_parts[vm] = loc.parts
+        self._keep(n, vm)
+        return vm
+
+    def _keep(self, n: int, vm) -> None:
+        self._live[n] = vm
+        if len(self._live) > LIVE_VMS:
+            old, old_vm = self._live.popitem(last=False)
+            loc = self.locals[old]
+            if loc.fault is not None:
+                self._pinned[old] = old_vm         # a faulted VM is never copied: kept
+            elif loc.data is None:
+                loc.data = self.model._pickle_copy.pickled(old_vm)
 
     def _step(self, n: int, event_key: tuple, event: tuple, now: int):
         """(Local number, outputs, violated assertion ids) of robot-local
@@ -93,7 +133,7 @@ class Engine:
         got = loc.steps.get(event_key)
         if got is None:
             vm, fired, area, outputs, violated = self.model.step(
-                loc.vm, loc.fired, loc.area, now, loc.rid, event)
+                self.vm(n), loc.fired, loc.area, now, loc.rid, event)
             got = loc.steps[event_key] = (self.intern(loc.rid, vm, fired, area),
                                           tuple(outputs), violated)
         return got
@@ -119,7 +159,7 @@ class Engine:
         vms, fired, area = {}, {}, {}
         for r, n in zip(self.robots, locs):
             loc = self.locals[n]
-            vms[r], fired[r], area[r] = loc.vm, loc.fired, loc.area
+            vms[r], fired[r], area[r] = self.vm(n), loc.fired, loc.area
         return State(vms, fired, area, dict(chans), acts, now)
 
     def key(self, cs: tuple):
@@ -145,7 +185,7 @@ class Engine:
         for n in cs[0]:
             loc = self.locals[n]
             if loc.facts is None:
-                loc.facts = fact_index(loc.vm)
+                loc.facts = fact_index(self.vm(n))
             for name, rows in loc.facts.items():
                 out.setdefault(name, []).extend(rows)
         return out
@@ -156,7 +196,7 @@ class Engine:
         if got is None:
             loc = self.locals[n]
             if loc.facts is None:
-                loc.facts = fact_index(loc.vm)
+                loc.facts = fact_index(self.vm(n))
             got = self._watched[n] = tuple(sorted(
                 (name, tuple(sorted(map(repr, rows)))) for name, rows in loc.facts.items()
                 if name in names))
@@ -183,8 +223,7 @@ class Engine:
         if self.timed and not busy and not chans and all(a.latest > now for a in acts):
             due = False
             for r, n in zip(self.robots, locs):
-                vm = L[n].vm
-                d = None if vm.fault else vm.next_deadline()
+                d = L[n].deadline
                 if d is not None and d <= now:
                     out.append(("timer", r))
                     due = True
@@ -199,8 +238,7 @@ class Engine:
         points = [a.earliest for a in acts if a.earliest > now]
         points += [a.latest for a in acts]
         for n in locs:
-            vm = self.locals[n].vm
-            d = None if vm.fault else vm.next_deadline()
+            d = self.locals[n].deadline
             if d is not None:
                 points.append(d)
         later = [p for p in points if p > now]
@@ -281,7 +319,7 @@ class Engine:
         loc = self.locals[n]
         got = loc.steps.get("fault")
         if got is None:
-            vm = self.model.copy_vm(loc.vm)
+            vm = self.model.copy_vm(self.vm(n))
             self.model._fault(now, vm, loc.rid, fault)
             got = loc.steps["fault"] = self.intern(loc.rid, vm, loc.fired, loc.area)
         return got

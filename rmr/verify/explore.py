@@ -31,6 +31,7 @@ equivalence), which covers both `always P` and `eventually P`.
 
 from __future__ import annotations
 
+import gc
 import time
 from collections import deque
 from dataclasses import dataclass, field
@@ -86,6 +87,17 @@ class Graph:
 
 def explore(model: Model, options: Options, always: list[Property] = (),
             eventually: list[Property] = (), want_facts: bool = False) -> Graph:
+    # The explorer allocates many long-lived containers (interned states):
+    # collect cycles (dropped VMs) less often than the default, not never.
+    saved = gc.get_threshold()
+    gc.set_threshold(max(saved[0], 50_000), *saved[1:])
+    try:
+        return _explore(model, options, always, eventually, want_facts)
+    finally:
+        gc.set_threshold(*saved)
+
+
+def _explore(model: Model, options: Options, always, eventually, want_facts: bool) -> Graph:
     t0 = time.perf_counter()
     fixed = set()
     for p in list(always) + list(eventually):

@@ -169,25 +169,33 @@ def _program_by_token(token: int) -> LoadedProgram:
     return _PROGRAMS[token]
 
 
-def _copier(program: LoadedProgram):
-    token = id(program)
-    _PROGRAMS[token] = program
-    table = {LoadedProgram: lambda p: (_program_by_token, (id(p),))}
+class _Copier:
+    """Copies VMs by pickle, the program left out. A VM that is in a stored
+    state is never mutated, so its pickle is kept for its next copy (one
+    dump, a load per copy); `pickled` gives it (the explorer keeps it to
+    rebuild the VM), `adopt` records a VM's known pickle."""
 
-    # a VM that is in a stored state is never mutated, so its pickle can be
-    # kept for its next copy (one dump, a load per successor)
-    dumps: "weakref.WeakKeyDictionary[VM, bytes]" = weakref.WeakKeyDictionary()
+    def __init__(self, program: LoadedProgram) -> None:
+        token = id(program)
+        _PROGRAMS[token] = program
+        self.table = {LoadedProgram: lambda p: (_program_by_token, (id(p),))}
+        self.dumps: "weakref.WeakKeyDictionary[VM, bytes]" = weakref.WeakKeyDictionary()
 
-    def clone(vm: VM) -> VM:
-        data = dumps.get(vm)
+    def pickled(self, vm: VM) -> bytes:
+        data = self.dumps.get(vm)
         if data is None:
             buf = io.BytesIO()
             pickler = pickle.Pickler(buf, protocol=pickle.HIGHEST_PROTOCOL)
-            pickler.dispatch_table = table
+            pickler.dispatch_table = self.table
             pickler.dump(vm)
-            data = dumps[vm] = buf.getvalue()
-        return pickle.loads(data)
-    return clone
+            data = self.dumps[vm] = buf.getvalue()
+        return data
+
+    def adopt(self, vm: VM, data: bytes) -> None:
+        self.dumps[vm] = data
+
+    def __call__(self, vm: VM) -> VM:
+        return pickle.loads(self.pickled(vm))
 
 
 class Model:
@@ -205,7 +213,7 @@ class Model:
         self.location = program.pred_by_name.get("location")
         self._memo = {id(program): program}
         self.clone = clone
-        self._pickle_copy = _copier(program)
+        self._pickle_copy = _Copier(program)
         self._choices: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
 
     # ---------------------------------------------------------------- start

@@ -143,3 +143,18 @@ def test_partial_order_reduction_stays_on_with_properties(tmp_path):
     # the shortest counterexample is the one without the reduction
     cex = {v.name: v.counterexample.length for v in runs[True].verdicts if v.counterexample}
     assert cex == {"--always not done(r1)": 4}
+
+
+@pytest.mark.parametrize("path", PROGRAMS, ids=lambda p: p.name)
+def test_dropping_live_vms_explores_the_same_graph(path, monkeypatch):
+    """Local states whose VM was dropped (kept as its pickle) and rebuilt
+    give the same states, transitions and verdicts."""
+    import rmr.verify.compact as compact
+
+    _, program, config = setup(path)
+    before = verify(program, config, Options(symmetry=False, por=False))
+    monkeypatch.setattr(compact, "LIVE_VMS", 1)
+    after = verify(program, config, Options(symmetry=False, por=False))
+    assert (len(after.graph.keys), after.graph.transitions) == \
+        (len(before.graph.keys), before.graph.transitions)
+    assert outcome(after) == outcome(before)
