@@ -29,8 +29,9 @@ Each is checked by
 A second table compares the ways a state is copied (--clone).
 
 RMR time is the CPU time of `verify` in process (exploration and every
-verdict; compilation excluded), the measure Maude reports: Maude time is the
-`in N ms cpu` of its `search`; SPIN time is pan's elapsed time (compilation
+verdict; compilation excluded), the measure Maude reports; "rmr full wall
+s" is the same check's wall time (on a loaded machine, CPU time plus
+waiting). Maude time is the `in N ms cpu` of its `search`; SPIN time is pan's elapsed time (compilation
 of pan.c excluded). states/s = states / that time; "rmr/maude" is the ratio
 of the two states/s (the goal: at least 0.5 where Maude's time is
 measurable, i.e. not 0 ms). The load average is printed under the table.
@@ -71,11 +72,11 @@ def run_rmr(source: str, n: int, workdir: Path, reductions: bool) -> dict:
     program, diags = load_source(str(path))
     assert program is not None, [d.message for d in diags]
     config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
-    t0 = time.process_time()
+    t0, w0 = time.process_time(), time.perf_counter()
     report = verify(program, config, Options(symmetry=reductions, por=reductions))
-    seconds = time.process_time() - t0
+    seconds, wall = time.process_time() - t0, time.perf_counter() - w0
     assert report.complete and not report.failed
-    return {"states": len(report.graph.keys), "seconds": seconds}
+    return {"states": len(report.graph.keys), "seconds": seconds, "wall": wall}
 
 
 # ------------------------------------------------------------------ Maude
@@ -232,9 +233,9 @@ def main() -> None:
                        s_to_t_promela))
     if args.table != "clones":
         print("| model | N | rmr full states | rmr states | maude states | spin states | "
-              "rmr full s | rmr s | maude s | spin s | rmr full states/s | maude states/s | "
-              "rmr/maude |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+              "rmr full s | rmr full wall s | rmr s | maude s | spin s | rmr full states/s | "
+              "maude states/s | rmr/maude |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     else:
         models = []
     t_all = time.perf_counter()
@@ -251,7 +252,8 @@ def main() -> None:
                 def secs(r):
                     return "-" if r is None else f"{r['seconds']:.3f}"
                 print(f"| {name} | {n} | {cell(full)} | {cell(reduced)} | {cell(maude)} | "
-                      f"{cell(spin)} | {secs(full)} | {secs(reduced)} | {secs(maude)} | "
+                      f"{cell(spin)} | {secs(full)} | {full['wall']:.3f} | {secs(reduced)} | "
+                      f"{secs(maude)} | "
                       f"{secs(spin)} | {rate(full)} | {rate(maude)} | {ratio(full, maude)} |",
                       flush=True)
         if models:
