@@ -9,6 +9,7 @@ replaced by a `ChoiceScript`, so the choice points are exactly the VM's
 draws.
 
     model.py    the ensemble state and its transitions (the fleet's events)
+    compact.py  interned robot-local states, memoized steps, states as tuples
     canon.py    canonical state keys, robot-id symmetry
     explore.py  BFS with partial-order reduction; SCCs, lassos
     props.py    --always / --eventually properties, the deadlock test
