@@ -131,3 +131,37 @@ def test_property_verdicts_are_the_same_with_every_reduction_on_and_off(text, pr
             outcomes.add((tuple((v.name, v.holds) for v in r.verdicts),
                           tuple((x.goal, x.reached) for x in r.goals)))
     assert len(outcomes) == 1, (text, [p.text for p in props])
+
+
+@SETTINGS
+@given(programs())
+def test_the_compact_tuple_is_a_canonical_key(text):
+    """Without symmetry or a clock the explorer keys a state by its compact
+    tuple: the same graph as keying it by Canon's key."""
+    import rmr.verify.compact as compact
+
+    program = _load(text)
+    if program is None:
+        return
+    config = ModelConfig(robots=ROBOTS)
+    options = Options(max_states=20_000, symmetry=False, por=False)
+    by_tuple = explore(Model(program, config), options)
+    assert compact.Engine(Model(program, config), _canon(program, config)).plain
+    original = compact.Engine.__init__
+
+    def keyed_by_canon(self, model, canon):
+        original(self, model, canon)
+        self.plain = False
+
+    compact.Engine.__init__ = keyed_by_canon
+    try:
+        by_canon = explore(Model(program, config), options)
+    finally:
+        compact.Engine.__init__ = original
+    assert (len(by_tuple.keys), by_tuple.transitions, len(by_tuple.terminal)) == \
+        (len(by_canon.keys), by_canon.transitions, len(by_canon.terminal))
+
+
+def _canon(program, config):
+    from rmr.verify.canon import Canon
+    return Canon(Model(program, config), False)
