@@ -159,6 +159,7 @@ def _explore(model: Model, options: Options, always, eventually, want_facts: boo
     key_of = engine.key
     expand = engine.expand
     queue = deque([0])
+    stored, max_states, max_depth = g.keys, options.max_states, options.max_depth
     while queue:
         i = queue.popleft()
         if plain:
@@ -171,7 +172,7 @@ def _explore(model: Model, options: Options, always, eventually, want_facts: boo
             g.faulted.add(i)
             g.succ[i] = []
             continue
-        if options.max_depth is not None and g.depth[i] >= options.max_depth:
+        if max_depth is not None and g.depth[i] >= max_depth:
             g.frontier.add(i)
             continue
         labels = engine.labels(cs)
@@ -210,11 +211,11 @@ def _explore(model: Model, options: Options, always, eventually, want_facts: boo
             keys = [t for t, _ in succ] if plain else [key_of(t) for t, _ in succ]
         g.pruned += len(labels) - len(chosen)
         out = []
+        g.transitions += len(succ)
         for label, (nxt, violated), key in zip(chosen, succ, keys):
-            g.transitions += 1
             j = index.get(key)
             if j is None:
-                if len(g.keys) >= options.max_states:
+                if len(stored) >= max_states:
                     g.truncated = True
                     continue
                 j = add(nxt, i, label, key)
