@@ -34,7 +34,8 @@ s" is the same check's wall time (on a loaded machine, CPU time plus
 waiting). Maude time is the `in N ms cpu` of its `search`; SPIN time is pan's elapsed time (compilation
 of pan.c excluded). states/s = states / that time; "rmr/maude" is the ratio
 of the two states/s (the goal: at least 0.5 where Maude's time is
-measurable, i.e. not 0 ms). The load average is printed under the table.
+measurable, i.e. not 0 ms). Every tool runs each model three times and
+its fastest run is shown. The load average is printed under the table.
 """
 
 from __future__ import annotations
@@ -52,6 +53,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from rmr.verify import ModelConfig, Options, load_source, verify  # noqa: E402
+
+# Each tool runs every model REPEAT times; its fastest run is reported.
+REPEAT = 3
 
 # ------------------------------------------------------------------ RMR
 
@@ -72,11 +76,15 @@ def run_rmr(source: str, n: int, workdir: Path, reductions: bool) -> dict:
     program, diags = load_source(str(path))
     assert program is not None, [d.message for d in diags]
     config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
-    t0, w0 = time.process_time(), time.perf_counter()
-    report = verify(program, config, Options(symmetry=reductions, por=reductions))
-    seconds, wall = time.process_time() - t0, time.perf_counter() - w0
-    assert report.complete and not report.failed
-    return {"states": len(report.graph.keys), "seconds": seconds, "wall": wall}
+    best = None
+    for _ in range(REPEAT):
+        t0, w0 = time.process_time(), time.perf_counter()
+        report = verify(program, config, Options(symmetry=reductions, por=reductions))
+        seconds, wall = time.process_time() - t0, time.perf_counter() - w0
+        assert report.complete and not report.failed
+        if best is None or seconds < best["seconds"]:
+            best = {"states": len(report.graph.keys), "seconds": seconds, "wall": wall}
+    return best
 
 
 # ------------------------------------------------------------------ Maude
@@ -134,13 +142,17 @@ def run_maude(text: str, workdir: Path) -> dict | None:
         return None
     path = workdir / "model.maude"
     path.write_text(text)
-    out = subprocess.run(["maude", "-no-banner", "-no-advise", str(path)],
-                         capture_output=True, text=True, timeout=600).stdout
-    found = re.findall(r"states: (\d+)\s+rewrites: \d+ in (\d+)ms cpu", out)
-    if not found:
-        raise RuntimeError(f"unexpected maude output:\n{out}")
-    states, ms = found[-1]
-    return {"states": int(states), "seconds": int(ms) / 1000}
+    best = None
+    for _ in range(REPEAT):
+        out = subprocess.run(["maude", "-no-banner", "-no-advise", str(path)],
+                             capture_output=True, text=True, timeout=600).stdout
+        found = re.findall(r"states: (\d+)\s+rewrites: \d+ in (\d+)ms cpu", out)
+        if not found:
+            raise RuntimeError(f"unexpected maude output:\n{out}")
+        states, ms = found[-1]
+        if best is None or int(ms) / 1000 < best["seconds"]:
+            best = {"states": int(states), "seconds": int(ms) / 1000}
+    return best
 
 
 # ------------------------------------------------------------------ SPIN
@@ -187,14 +199,18 @@ def run_spin(text: str, workdir: Path) -> dict | None:
     subprocess.run(["spin", "-a", "model.pml"], cwd=d, check=True, capture_output=True)
     subprocess.run(["gcc", "-O2", "-DSAFETY", "-o", "pan", "pan.c"], cwd=d, check=True,
                    capture_output=True)
-    out = subprocess.run(["./pan", "-m100000"], cwd=d, capture_output=True, text=True,
-                         timeout=600).stdout
-    states = re.search(r"(\d+) states, stored", out)
-    elapsed = re.search(r"elapsed time ([\d.e+-]+) seconds", out)
-    if not states:
-        raise RuntimeError(f"unexpected pan output:\n{out}")
-    return {"states": int(states.group(1)),
-            "seconds": float(elapsed.group(1)) if elapsed else 0.0}
+    best = None
+    for _ in range(REPEAT):
+        out = subprocess.run(["./pan", "-m100000"], cwd=d, capture_output=True, text=True,
+                             timeout=600).stdout
+        states = re.search(r"(\d+) states, stored", out)
+        elapsed = re.search(r"elapsed time ([\d.e+-]+) seconds", out)
+        if not states:
+            raise RuntimeError(f"unexpected pan output:\n{out}")
+        seconds = float(elapsed.group(1)) if elapsed else 0.0
+        if best is None or seconds < best["seconds"]:
+            best = {"states": int(states.group(1)), "seconds": seconds}
+    return best
 
 
 # ------------------------------------------------------------------ the table
