@@ -1,6 +1,6 @@
 """`rmrc verify` against Maude's `search` and SPIN, on the same models in one run.
 
-    python bench/bench_verify.py            # token ring N = 3..8, s_to_t N = 2..6 (and 9)
+    python bench/bench_verify.py            # token ring N = 3..8, s_to_t N = 2..6 (and 9, 10)
     python bench/bench_verify.py --quick    # N up to 4 (CI smoke run)
     python bench/bench_verify.py --markdown --table clones   # one table, nothing else
 
@@ -28,14 +28,20 @@ Each is checked by
 
 A second table compares the ways a state is copied (--clone).
 
-RMR time is the checker's wall time in process (compilation excluded); Maude
-time is the `in N ms cpu` it reports; SPIN time is pan's elapsed time
-(compilation of pan.c excluded). states/s = states / that time.
+RMR time is the CPU time of `verify` in process (exploration and every
+verdict; compilation excluded), the measure Maude reports; "rmr full wall
+s" is the same check's wall time (on a loaded machine, CPU time plus
+waiting). Maude time is the `in N ms cpu` of its `search`; SPIN time is pan's elapsed time (compilation
+of pan.c excluded). states/s = states / that time; "rmr/maude" is the ratio
+of the two states/s (the goal: at least 0.5 where Maude's time is
+measurable, i.e. not 0 ms). Every tool runs each model three times and
+its fastest run is shown. The load average is printed under the table.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import shutil
 import subprocess
@@ -47,6 +53,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from rmr.verify import ModelConfig, Options, load_source, verify  # noqa: E402
+
+# Each tool runs every model REPEAT times; its fastest run is reported.
+REPEAT = 3
 
 # ------------------------------------------------------------------ RMR
 
@@ -67,11 +76,15 @@ def run_rmr(source: str, n: int, workdir: Path, reductions: bool) -> dict:
     program, diags = load_source(str(path))
     assert program is not None, [d.message for d in diags]
     config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
-    t0 = time.perf_counter()
-    report = verify(program, config, Options(symmetry=reductions, por=reductions))
-    seconds = time.perf_counter() - t0
-    assert report.complete and not report.failed
-    return {"states": len(report.graph.keys), "seconds": seconds}
+    best = None
+    for _ in range(REPEAT):
+        t0, w0 = time.process_time(), time.perf_counter()
+        report = verify(program, config, Options(symmetry=reductions, por=reductions))
+        seconds, wall = time.process_time() - t0, time.perf_counter() - w0
+        assert report.complete and not report.failed
+        if best is None or seconds < best["seconds"]:
+            best = {"states": len(report.graph.keys), "seconds": seconds, "wall": wall}
+    return best
 
 
 # ------------------------------------------------------------------ Maude
@@ -129,13 +142,17 @@ def run_maude(text: str, workdir: Path) -> dict | None:
         return None
     path = workdir / "model.maude"
     path.write_text(text)
-    out = subprocess.run(["maude", "-no-banner", "-no-advise", str(path)],
-                         capture_output=True, text=True, timeout=600).stdout
-    found = re.findall(r"states: (\d+)\s+rewrites: \d+ in (\d+)ms cpu", out)
-    if not found:
-        raise RuntimeError(f"unexpected maude output:\n{out}")
-    states, ms = found[-1]
-    return {"states": int(states), "seconds": int(ms) / 1000}
+    best = None
+    for _ in range(REPEAT):
+        out = subprocess.run(["maude", "-no-banner", "-no-advise", str(path)],
+                             capture_output=True, text=True, timeout=600).stdout
+        found = re.findall(r"states: (\d+)\s+rewrites: \d+ in (\d+)ms cpu", out)
+        if not found:
+            raise RuntimeError(f"unexpected maude output:\n{out}")
+        states, ms = found[-1]
+        if best is None or int(ms) / 1000 < best["seconds"]:
+            best = {"states": int(states), "seconds": int(ms) / 1000}
+    return best
 
 
 # ------------------------------------------------------------------ SPIN
@@ -182,14 +199,18 @@ def run_spin(text: str, workdir: Path) -> dict | None:
     subprocess.run(["spin", "-a", "model.pml"], cwd=d, check=True, capture_output=True)
     subprocess.run(["gcc", "-O2", "-DSAFETY", "-o", "pan", "pan.c"], cwd=d, check=True,
                    capture_output=True)
-    out = subprocess.run(["./pan", "-m100000"], cwd=d, capture_output=True, text=True,
-                         timeout=600).stdout
-    states = re.search(r"(\d+) states, stored", out)
-    elapsed = re.search(r"elapsed time ([\d.e+-]+) seconds", out)
-    if not states:
-        raise RuntimeError(f"unexpected pan output:\n{out}")
-    return {"states": int(states.group(1)),
-            "seconds": float(elapsed.group(1)) if elapsed else 0.0}
+    best = None
+    for _ in range(REPEAT):
+        out = subprocess.run(["./pan", "-m100000"], cwd=d, capture_output=True, text=True,
+                             timeout=600).stdout
+        states = re.search(r"(\d+) states, stored", out)
+        elapsed = re.search(r"elapsed time ([\d.e+-]+) seconds", out)
+        if not states:
+            raise RuntimeError(f"unexpected pan output:\n{out}")
+        seconds = float(elapsed.group(1)) if elapsed else 0.0
+        if best is None or seconds < best["seconds"]:
+            best = {"states": int(states.group(1)), "seconds": seconds}
+    return best
 
 
 # ------------------------------------------------------------------ the table
@@ -198,6 +219,12 @@ def rate(r: dict | None) -> str:
     if r is None:
         return "-"
     return f"{r['states'] / r['seconds']:,.0f}" if r["seconds"] > 0 else ">1e6"
+
+
+def ratio(ours: dict | None, theirs: dict | None) -> str:
+    if ours is None or theirs is None or not theirs["seconds"] or not ours["seconds"]:
+        return "-"
+    return f"{(ours['states'] / ours['seconds']) / (theirs['states'] / theirs['seconds']):.2f}"
 
 
 def cell(r: dict | None) -> str:
@@ -218,15 +245,17 @@ def main() -> None:
               ("s_to_t", range(2, (top or 6) + 1), lambda n: S_TO_T, s_to_t_maude,
                s_to_t_promela)]
     if not args.quick:          # one larger graph, so that every tool's rate is measurable
-        models.append(("s_to_t (throughput)", (9,), lambda n: S_TO_T, s_to_t_maude,
+        models.append(("s_to_t (throughput)", (9, 10), lambda n: S_TO_T, s_to_t_maude,
                        s_to_t_promela))
     if args.table != "clones":
         print("| model | N | rmr full states | rmr states | maude states | spin states | "
-              "rmr full s | rmr s | maude s | spin s | rmr full states/s | maude states/s |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+              "rmr full s | rmr full wall s | rmr s | maude s | spin s | rmr full states/s | "
+              "maude states/s | rmr/maude |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     else:
         models = []
     t_all = time.perf_counter()
+    load0 = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:
         work = Path(tmp)
         for name, sizes, rmr_src, maude_src, pml_src in models:
@@ -239,8 +268,13 @@ def main() -> None:
                 def secs(r):
                     return "-" if r is None else f"{r['seconds']:.3f}"
                 print(f"| {name} | {n} | {cell(full)} | {cell(reduced)} | {cell(maude)} | "
-                      f"{cell(spin)} | {secs(full)} | {secs(reduced)} | {secs(maude)} | "
-                      f"{secs(spin)} | {rate(full)} | {rate(maude)} |", flush=True)
+                      f"{cell(spin)} | {secs(full)} | {full['wall']:.3f} | {secs(reduced)} | "
+                      f"{secs(maude)} | "
+                      f"{secs(spin)} | {rate(full)} | {rate(maude)} | {ratio(full, maude)} |",
+                      flush=True)
+        if models:
+            print(f"\nLoad average (1 min) {load0:.2f} at the start, "
+                  f"{os.getloadavg()[0]:.2f} at the end ({os.cpu_count()} cores).")
         if args.table != "tools":
             if args.table is None:
                 print()
@@ -264,10 +298,10 @@ def clone_table(work: Path, quick: bool) -> None:
         config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
         rates, states = [], 0
         for clone in ("pickle", "deepcopy", "replay"):
-            t0 = time.perf_counter()
+            t0 = time.process_time()
             report = verify(program, config, Options(symmetry=False, por=False, clone=clone))
             states = len(report.graph.keys)
-            rates.append(f"{states / (time.perf_counter() - t0):,.0f}")
+            rates.append(f"{states / max(time.process_time() - t0, 1e-6):,.0f}")
         print(f"| {name} | {n} | {states} | {' | '.join(rates)} |", flush=True)
 
 

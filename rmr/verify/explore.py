@@ -2,10 +2,12 @@
 reductions, and the verdicts read off the graph.
 
 BFS order makes every counterexample a shortest one (in transitions of
-the reduced graph). States are stored by canonical key; a state object is
-kept only until it is expanded (`clone="pickle"` or `"deepcopy"`: a
-successor copies only the VM that changed), or rebuilt from its path
-from the initial state when it is expanded (`clone="replay"`).
+the reduced graph). States are the compact tuples of rmr.verify.compact,
+stored by canonical key (the tuple itself when there is no symmetry or
+clock); when the key is not the state, the state is kept until it is
+expanded, or rebuilt from its path then (`clone="replay"`). A robot's step
+copies its VM by pickle (`clone="pickle"`, `"replay"`) or deepcopy, once
+per local state and step.
 
 Partial-order reduction (persistent sets): when some robot can fire, only
 its firings are explored. They are persistent: a transition outside them
@@ -16,18 +18,28 @@ until it is quiescent, and the clock cannot advance while it can fire.
 Otherwise, when some robot has a message to receive, only the deliveries
 and completions at that robot are explored (the same argument; the clock
 cannot advance while a message is in flight). Cycle proviso: when a reduced
-expansion leads back to a state already seen, the state is expanded fully.
+expansion leads back to a state already seen, the state is expanded fully
+(so every cycle of the reduced graph has a fully expanded state).
+
+With `--always`/`--eventually` properties the reduction stays on under the
+visibility condition: a persistent set is used only when none of its steps
+changes its robot's facts of a predicate a property mentions (else the next
+candidate set is tried, else every transition). With the cycle proviso this
+is the ample-set reduction that preserves next-free LTL (stuttering
+equivalence), which covers both `always P` and `eventually P`.
 """
 
 from __future__ import annotations
 
+import gc
 import time
 from collections import deque
 from dataclasses import dataclass, field
 
 from rmr.verify.canon import Canon
-from rmr.verify.model import Model, State
-from rmr.verify.props import Property, Waiting, state_facts
+from rmr.verify.compact import Engine
+from rmr.verify.model import Model
+from rmr.verify.props import Property, Waiting
 
 
 @dataclass(frozen=True)
@@ -70,25 +82,47 @@ class Graph:
     folded: int
     seconds: float
     quiescent_facts: list      # per terminal state: per robot sorted facts
+    key_of: object = None      # State -> its key in `keys` (comparable with them)
 
 
 def explore(model: Model, options: Options, always: list[Property] = (),
             eventually: list[Property] = (), want_facts: bool = False) -> Graph:
+    # The explorer allocates many long-lived containers (interned states):
+    # collect cycles (dropped VMs) less often than the default, not never.
+    saved = gc.get_threshold()
+    gc.set_threshold(max(saved[0], 50_000), *saved[1:])
+    try:
+        return _explore(model, options, always, eventually, want_facts)
+    finally:
+        gc.set_threshold(*saved)
+
+
+def _explore(model: Model, options: Options, always, eventually, want_facts: bool) -> Graph:
     t0 = time.perf_counter()
     fixed = set()
     for p in list(always) + list(eventually):
         fixed |= p.robots_named
     canon = Canon(model, options.symmetry, fixed)
-    por = options.por and not always and not eventually
+    engine = Engine(model, canon)
+    por = options.por
+    # names of the predicates the properties read: a step that changes the
+    # acting robot's facts of these is visible (see `_invisible`)
+    watched = frozenset(item.atom.name for p in list(always) + list(eventually)
+                        for item in p.items if hasattr(item, "atom"))
     waiting = Waiting(model.program)
-    init = model.initial()
     g = Graph([], [], [], [], [], set(), set(), set(), [], [], [], False, 0, 0, 0, 0.0, [])
+    g.key_of = engine.concrete_key
+    plain = engine.plain
+    if plain:                                # a state's key is its compact form
+        g.goals_open = _Goals(engine, g.keys)
     index: dict = {}
-    objects: dict[int, State] = {}
+    objects: dict[int, tuple] = {}           # a state not yet expanded (unless its key is it)
+    keep = not plain and options.clone != "replay"
     seen_faults: set = set()
     seen_violations: set = set()
+    props = bool(always or eventually)
 
-    def add(state: State, parent: int | None, label, key) -> int:
+    def add(cs: tuple, parent: int | None, label, key) -> int:
         i = len(g.keys)
         index[key] = i
         g.keys.append(key)
@@ -96,20 +130,20 @@ def explore(model: Model, options: Options, always: list[Property] = (),
         g.label.append(label)
         g.depth.append(0 if parent is None else g.depth[parent] + 1)
         g.succ.append(None)
-        g.goals_open.append(frozenset((rid, gid) for rid, vm in state.vms.items()
-                                      for gid in vm.open_goals))
-        objects[i] = state
-        facts = None
-        if always or eventually:
-            facts = state_facts(state)
-        if eventually:
-            g.good.append(tuple(p.holds(facts, model.robots) for p in eventually))
-        for p in always:
-            if not p.holds(facts, model.robots) and ("always", p.text) not in seen_violations:
-                seen_violations.add(("always", p.text))
-                g.found.append(Found("always", "E504", f"--always '{p.text}' does not hold",
-                                     i, detail={"property": p.text}))
-        for f in state.faulted():
+        if not plain:
+            g.goals_open.append(engine.open_goals(cs))
+        if keep:
+            objects[i] = cs
+        if props:
+            facts = engine.facts(cs)
+            if eventually:
+                g.good.append(tuple(p.holds(facts, model.robots) for p in eventually))
+            for p in always:
+                if not p.holds(facts, model.robots) and ("always", p.text) not in seen_violations:
+                    seen_violations.add(("always", p.text))
+                    g.found.append(Found("always", "E504", f"--always '{p.text}' does not hold",
+                                         i, detail={"property": p.text}))
+        for f in engine.faults(cs) if engine.faulted else ():
             k = (f.code, f.where.name if f.where else "")
             if k not in seen_faults:
                 seen_faults.add(k)
@@ -120,28 +154,37 @@ def explore(model: Model, options: Options, always: list[Property] = (),
                                                 "message": f.message}))
         return i
 
-    add(init, None, None, canon.key(init))
+    init = engine.initial()
+    add(init, None, None, engine.key(init))
+    key_of = engine.key
+    expand = engine.expand
     queue = deque([0])
+    stored, max_states, max_depth = g.keys, options.max_states, options.max_depth
     while queue:
         i = queue.popleft()
-        state = objects.pop(i, None)
-        if state is None:
-            state = _rebuild(model, g, i)
-        if state.faulted():
+        if plain:
+            cs = g.keys[i]
+        else:
+            cs = objects.pop(i, None)
+            if cs is None:
+                cs = _rebuild(engine, g, i)
+        if engine.faulted and engine.faults(cs):
             g.faulted.add(i)
             g.succ[i] = []
             continue
-        if options.max_depth is not None and g.depth[i] >= options.max_depth:
+        if max_depth is not None and g.depth[i] >= max_depth:
             g.frontier.add(i)
             continue
-        labels = model.labels(state)
+        labels = engine.labels(cs)
         if not labels:
             g.terminal.add(i)
             g.succ[i] = []
+            if want_facts or waiting.rules:
+                state = engine.state(cs)
             if want_facts:
                 g.quiescent_facts.append(tuple(tuple(sorted(state.vms[r].facts()))
                                                for r in model.robots))
-            w = waiting.waiting(state)
+            w = waiting.waiting(state) if waiting.rules else None
             if w and "deadlock" not in seen_violations:
                 seen_violations.add("deadlock")
                 rid, rule, pred = w[0]
@@ -150,28 +193,35 @@ def explore(model: Model, options: Options, always: list[Property] = (),
                                      "that no one can still send", i,
                                      detail={"robot": rid, "rule": rule, "waits_for": pred}))
             continue
-        chosen = _ample(model, state, labels) if por else labels
-        succ = model.successors(state, chosen)
-        keys = [canon.key(t) for _, t in succ]
+        chosen, succ = labels, None
+        if por:
+            for ample in _ample(model, labels):
+                succ = expand(cs, ample)
+                if not watched or _invisible(engine, cs, ample, succ, watched):
+                    chosen = ample
+                    break
+            else:
+                succ = None
+        if succ is None:
+            succ = expand(cs, chosen)
+        keys = [t for t, _ in succ] if plain else [key_of(t) for t, _ in succ]
         if len(chosen) < len(labels) and any(k in index for k in keys):
             chosen = labels                       # cycle proviso
-            succ = model.successors(state, chosen)
-            keys = [canon.key(t) for _, t in succ]
+            succ = expand(cs, chosen)
+            keys = [t for t, _ in succ] if plain else [key_of(t) for t, _ in succ]
         g.pruned += len(labels) - len(chosen)
         out = []
-        for (label, nxt), key in zip(succ, keys):
-            g.transitions += 1
+        g.transitions += len(succ)
+        for label, (nxt, violated), key in zip(chosen, succ, keys):
             j = index.get(key)
             if j is None:
-                if len(g.keys) >= options.max_states:
+                if len(stored) >= max_states:
                     g.truncated = True
                     continue
                 j = add(nxt, i, label, key)
                 queue.append(j)
-                if options.clone == "replay":
-                    objects.pop(j, None)
-            if label[0] == "timer":
-                _violations(model, state, nxt, label, i, j, g, seen_violations)
+            if violated:
+                _violations(model, label, violated, i, j, g, seen_violations)
             out.append(j)
         if g.truncated and len(out) < len(succ):
             g.frontier.add(i)
@@ -181,33 +231,66 @@ def explore(model: Model, options: Options, always: list[Property] = (),
     return g
 
 
-def _ample(model: Model, state: State, labels: list[tuple]) -> list[tuple]:
+class _Goals:
+    """Per state: frozenset of (robot, goal id) still open, computed when asked."""
+
+    def __init__(self, engine: Engine, states: list) -> None:
+        self.engine, self.states, self.memo = engine, states, {}
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+    def __getitem__(self, i: int) -> frozenset:
+        got = self.memo.get(i)
+        if got is None:
+            got = self.memo[i] = self.engine.open_goals(self.states[i])
+        return got
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self.states)))
+
+
+def _ample(model: Model, labels: list[tuple]) -> list[list[tuple]]:
+    """Persistent subsets of `labels` (proper ones, smallest first; see the
+    module docstring): the firings of one robot, else the deliveries and
+    completions at one robot."""
     by_robot: dict[str, list] = {}
     for lab in labels:
         if lab[0] == "fire":
             by_robot.setdefault(lab[1], []).append(lab)
     if by_robot:
-        return min(by_robot.values(), key=len)
-    local: dict[str, list] = {}
-    delivering = set()
-    for lab in labels:
-        if lab[0] == "deliver":
-            local.setdefault(lab[2], []).append(lab)
-            delivering.add(lab[2])
-        elif lab[0] == "complete":
-            local.setdefault(lab[1], []).append(lab)
-    candidates = [v for r, v in local.items() if r in delivering or not model.timed]
-    if candidates:
-        return min(candidates, key=len)
-    return labels
+        out = sorted(by_robot.values(), key=len)
+    else:
+        local: dict[str, list] = {}
+        delivering = set()
+        for lab in labels:
+            if lab[0] == "deliver":
+                local.setdefault(lab[2], []).append(lab)
+                delivering.add(lab[2])
+            elif lab[0] == "complete":
+                local.setdefault(lab[1], []).append(lab)
+        out = sorted((v for r, v in local.items() if r in delivering or not model.timed), key=len)
+    return [a for a in out if len(a) < len(labels)]
 
 
-def _violations(model, state, nxt, label, i, j, g, seen) -> None:
+def _invisible(engine: Engine, cs: tuple, ample: list[tuple], succ: list, watched) -> bool:
+    """No step of `ample` changes its robot's facts of a watched predicate.
+    (A step changes only its own robot's facts, and how it changes them does
+    not depend on the other robots, so a step invisible here is invisible in
+    every state the other robots' steps lead to: the visibility condition.)"""
+    for label, (nxt, _) in zip(ample, succ):
+        if label[0] == "tick":
+            continue
+        k = engine.position[label[2] if label[0] == "deliver" else label[1]]
+        if engine.watched(cs[0][k], watched) != engine.watched(nxt[0][k], watched):
+            return False
+    return True
+
+
+def _violations(model, label, violated, i, j, g, seen) -> None:
     rid = label[1]
-    before = state.vms[rid].assertion_counts
-    after = nxt.vms[rid].assertion_counts
     for a in model.program.assertions:
-        if after[a.id].violated > before[a.id].violated and ("assertion", a.id) not in seen:
+        if a.id in violated and ("assertion", a.id) not in seen:
             seen.add(("assertion", a.id))
             w = a.where
             g.found.append(Found("assertion", "E503",
@@ -216,15 +299,16 @@ def _violations(model, state, nxt, label, i, j, g, seen) -> None:
                                  detail={"assertion": a.id, "robot": rid, "line": w.line}))
 
 
-def _rebuild(model: Model, g: Graph, i: int) -> State:
+def _rebuild(engine: Engine, g: Graph, i: int) -> tuple:
+    """State i rebuilt by replaying its path from the initial state."""
     path = []
     while g.parent[i] is not None:
         path.append(g.label[i])
         i = g.parent[i]
-    state = model.initial()
+    cs = engine.initial()
     for label in reversed(path):
-        state = model.apply(state, label)
-    return state
+        cs = engine.successor(cs, label)[0]
+    return cs
 
 
 def path_to(g: Graph, i: int) -> list[int]:
@@ -236,8 +320,30 @@ def path_to(g: Graph, i: int) -> list[int]:
 
 # ------------------------------------------------------------------ graph analysis
 
+def acyclic(g: Graph) -> bool:
+    """No cycle in the explored graph (Kahn's algorithm: cheaper than `sccs`)."""
+    succ = g.succ
+    n = len(succ)
+    indegree = [0] * n
+    for out in succ:
+        for w in out or ():
+            indegree[w] += 1
+    ready = [v for v in range(n) if not indegree[v]]
+    done = 0
+    while ready:
+        v = ready.pop()
+        done += 1
+        for w in succ[v] or ():
+            indegree[w] -= 1
+            if not indegree[w]:
+                ready.append(w)
+    return done == n
+
+
 def sccs(g: Graph) -> list[list[int]]:
     """Strongly connected components with a cycle (size > 1 or a self-loop)."""
+    if acyclic(g):
+        return []
     n = len(g.keys)
     index = [-1] * n
     low = [0] * n
@@ -303,10 +409,11 @@ def cycle_from(g: Graph, start: int, members: set[int]) -> list[int]:
     return [start]
 
 
-def avoid(g: Graph, bad) -> tuple[str, list[int]]:
+def avoid(g: Graph, bad, cyclic: bool = True) -> tuple[str, list[int]]:
     """Is there a maximal run that stays in states where `bad(i)` holds?
     ("terminal"|"cycle", the run's states) or ("unknown", []) when only
-    unexplored states could tell, or ("none", [])."""
+    unexplored states could tell, or ("none", []). `cyclic` False: the
+    caller knows `g` has no cycle (nor then has any part of it)."""
     if not bad(0):
         return "none", []
     prev = {0: None}
@@ -327,6 +434,8 @@ def avoid(g: Graph, bad) -> tuple[str, list[int]]:
                 prev[w] = v
                 order.append(w)
                 q.append(w)
+    if not cyclic:
+        return ("unknown", []) if unknown else ("none", [])
     members = set(order)
     sub = Graph(g.keys, g.parent, g.label, g.depth,
                 [[w for w in (g.succ[v] or []) if w in members] if v in members else []

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from rmr.fleet.fleet import FleetConfig, run_fleet
-from rmr.verify import ModelConfig, Options, load_source, verify
+from rmr.verify import ModelConfig, Options, load_source, parse_property, verify
 from rmr.verify.explore import explore
 from rmr.verify.model import Model
 
@@ -92,3 +92,76 @@ def test_verdicts_are_the_same_with_every_reduction_on_and_off(text):
             outcomes.add((tuple((v.name, v.holds) for v in r.verdicts),
                           tuple((x.goal, x.reached) for x in r.goals)))
     assert len(outcomes) == 1, text
+
+
+@st.composite
+def properties(draw):
+    """--always / --eventually properties over the random programs' facts."""
+    out = []
+    for _ in range(draw(st.integers(1, 2))):
+        pred = draw(st.sampled_from(TEMP + ("seen",)))
+        bang = "!" if pred == "seen" else ""
+        owner = draw(st.sampled_from(("R", "r1", "r2")))
+        k = draw(st.integers(0, 3))
+        body = draw(st.sampled_from((f"{bang}{pred}({owner}, {k})",
+                                     f"{bang}{pred}({owner}, N), N >= {k}")))
+        kind = draw(st.sampled_from(("always", "eventually")))
+        if kind == "always" and draw(st.booleans()):
+            body = f"not {body}"
+        out.append(parse_property(kind, body))
+    return out
+
+
+@SETTINGS
+@given(programs(), properties())
+def test_property_verdicts_are_the_same_with_every_reduction_on_and_off(text, props):
+    program = _load(text)
+    if program is None:
+        return
+    config = ModelConfig(robots=ROBOTS)
+    always = [p for p in props if p.kind == "always"]
+    eventually = [p for p in props if p.kind == "eventually"]
+    outcomes = set()
+    for sym in (False, True):
+        for por in (False, True):
+            r = verify(program, config, Options(max_states=20_000, symmetry=sym, por=por),
+                       always, eventually)
+            if not r.complete:
+                return
+            outcomes.add((tuple((v.name, v.holds) for v in r.verdicts),
+                          tuple((x.goal, x.reached) for x in r.goals)))
+    assert len(outcomes) == 1, (text, [p.text for p in props])
+
+
+@SETTINGS
+@given(programs())
+def test_the_compact_tuple_is_a_canonical_key(text):
+    """Without symmetry or a clock the explorer keys a state by its compact
+    tuple: the same graph as keying it by Canon's key."""
+    import rmr.verify.compact as compact
+
+    program = _load(text)
+    if program is None:
+        return
+    config = ModelConfig(robots=ROBOTS)
+    options = Options(max_states=20_000, symmetry=False, por=False)
+    by_tuple = explore(Model(program, config), options)
+    assert compact.Engine(Model(program, config), _canon(program, config)).plain
+    original = compact.Engine.__init__
+
+    def keyed_by_canon(self, model, canon):
+        original(self, model, canon)
+        self.plain = False
+
+    compact.Engine.__init__ = keyed_by_canon
+    try:
+        by_canon = explore(Model(program, config), options)
+    finally:
+        compact.Engine.__init__ = original
+    assert (len(by_tuple.keys), by_tuple.transitions, len(by_tuple.terminal)) == \
+        (len(by_canon.keys), by_canon.transitions, len(by_canon.terminal))
+
+
+def _canon(program, config):
+    from rmr.verify.canon import Canon
+    return Canon(Model(program, config), False)
