@@ -28,7 +28,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from rmr.net import codec, launcher  # noqa: E402
-from rmr.net.auth import new_key, public_key, public_hex, sign, verifies  # noqa: E402
+from rmr.net.auth import new_key  # noqa: E402
 from rmr.net.launcher import Watcher, ZenohFleet  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -148,18 +148,29 @@ def throughput(facts: int, workdir: Path) -> float:
     return facts / (last - first)
 
 
-def signing(n: int) -> tuple[float, float]:
+def signing(n: int) -> tuple[float, float, float, float]:
+    """µs per datagram: Ed25519 sign, verify (over the codec's bytes), and
+    the binary codec's encode and decode of one token datagram."""
     key = new_key()
-    pub = public_key(public_hex(key))
+    pub = key.public_key()
     d = codec.Datagram("lab", "r1", 1, "r2", 1, "data", 7, ("token", ("r2", 12)))
-    body = d.signed_bytes()
+    body = codec.encode(d)
     t = time.perf_counter()
-    sigs = [sign(key, body) for _ in range(n)]
+    sigs = [key.sign(body) for _ in range(n)]
     t_sign = (time.perf_counter() - t) / n
     t = time.perf_counter()
-    assert all(verifies(pub, body, s) for s in sigs)
+    for s in sigs:
+        pub.verify(s, body)
     t_verify = (time.perf_counter() - t) / n
-    return t_sign * 1e6, t_verify * 1e6
+    t = time.perf_counter()
+    for _ in range(n):
+        codec.encode(d)
+    t_encode = (time.perf_counter() - t) / n
+    t = time.perf_counter()
+    for _ in range(n):
+        codec.decode(body)
+    t_decode = (time.perf_counter() - t) / n
+    return t_sign * 1e6, t_verify * 1e6, t_encode * 1e6, t_decode * 1e6
 
 
 def ring(robots: int, workdir: Path) -> tuple[float, float]:
@@ -196,7 +207,7 @@ def main(argv=None) -> int:
             router.stop()
         fps = throughput(args.facts, workdir)
         zw, lw = ring(args.robots, workdir)
-    s_us, v_us = signing(2000)
+    s_us, v_us, e_us, d_us = signing(2000)
     p50, p99 = percentile(lat, 50), percentile(lat, 99)
     r50, r99 = percentile(raw, 50), percentile(raw, 99)
     print(f"| measure | rmr robot | raw Zenoh | ratio |")
@@ -205,6 +216,7 @@ def main(argv=None) -> int:
     print(f"| hop latency p99 (ms) | {p99:.3f} | {r99:.3f} | {p99 / r99:.2f} |")
     print(f"| sustained facts/s, r1 -> r2 | {fps:,.0f} | | |")
     print(f"| Ed25519 sign / verify per datagram (µs) | {s_us:.1f} / {v_us:.1f} | | |")
+    print(f"| codec encode / decode per datagram (µs) | {e_us:.1f} / {d_us:.1f} | | |")
     print(f"| token ring, {args.robots} processes vs logical fleet (wall s) | {zw:.2f} | "
           f"{lw:.2f} (logical) | {zw / lw:.2f} |")
     return 0

@@ -105,7 +105,8 @@ def robot(program, rid, fleet, robots, connect, listen, multicast, mode, seed, e
     from rmr.fleet.world import DEFAULT_WORLD, WorldError, load_world
     from rmr.net.auth import AuthError, public_hex, read_key
     from rmr.net.keys import check_name
-    from rmr.net.robot import NodeOptions, RobotNode, new_incarnation, open_robot_session
+    from rmr.net.robot import (NodeOptions, RobotNode, TraceBuffer, new_incarnation,
+                               open_robot_session)
     from rmr.net.session import SessionError
 
     try:
@@ -139,9 +140,8 @@ def robot(program, rid, fleet, robots, connect, listen, multicast, mode, seed, e
                          limits=FleetLimits(wall_seconds=ROBOT_LIFETIME_S))
     options = NodeOptions(fleet, rid, new_incarnation(), epoch if epoch is not None else time.time(),
                           roster, key, inject_loss, driver)
-    trace_file = open(trace_path, "w", encoding="utf-8", buffering=1) if trace_path else None
-    trace = (lambda rec: trace_file.write(json.dumps(rec, ensure_ascii=False) + "\n")) \
-        if trace_file else None
+    # buffered: written when the robot's loop wakes, never on a datagram's path
+    trace = TraceBuffer(trace_path) if trace_path else None
     try:
         session = open_robot_session(connect, listen, multicast, mode, tls=_tls(tls_dir, rid))
     except SessionError as e:
@@ -157,8 +157,8 @@ def robot(program, rid, fleet, robots, connect, listen, multicast, mode, seed, e
             raise NetCliError(node.limit_error.code, node.limit_error.message)
     finally:
         session.close()
-        if trace_file:
-            trace_file.close()
+        if trace:
+            trace.close()
 
 
 def _tls(tls_dir: str | None, node: str) -> dict | None:

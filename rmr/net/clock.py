@@ -7,9 +7,12 @@ clock, in integer milliseconds since the fleet's epoch.
 
 Invariant: `now` is the time of the event being run (frozen while it
 runs), never earlier than its scheduled time; an event scheduled in the
-past runs as soon as possible instead of raising. Other threads (Zenoh
-callbacks) never touch the VM: they `post()` a call, which the robot's one
-thread runs as an event.
+past runs as soon as possible instead of raising. One thread at a time
+touches the queue: the robot's loop or a Zenoh datagram callback, holding
+the robot's lock (robot.py); other callbacks `post()` a call, which the
+loop runs. The loop sleeps until the next event is due (prepare_wait,
+sleep); scheduling an earlier event or posting wakes it, so a datagram
+that schedules nothing sooner costs the loop no wake-up.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ class WallClock(EventQueue):
         self.now = self.wall_ms()
         self._posted: collections.deque = collections.deque()
         self._wake = threading.Event()
+        self._until: int | None = None      # wall ms the loop sleeps until (None: running)
 
     def wall_ms(self) -> int:
         return int((time.time() - self.epoch) * 1000)
@@ -36,10 +40,15 @@ class WallClock(EventQueue):
     # ---------------------------------------------------------------- EventQueue, on the wall clock
 
     def schedule(self, at: int, action: Callable[..., None], *args: Any,
-                 keeps_alive: bool = True, phase: int = 0) -> Event:
-        """As EventQueue's, but a time already past runs as soon as possible."""
-        return super().schedule(max(int(at), self.now), action, *args,
-                                keeps_alive=keeps_alive, phase=phase)
+                 keeps_alive: bool = True, phase: int = 0, lazy: bool = False) -> Event:
+        """As EventQueue's, but a time already past runs as soon as possible.
+        An event due before the sleeping loop's wake-up time wakes it, unless
+        `lazy` (a retransmission timer: late by at most one loop wait)."""
+        at = max(int(at), self.now)
+        event = super().schedule(at, action, *args, keeps_alive=keeps_alive, phase=phase)
+        if not lazy and self._until is not None and at < self._until:
+            self._wake.set()
+        return event
 
     def _time_of(self, event: Event) -> int:
         return max(event.time, self.wall_ms())
@@ -51,19 +60,28 @@ class WallClock(EventQueue):
         self._posted.append((action, args))
         self._wake.set()
 
-    def wait(self, max_wait_s: float) -> None:
-        """Sleep until the next event is due, something is posted, or max_wait_s."""
-        if self._posted:
-            return
-        t = self.next_time()
-        wait = max_wait_s if t is None else min(max_wait_s, max(0.0, (t - self.wall_ms()) / 1000))
-        if wait > 0:
-            self._wake.wait(wait)
+    def prepare_wait(self, max_wait_s: float) -> float:
+        """Holding the robot's lock: how long the loop may sleep (until the
+        next event is due, at most max_wait_s); from now on an earlier event
+        or a post wakes it."""
         self._wake.clear()
+        if self._posted:
+            return 0.0
+        t = self.next_time()
+        now = self.wall_ms()
+        wait = max_wait_s if t is None else min(max_wait_s, max(0.0, (t - now) / 1000))
+        self._until = now + int(wait * 1000)
+        return wait
 
-    def run_once(self, max_wait_s: float = 0.05) -> int:
-        """Run posted calls and due events; wait at most max_wait_s for more.
-        Returns how many ran."""
+    def sleep(self, wait_s: float) -> None:
+        """Without the lock: sleep what prepare_wait allowed, or until woken."""
+        if wait_s > 0:
+            self._wake.wait(wait_s)
+        self._until = None
+
+    def run_once(self) -> int:
+        """Run posted calls and due events. Returns how many ran."""
+        self._until = None
         ran = 0
         while self._posted:
             action, args = self._posted.popleft()
@@ -75,6 +93,4 @@ class WallClock(EventQueue):
             ran += 1
             if self._posted:
                 return ran
-        if not ran and max_wait_s > 0:
-            self.wait(max_wait_s)
         return ran

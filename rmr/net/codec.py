@@ -1,34 +1,51 @@
 """Fact messages on the wire: one datagram of the reliable protocol per
-Zenoh sample, as canonical JSON, signed when the fleet is closed.
+Zenoh sample, struct-packed (little-endian), signed when the fleet is closed.
 
-    {"v": 1, "fleet": F, "src": S, "inc": I, "dst": D, "dinc": J,
-     "kind": "data" | "ack", "seq": N, "fact": [PRED, [ARG, ...]], "sig": HEX}
+    magic "RM" | version u8 (2) | kind u8 | flags u8 | inc u64 | dinc u64 | seq u64
+    fleet str8 | src str8 | dst str8
+    data only: predicate str8 | argc u8 | argc x (tag u8, value)
+    signed only (flags bit 0): the 64-byte Ed25519 signature of every byte before it
 
-`inc` is the sender's incarnation (it grows when a robot process restarts;
-a receiver keeps per-incarnation link state, so a restarted robot's
-sequence numbers start again at 0 without being taken for replays) and
-`dinc` the incarnation of the receiver the sender knows of (0: none yet).
-`fact` is present on data datagrams only: the predicate's name and each
-argument as [tag, value] with tag i (int32), f (binary32), b (bool),
-a (atom, robot or area) or s (string literal). `sig` is the Ed25519
-signature of the canonical JSON of every other field.
+str8 is a u8 length and UTF-8; tag `i` is an int32, `f` a binary64, `b` a
+u8 (0/1), `a` (atom, robot or area) and `s` (string literal) a u16 length
+and UTF-8. kind 0 is data, 1 an ack. `inc` is the sender's incarnation (it
+grows when a robot process restarts; a receiver keeps per-incarnation link
+state, so a restarted robot's sequence numbers start again at 0 without
+being taken for replays) and `dinc` the incarnation of the receiver the
+sender knows of (0: none yet). The signature covers exactly the bytes sent
+before it, so what is checked is what was received.
 
 Invariant: decode() either returns a Datagram whose every field has its
-declared type, or raises WireError with the reason counted by receivers;
-it never raises anything else, whatever the bytes.
+declared type and bounds, or raises WireError with the reason counted by
+receivers; it never raises anything else, whatever the bytes (bounded:
+at most MAX_DATAGRAM bytes, MAX_ARGS arguments).
+
+The JSON helpers (canonical, encode_value, decode_value) are the bridge
+driver's (drivers.py), whose messages stay JSON for firmware and ROS 2.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import struct
 from dataclasses import dataclass
 
 from rmr.vm.values import INT_MAX, INT_MIN, Text
 
-VERSION = 1
+VERSION = 2
+MAGIC = b"RM"
 MAX_DATAGRAM = 64 * 1024
+MAX_ARGS = 64
+SIG_LEN = 64
 KINDS = ("data", "ack")
+SIGNED = 1
+
+_HEAD = struct.Struct("<2sBBBQQQ")        # magic, version, kind, flags, inc, dinc, seq
+_I32 = struct.Struct("<i")
+_F64 = struct.Struct("<d")
+_U16 = struct.Struct("<H")
+_U64_MAX = 2 ** 64 - 1
 
 
 class WireError(ValueError):
@@ -49,18 +66,128 @@ class Datagram:
     kind: str
     seq: int
     fact: tuple[str, tuple] | None = None
-    sig: str | None = None
+    sig: bytes | None = None          # decoded: the signature received
+    signed: bytes = b""               # decoded: the bytes the signature covers
 
-    def body(self) -> dict:
-        d = {"v": VERSION, "fleet": self.fleet, "src": self.src, "inc": self.inc,
-             "dst": self.dst, "dinc": self.dinc, "kind": self.kind, "seq": self.seq}
-        if self.fact is not None:
-            d["fact"] = [self.fact[0], [encode_value(v) for v in self.fact[1]]]
-        return d
 
-    def signed_bytes(self) -> bytes:
-        return canonical(self.body())
+def _str8(s: str) -> bytes:
+    b = s.encode("utf-8")
+    if len(b) > 255:
+        raise WireError("malformed", "a name longer than 255 bytes")
+    return bytes((len(b),)) + b
 
+
+def _value(v) -> bytes:
+    if isinstance(v, bool):
+        return b"b\x01" if v else b"b\x00"
+    if isinstance(v, int):
+        return b"i" + _I32.pack(v)
+    if isinstance(v, float):
+        return b"f" + _F64.pack(v)
+    b = str(v).encode("utf-8")
+    return (b"s" if isinstance(v, Text) else b"a") + _U16.pack(len(b)) + b
+
+
+def header(fleet: str, src: str, dst: str) -> bytes:
+    """The names part of a datagram: constant per link, so senders cache it."""
+    return _str8(fleet) + _str8(src) + _str8(dst)
+
+
+def fact_bytes(pred: str, args: tuple) -> bytes:
+    return _str8(pred) + bytes((len(args),)) + b"".join(_value(v) for v in args)
+
+
+def pack(kind: int, flags: int, inc: int, dinc: int, seq: int, names: bytes,
+         fact: bytes = b"") -> bytes:
+    """A datagram's bytes before any signature (the sender's fast path)."""
+    return _HEAD.pack(MAGIC, VERSION, kind, flags, inc, dinc, seq) + names + fact
+
+
+def encode(d: Datagram, key=None) -> bytes:
+    """The bytes of `d`; signed by `key` (an Ed25519 private key) when given."""
+    fact = fact_bytes(*d.fact) if d.kind == "data" and d.fact is not None else b""
+    body = pack(KINDS.index(d.kind), SIGNED if key is not None else 0, d.inc, d.dinc, d.seq,
+                header(d.fleet, d.src, d.dst), fact)
+    return body + key.sign(body) if key is not None else body
+
+
+def decode(raw: bytes) -> Datagram:
+    if len(raw) > MAX_DATAGRAM:
+        raise WireError("malformed", f"datagram of {len(raw)} bytes (limit {MAX_DATAGRAM})")
+    try:
+        return _decode(raw)
+    except WireError:
+        raise
+    except (struct.error, UnicodeDecodeError, IndexError, ValueError):
+        raise WireError("malformed", "a truncated or malformed datagram") from None
+
+
+def _decode(raw: bytes) -> Datagram:
+    magic, version, kind, flags, inc, dinc, seq = _HEAD.unpack_from(raw, 0)
+    if magic != MAGIC or version != VERSION:
+        raise WireError("malformed", "not an RMR datagram of this version")
+    if kind > 1 or flags & ~SIGNED:
+        raise WireError("malformed", "unknown datagram kind or flags")
+    end = len(raw)
+    sig = None
+    if flags & SIGNED:
+        end -= SIG_LEN
+        if end < _HEAD.size:
+            raise WireError("malformed", "a signed datagram shorter than its signature")
+        sig = bytes(raw[end:])
+    pos = _HEAD.size
+    names = []
+    for _ in range(3):
+        n = raw[pos]
+        names.append(raw[pos + 1:pos + 1 + n].decode("utf-8"))
+        pos += 1 + n
+    if pos > end or not all(names):
+        raise WireError("malformed", "a header field is missing")
+    fact = None
+    if kind == 0:
+        n = raw[pos]
+        pred = raw[pos + 1:pos + 1 + n].decode("utf-8")
+        pos += 1 + n
+        argc = raw[pos]
+        pos += 1
+        if argc > MAX_ARGS or not pred:
+            raise WireError("malformed", "a data datagram carries a predicate and its arguments")
+        args = []
+        for _ in range(argc):
+            tag = raw[pos]
+            pos += 1
+            if tag == 0x69:                                   # i
+                args.append(_I32.unpack_from(raw, pos)[0])
+                pos += 4
+            elif tag == 0x66:                                 # f
+                v = _F64.unpack_from(raw, pos)[0]
+                if not math.isfinite(v):
+                    raise WireError("malformed", "a float argument is not finite")
+                args.append(v)
+                pos += 8
+            elif tag == 0x62:                                 # b
+                b = raw[pos]
+                if b > 1:
+                    raise WireError("malformed", "a bool argument is neither 0 nor 1")
+                args.append(b == 1)
+                pos += 1
+            elif tag in (0x61, 0x73):                         # a, s
+                n = _U16.unpack_from(raw, pos)[0]
+                text = raw[pos + 2:pos + 2 + n].decode("utf-8")
+                if len(text.encode("utf-8")) != n or (tag == 0x61 and not text):
+                    raise WireError("malformed", "a truncated or empty name")
+                args.append(Text(text) if tag == 0x73 else text)
+                pos += 2 + n
+            else:
+                raise WireError("malformed", f"unknown argument tag {tag}")
+        fact = (pred, tuple(args))
+    if pos != end:
+        raise WireError("malformed", "a datagram's length does not match its fields")
+    return Datagram(names[0], names[1], inc, names[2], dinc, KINDS[kind], seq, fact, sig,
+                    bytes(raw[:end]) if sig is not None else b"")
+
+
+# ------------------------------------------------------------------ JSON (bridge driver)
 
 def canonical(obj) -> bytes:
     return json.dumps(obj, sort_keys=True, separators=(",", ":"), ensure_ascii=False,
@@ -94,41 +221,3 @@ def decode_value(item):
     if tag == "a" and isinstance(v, str) and v:
         return v
     raise WireError("malformed", f"argument {item!r} is not a valid {tag!r} value")
-
-
-def encode(d: Datagram) -> bytes:
-    body = d.body()
-    if d.sig is not None:
-        body["sig"] = d.sig
-    return canonical(body)
-
-
-def decode(raw: bytes) -> Datagram:
-    if len(raw) > MAX_DATAGRAM:
-        raise WireError("malformed", f"datagram of {len(raw)} bytes (limit {MAX_DATAGRAM})")
-    try:
-        obj = json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, ValueError, RecursionError):
-        raise WireError("malformed", "not a JSON datagram") from None
-    if not isinstance(obj, dict) or obj.get("v") != VERSION:
-        raise WireError("malformed", "not an RMR datagram of this version")
-    strs = ("fleet", "src", "dst", "kind")
-    ints = ("inc", "dinc", "seq")
-    if not all(isinstance(obj.get(k), str) for k in strs) or not all(
-            isinstance(obj.get(k), int) and not isinstance(obj.get(k), bool) and obj[k] >= 0
-            for k in ints):
-        raise WireError("malformed", "a header field is missing or of the wrong type")
-    if obj["kind"] not in KINDS:
-        raise WireError("malformed", f"unknown datagram kind {obj['kind']!r}")
-    fact = None
-    if obj["kind"] == "data":
-        f = obj.get("fact")
-        if not (isinstance(f, list) and len(f) == 2 and isinstance(f[0], str)
-                and isinstance(f[1], list) and len(f[1]) <= 64):
-            raise WireError("malformed", "a data datagram carries [predicate, [args]]")
-        fact = (f[0], tuple(decode_value(a) for a in f[1]))
-    sig = obj.get("sig")
-    if sig is not None and not isinstance(sig, str):
-        raise WireError("malformed", "the signature is not a hex string")
-    return Datagram(obj["fleet"], obj["src"], obj["inc"], obj["dst"], obj["dinc"],
-                    obj["kind"], obj["seq"], fact, sig)

@@ -6,6 +6,8 @@
     rmr/<fleet>/<robot>/sense        sensed facts inserted/retracted at the robot
     rmr/<fleet>/<robot>/status       the robot's progress (launcher's quiescence)
     rmr/<fleet>/<robot>/state        queryable: the robot's final state
+    rmr/<fleet>/<robot>/beat         signed heartbeats: a closed fleet's membership
+    rmr/<fleet>/sched                the scheduler's claims and grants (scheduler.py)
     rmr/<fleet>/alive/<robot>        liveliness token: membership
     rmr/<fleet>/control              fleet-wide commands (stop)
 
@@ -49,6 +51,14 @@ def status(fleet: str, robot: str = "*") -> str:
 
 def state(fleet: str, robot: str) -> str:
     return f"rmr/{fleet}/{robot}/state"
+
+
+def beat(fleet: str, robot: str = "*") -> str:
+    return f"rmr/{fleet}/{robot}/beat"
+
+
+def sched(fleet: str) -> str:
+    return f"rmr/{fleet}/sched"
 
 
 def alive(fleet: str, robot: str = "*") -> str:

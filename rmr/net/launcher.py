@@ -65,6 +65,7 @@ class ZenohFleet:
     world: str | None = None
     trust: str | None = None               # fleet directory of a closed fleet
     tls: str | None = None                 # fleet directory with tls/ certificates
+    trace_dir: Path | None = None          # each robot traces to trace_dir/ID.jsonl
     epoch: float = field(default_factory=time.time)
     port: int = field(default_factory=free_port)
     router: subprocess.Popen | None = None
@@ -98,7 +99,25 @@ class ZenohFleet:
             argv += ["--trust", self.trust, "--key", str(Path(self.trust) / "keys" / f"{rid}.key")]
         if self.tls:
             argv += ["--tls", self.tls]
+        if self.trace_dir is not None:
+            argv += ["--trace", str(self.trace(rid))]
         self.procs[rid] = self._spawn(argv, f"{rid}.log")
+
+    def trace(self, rid: str) -> Path:
+        return Path(self.trace_dir) / f"{rid}.jsonl"
+
+    def trace_events(self, rid: str) -> list[dict]:
+        """The robot's trace so far (its loop writes it when it wakes)."""
+        p = self.trace(rid)
+        if not p.exists():
+            return []
+        out = []
+        for line in p.read_text(errors="replace").splitlines():
+            try:
+                out.append(json.loads(line))
+            except ValueError:
+                pass                          # a line being written
+        return out
 
     def start(self) -> None:
         self.start_router()

@@ -7,7 +7,6 @@ import json
 import subprocess
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -15,7 +14,7 @@ import zenoh
 
 from rmr.net import codec, keys
 from rmr.net.auth import (AuthError, add_robot, check_bytecode, init_fleet, load_roster, new_key,
-                          read_key, sign, sign_bytecode)
+                          read_key, sign_bytecode)
 from rmr.net.launcher import Watcher, ZenohFleet
 from rmr.net.session import config
 from tests.net.conftest import ROOT, compile_to
@@ -83,9 +82,8 @@ def test_a_robot_must_hold_the_key_the_roster_names(closed):
     assert proc.returncode == 1 and "error[E132]" in proc.stderr
 
 
-def _datagram(src, dst, seq, fact, key=None, inc=1):
-    d = codec.Datagram("lab", src, inc, dst, 0, "data", seq, fact)
-    return replace(d, sig=sign(key, d.signed_bytes())) if key is not None else d
+def _datagram(src, dst, seq, fact, key=None, inc=1) -> bytes:
+    return codec.encode(codec.Datagram("lab", src, inc, dst, 0, "data", seq, fact), key)
 
 
 def test_intruders_are_dropped_and_counted_never_inserted(closed, fleets):
@@ -103,11 +101,11 @@ def test_intruders_are_dropped_and_counted_never_inserted(closed, fleets):
         before = watcher.state("r2")
         assert before["robot"]["facts"] == ["!next(r2, r3)"]
         # the legitimate datagrams r2 received, captured before any forgery
-        data = [c for c in captured if json.loads(c)["kind"] == "data"]
+        data = [c for c in captured if codec.decode(c).kind == "data"]
         assert data, "no datagram for r2 was seen on the wire"
         forged = ("token", (("r2"), 7))
         r3_key = read_key(fleet_dir / "keys" / "r3.key")
-        put = lambda d: watcher.session.put(keys.inbox("lab", "r2"), codec.encode(d))
+        put = lambda raw: watcher.session.put(keys.inbox("lab", "r2"), raw)
         put(_datagram("r1", "r2", 0, forged))                        # unsigned
         put(_datagram("r1", "r2", 1, forged, key=new_key()))         # signed by a stranger
         put(_datagram("r9", "r2", 0, forged, key=new_key()))         # not in the roster
