@@ -3,11 +3,13 @@
   latency    fact hop latency through two `rmr robot` processes (a token
              passed back and forth, one VM firing per hop), p50/p99, against
              raw Zenoh pub/sub ping-pong between two processes in the same run
+             (rounds alternating the two)
   throughput sustained facts/s from one robot process to another
   signing    Ed25519 sign and verify per datagram (closed fleet), in-process
   ring       wall time of a 16-process token ring against the logical fleet
 
-    python bench/bench_transport.py [--hops 400] [--facts 1000] [--robots 16] [--markdown]
+    python bench/bench_transport.py [--hops 400] [--facts 1000] [--robots 16] [--rounds 3]
+                                    [--markdown]
 
 It prints one Markdown table (docs/distributed.md); `--markdown` says so
 to bench/docblocks.py and changes nothing.
@@ -62,13 +64,13 @@ def traced_fleet(program: Path, robots: tuple[str, ...], name: str, workdir: Pat
     return fleet, traces
 
 
-def rmr_latency(hops: int, workdir: Path) -> list[float]:
+def rmr_latency(hops: int, workdir: Path, name: str = "latency") -> list[float]:
     program = compile_program(textwrap.dedent(f"""\
         !next(r1, r2). !next(r2, r1).
         token(r1, {hops}).
         token(A, K), !next(A, B), K > 0, J = K - 1 -o token(B, J).
         """), workdir / "pingpong.rmrb")
-    fleet, traces = traced_fleet(program, ("r1", "r2"), "latency", workdir)
+    fleet, traces = traced_fleet(program, ("r1", "r2"), name, workdir)
     watcher = Watcher(fleet)
     try:
         if not watcher.wait_quiescent(120):
@@ -192,19 +194,25 @@ def main(argv=None) -> int:
     ap.add_argument("--facts", type=int, default=1000,
                     help="facts streamed r1 -> r2 (under the 1,024-per-link in-flight limit)")
     ap.add_argument("--robots", type=int, default=16)
+    ap.add_argument("--rounds", type=int, default=3,
+                    help="latency rounds, rmr and raw Zenoh alternating")
     ap.add_argument("--markdown", action="store_true",
                     help="the output is already the Markdown table (for bench/docblocks.py)")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory() as d:
         workdir = Path(d)
-        lat = rmr_latency(args.hops, workdir)
-        router = ZenohFleet(workdir / "none", ())
-        router.start_router()
-        time.sleep(0.3)
-        try:
-            raw = raw_latency(args.hops, router.endpoint)
-        finally:
-            router.stop()
+        # rounds alternate the two, so that a change of the machine's load
+        # between them weighs on both alike
+        lat, raw = [], []
+        for i in range(args.rounds):
+            lat += rmr_latency(args.hops, workdir, f"latency{i}")
+            router = ZenohFleet(workdir / "none", ())
+            router.start_router()
+            time.sleep(0.3)
+            try:
+                raw += raw_latency(args.hops, router.endpoint)
+            finally:
+                router.stop()
         fps = throughput(args.facts, workdir)
         zw, lw = ring(args.robots, workdir)
     s_us, v_us, e_us, d_us = signing(2000)
@@ -212,7 +220,7 @@ def main(argv=None) -> int:
     r50, r99 = percentile(raw, 50), percentile(raw, 99)
     print(f"| measure | rmr robot | raw Zenoh | ratio |")
     print(f"| --- | ---: | ---: | ---: |")
-    print(f"| hop latency p50 (ms, {len(lat)} hops) | {p50:.3f} | {r50:.3f} | {p50 / r50:.2f} |")
+    print(f"| hop latency p50 (ms, {len(lat)} hops, {args.rounds} rounds) | {p50:.3f} | {r50:.3f} | {p50 / r50:.2f} |")
     print(f"| hop latency p99 (ms) | {p99:.3f} | {r99:.3f} | {p99 / r99:.2f} |")
     print(f"| sustained facts/s, r1 -> r2 | {fps:,.0f} | | |")
     print(f"| Ed25519 sign / verify per datagram (µs) | {s_us:.1f} / {v_us:.1f} | | |")

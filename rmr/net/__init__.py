@@ -9,10 +9,12 @@ fleet of such processes and reports as the logical fleet does.
 
     keys.py      the key-expression layout, defined once
     clock.py     the wall-clock event queue (EventQueue's interface)
-    codec.py     fact messages on the wire: typed values, signed envelopes
+    codec.py     fact messages on the wire: binary, typed values, signed
     auth.py      fleet keys, the owner-signed roster, bytecode signatures
     session.py   Zenoh session configuration (peer/client/router)
     robot.py     one robot process; membership from Zenoh liveliness
+    beats.py     a closed fleet's membership: signed heartbeats
+    scheduler.py exclusive areas: the deadline scheduler, leader failover
     drivers.py   action drivers: logical (fixed delay) and the bridge
     launcher.py  N robot processes + a router, quiescence, the result
 

@@ -5,13 +5,19 @@ Zenoh under the logical fleet's reliable protocol.
 rmr.fleet.fleet.Fleet and runs exactly one local VM); what differs:
 
 * time is the wall clock (clock.WallClock), in ms since the fleet's epoch;
-* datagrams of the reliable protocol (rmr/fleet/network.py, unchanged) go
-  out as Zenoh samples to `rmr/<fleet>/<dst>/in` and come in on the
-  robot's own key (codec.py); in a closed fleet each is signed and checked;
+* datagrams of the reliable protocol (rmr/fleet/network.py) go out as
+  Zenoh samples to `rmr/<fleet>/<dst>/in` and come in on the robot's own
+  key (codec.py, binary); in a closed fleet each is signed and checked. A
+  datagram is handled on Zenoh's thread (no hand-off): decoded, checked,
+  delivered, the VM run, and only then acknowledged; retransmission
+  timers never wake the loop (the ack cancels them first);
 * membership is Zenoh liveliness: each process declares
   `rmr/<fleet>/alive/<robot>/<incarnation>`; when robot M appears or goes,
-  this robot gets `alive(R, M)` / `left(R, M)` (prelude predicates);
-* actions go to a driver (drivers.py).
+  this robot gets `alive(R, M)` / `left(R, M)` (fleet.rmr). A closed fleet
+  takes signed beats instead (beats.py), since anyone can declare a token;
+* `claim(R, A)` / `release(R, A)` (fleet.rmr) go to the scheduler service
+  (scheduler.py), whose leader is the first live robot of the fleet;
+* other actions go to a driver (drivers.py).
 
 Receivers drop and count, never insert: a datagram that does not decode,
 is for another fleet or robot, comes from a robot not in the roster, has a
@@ -46,6 +52,7 @@ from rmr.net.scheduler import Scheduler
 from rmr.net.session import config as session_config, open_session
 
 STATUS_EVERY_MS = 250      # a robot's status goes out at least this often
+TRACE_FLUSH_S = 0.5        # a trace is written this often
 CONFIRM_S = 0.5            # a liveliness DELETE is confirmed by a query this long
 SWITCH_INTERVAL_S = 0.0005  # the robot's loop yields the GIL to a datagram this soon
 STATUS_MIN_MS = 20         # and, when it changed, at most this often (not per datagram)
@@ -502,7 +509,7 @@ class RobotNode(Fleet):
                         self._beat()
                     if self.scheduler is not None and self._started:
                         self._scheduled(self.scheduler.tick)
-                    records = self.trace.take() if isinstance(self.trace, TraceBuffer) else None
+                    records = self.trace.take(False) if isinstance(self.trace, TraceBuffer) else None
                     wait_s = clock.prepare_wait(0.05)
                 if records:
                     self.trace.write(records)
@@ -572,13 +579,14 @@ class RobotNode(Fleet):
 
 class TraceBuffer:
     """`rmr robot --trace FILE`: records are kept as they come (no work on
-    a datagram's path but an append) and written, one JSON line each, when
-    the robot's loop flushes (each time it wakes, and at exit)."""
+    a datagram's path but an append) and written, one JSON line each, by
+    the robot's loop (at most every TRACE_FLUSH_S, and at exit)."""
 
     def __init__(self, path: str, program=None) -> None:
         self.file = open(path, "w", encoding="utf-8")
         self.records: list[dict] = []
         self.program = program          # set by RobotNode: a payload's fact text
+        self._taken = time.monotonic()
 
     def _line(self, record: dict) -> str:
         payload = record.pop("payload", None)
@@ -589,8 +597,13 @@ class TraceBuffer:
     def __call__(self, record: dict) -> None:
         self.records.append(record)
 
-    def take(self) -> list[dict]:
-        """Holding the robot's lock: the records so far."""
+    def take(self, force: bool = True) -> list[dict]:
+        """Holding the robot's lock: the records so far (unless `force`, only
+        every TRACE_FLUSH_S, so that writing seldom competes with datagrams)."""
+        now = time.monotonic()
+        if not force and now - self._taken < TRACE_FLUSH_S:
+            return []
+        self._taken = now
         records, self.records = self.records, []
         return records
 

@@ -161,3 +161,82 @@ def test_bad_names_endpoints_and_keys_are_coded_errors(closed, tmp_path):
         assert proc.returncode == 1, (args, proc.stderr)
         assert f"error[{expected}]" in proc.stderr, (args, proc.stderr)
         assert "Traceback" not in proc.stderr
+
+
+def test_forged_liveliness_and_beats_change_no_membership(closed, fleets, tmp_path):
+    """A closed fleet's membership is its robots' signed beats: tokens
+    declared by an intruder, and forged or replayed beats, change nothing;
+    a robot killed with -9 is still seen leaving within 2 s."""
+    from rmr.net import beats
+    fleet_dir, _ = closed
+    source = ROOT / "tests/net/programs/membership.rmr"
+    code = tmp_path / "m.rmrb"
+    signed = subprocess.run([sys.executable, "-m", "rmr.cli.rmrc", "compile", str(source), "-o",
+                             str(code), "-q", "--sign", str(fleet_dir / "owner.key")],
+                            capture_output=True, text=True, cwd=ROOT)
+    assert signed.returncode == 0, signed.stderr
+    robots = ("r1", "r2", "r3", "r4")
+    (tmp_path / "traces").mkdir()
+    fleet = ZenohFleet(code, robots, fleet="lab", trust=str(fleet_dir),
+                       trace_dir=tmp_path / "traces")
+    fleets.append(fleet)
+    fleet.start()
+    watcher = Watcher(fleet)
+    s = watcher.session
+    captured: list[bytes] = []
+    spy = s.declare_subscriber(keys.beat("lab", "r3"), lambda x: captured.append(x.payload.to_bytes()))
+    try:
+        assert watcher.wait_quiescent(40.0)
+        time.sleep(0.5)                                   # a few of r3's beats captured
+        before = watcher.state("r1")
+        assert sorted(before["robot"]["facts"]) == ["alive(r1, r2)", "alive(r1, r3)",
+                                                    "alive(r1, r4)", "job(r1, survey)"]
+        assert captured
+        # liveliness: a stranger joins, r3 "restarts" and "leaves"
+        tokens = [s.liveliness().declare_token("rmr/lab/alive/r9/5"),
+                  s.liveliness().declare_token(f"rmr/lab/alive/r3/{2**62}")]
+        time.sleep(0.3)
+        for t in tokens:
+            t.undeclare()
+        # beats: replayed as captured, r3's leaving beat signed by a stranger and by r2,
+        # one of r3's own beats turned into a leaving one, and garbage
+        now = int((time.time() - fleet.epoch) * 1000)
+        put = lambda raw: s.put(keys.beat("lab", "r3"), raw)
+        replay = list(captured)
+        for raw in replay:
+            put(raw)
+        inc = beats.decode_beat(replay[-1]).inc
+        put(beats.encode_beat("lab", "r3", inc, 10**9, now, True, new_key()))
+        put(beats.encode_beat("lab", "r3", inc, 10**9, now, True,
+                              read_key(fleet_dir / "keys" / "r2.key")))
+        flipped = bytearray(replay[-1])
+        flipped[3] |= beats.LEAVING
+        put(bytes(flipped))
+        put(b"RB\x01garbage")
+        time.sleep(1.5)
+        after = watcher.state("r1")
+        assert sorted(after["robot"]["facts"]) == sorted(before["robot"]["facts"])
+        assert after["robot"]["firings"] == before["robot"]["firings"]
+        rejected = after["rejected"]
+        assert rejected.get("bad signature", 0) >= 3
+        # the captured beats: each too old (older than beats.FRESH_MS) or not newer
+        assert rejected.get("replayed", 0) >= 1
+        assert rejected.get("replayed", 0) + rejected.get("stale beat", 0) >= len(replay), \
+            (rejected, len(replay))
+        assert rejected.get("malformed", 0) >= 1
+        # a real kill -9 is still seen, from the beats stopping
+        killed_at = time.time() - fleet.epoch
+        fleet.kill(fleet.procs["r3"])
+        fleet.procs["r3"].wait(5)
+        deadline = time.time() + 10
+        left: list = []
+        while time.time() < deadline and not left:
+            left = [e for e in fleet.trace_events("r1")
+                    if e["event"] == "left" and e.get("peer") == "r3"]
+            time.sleep(0.1)
+        assert left, "r1 never saw r3 leave"
+        assert left[0]["wall"] - killed_at <= 2.0
+        assert "covered(r1, survey, r3)" in watcher.state("r1")["robot"]["facts"]
+    finally:
+        spy.undeclare()
+        watcher.close()

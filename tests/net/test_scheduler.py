@@ -192,3 +192,36 @@ def test_a_killed_scheduler_leader_is_replaced_within_two_seconds_and_the_run_co
     spans.sort()
     for (_, end, a), (start, _, b) in zip(spans, spans[1:]):
         assert end <= start, f"{a} and {b} held the dock together"
+
+
+def test_in_a_closed_fleet_forged_and_replayed_grants_are_dropped_and_counted():
+    from rmr.net.auth import new_key
+    keys_ = {r: new_key() for r in ROBOTS}
+    pubs = {r: k.public_key() for r, k in keys_.items()}
+    out: dict[str, list[bytes]] = {r: [] for r in ROBOTS}
+    s = {r: Scheduler("f", r, ROBOTS, 1, out[r].append, key=keys_[r], public_keys=pubs)
+         for r in ROBOTS}
+    for r in ROBOTS:
+        s[r].membership(0, set(ROBOTS))
+        s[r].tick(0)
+    s["r3"].claim(10, "dock", 1000)
+    leader_msgs = []
+    forger = Scheduler("f", "r1", ROBOTS, 7, leader_msgs.append, key=new_key())  # not r1's key
+    forger.grants = {"dock": "r3"}
+    forger.leading_since = forger.started_ms = -10 ** 6
+    forger._decide(20)
+    grant = next(m for m in leader_msgs if b'"grant"' in m)
+    s["r3"].on_message(30, grant)                        # signed by a stranger as r1
+    s["r3"].on_message(30, grant.replace(b',"sig":"', b',"x":"'))       # unsigned
+    s["r3"].on_message(30, b"\xff not json")
+    assert s["r3"].mine.holds == set()
+    assert s["r3"].rejected == {"bad signature": 2, "malformed": 1}
+    # the real leader's grant is taken once; replayed, it is counted
+    for r in ROBOTS:
+        for raw in list(out[r]):
+            s["r1"].on_message(700, raw)
+    real = [m for m in out["r1"] if b'"grant"' in m and b'"r3"' in m][-1]
+    s["r3"].on_message(710, real)
+    assert s["r3"].mine.holds == {"dock"} and s["r3"].granted == ["dock"]
+    s["r3"].on_message(720, real)
+    assert s["r3"].rejected.get("replayed") == 1
