@@ -45,7 +45,8 @@ _HEAD = struct.Struct("<2sBBBQQQ")        # magic, version, kind, flags, inc, di
 _I32 = struct.Struct("<i")
 _F64 = struct.Struct("<d")
 _U16 = struct.Struct("<H")
-_U64_MAX = 2 ** 64 - 1
+NAMES_CACHED = 1024               # decoded (fleet, src, dst) headers kept, by their bytes
+_NAMES: dict[bytes, tuple[str, str, str]] = {}
 
 
 class WireError(ValueError):
@@ -136,13 +137,24 @@ def _decode(raw: bytes) -> Datagram:
             raise WireError("malformed", "a signed datagram shorter than its signature")
         sig = bytes(raw[end:])
     pos = _HEAD.size
-    names = []
-    for _ in range(3):
-        n = raw[pos]
-        names.append(raw[pos + 1:pos + 1 + n].decode("utf-8"))
-        pos += 1 + n
-    if pos > end or not all(names):
+    n1 = raw[pos]
+    n2 = raw[pos + 1 + n1]
+    n3 = raw[pos + 2 + n1 + n2]
+    after = pos + 3 + n1 + n2 + n3
+    names_raw = raw[pos:after]
+    names = _NAMES.get(names_raw)
+    if names is None:                 # a link not seen yet: decode and remember it
+        names = (raw[pos + 1:pos + 1 + n1].decode("utf-8"),
+                 raw[pos + 2 + n1:pos + 2 + n1 + n2].decode("utf-8"),
+                 raw[pos + 3 + n1 + n2:after].decode("utf-8"))
+        if after > end or not all(names):
+            raise WireError("malformed", "a header field is missing")
+        if len(_NAMES) >= NAMES_CACHED:
+            _NAMES.clear()
+        _NAMES[bytes(names_raw)] = names
+    elif after > end:
         raise WireError("malformed", "a header field is missing")
+    pos = after
     fact = None
     if kind == 0:
         n = raw[pos]

@@ -162,10 +162,14 @@ def test_a_killed_scheduler_leader_is_replaced_within_two_seconds_and_the_run_co
     def events(rid, kind):
         return [e for e in fleet.trace_events(rid) if e["event"] == kind]
     try:
+        def r1_leads_and_granted():          # as far as the traces written so far tell
+            return any(events(r, "granted") for r in ROBOTS[1:]) and all(
+                events(r, "leader") and events(r, "leader")[-1]["leader"] == "r1"
+                for r in ROBOTS[1:])
         deadline = time.time() + 40
-        while time.time() < deadline and not any(events(r, "granted") for r in ROBOTS[1:]):
+        while time.time() < deadline and not r1_leads_and_granted():
             time.sleep(0.05)
-        assert all(events(r, "leader")[-1]["leader"] == "r1" for r in ROBOTS[1:])
+        assert r1_leads_and_granted()
         killed_at = time.time() - fleet.epoch
         fleet.kill(fleet.procs["r1"])                     # kill -9 of the leader
         fleet.procs["r1"].wait(5)
@@ -179,6 +183,7 @@ def test_a_killed_scheduler_leader_is_replaced_within_two_seconds_and_the_run_co
         assert len(served) == 3, "the run did not complete after the leader died"
     finally:
         watcher.close()
+    fleet.stop()                                          # the robots write their traces out
     for r in ROBOTS[1:]:
         took_over = [e for e in events(r, "leader") if e["leader"] == "r2"]
         assert took_over, f"{r} never saw r2 lead"
