@@ -34,6 +34,7 @@ from rmr.net.auth import new_key  # noqa: E402
 from rmr.net.launcher import Watcher, ZenohFleet  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
+WARMUP = 20            # first hops / pings of a round, not counted
 
 
 def compile_program(text: str, out: Path) -> Path:
@@ -65,9 +66,12 @@ def traced_fleet(program: Path, robots: tuple[str, ...], name: str, workdir: Pat
 
 
 def rmr_latency(hops: int, workdir: Path, name: str = "latency") -> list[float]:
+    # the token starts when r1 sees r2 alive, so no hop waits for a process to start;
+    # the first WARMUP hops are left out, as raw Zenoh's first pings are
     program = compile_program(textwrap.dedent(f"""\
+        include "fleet.rmr".
         !next(r1, r2). !next(r2, r1).
-        token(r1, {hops}).
+        alive(r1, r2) -o token(r1, {hops + WARMUP}).
         token(A, K), !next(A, B), K > 0, J = K - 1 -o token(B, J).
         """), workdir / "pingpong.rmrb")
     fleet, traces = traced_fleet(program, ("r1", "r2"), name, workdir)
@@ -86,7 +90,8 @@ def rmr_latency(hops: int, workdir: Path, name: str = "latency") -> list[float]:
                 sends[(e["robot"], e["to"], e["seq"])] = e["wall"]
             elif e["event"] == "deliver":
                 delivers[(e["robot"], e["to"], e["seq"])] = e["wall"]
-    return [(delivers[k] - sends[k]) * 1000 for k in sends if k in delivers]
+    hops = sorted((sends[k], delivers[k]) for k in sends if k in delivers)
+    return [(d - t) * 1000 for t, d in hops[WARMUP:]]
 
 
 RAW_PONG = """
@@ -113,13 +118,13 @@ def raw_latency(n: int, endpoint: str) -> list[float]:
     time.sleep(1.0)
     one_way = []
     try:
-        for i in range(n + 20):
+        for i in range(n + WARMUP):
             got.clear()
             t = time.perf_counter()
             s.put("raw/ping", b"x" * 120)
             if not got.wait(2.0):
                 continue
-            if i >= 20:                                   # warm-up
+            if i >= WARMUP:
                 one_way.append((time.perf_counter() - t) * 500)   # half the round trip, ms
     finally:
         s.close()

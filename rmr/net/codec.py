@@ -2,13 +2,17 @@
 Zenoh sample, struct-packed (little-endian), signed when the fleet is closed.
 
     magic "RM" | version u8 (2) | kind u8 | flags u8 | inc u64 | dinc u64 | seq u64
+    acks only (flags bit 1): ack u64
     fleet str8 | src str8 | dst str8
     data only: predicate str8 | argc u8 | argc x (tag u8, value)
     signed only (flags bit 0): the 64-byte Ed25519 signature of every byte before it
 
 str8 is a u8 length and UTF-8; tag `i` is an int32, `f` a binary64, `b` a
 u8 (0/1), `a` (atom, robot or area) and `s` (string literal) a u16 length
-and UTF-8. kind 0 is data, 1 an ack. `inc` is the sender's incarnation (it
+and UTF-8. kind 0 is data, 1 an ack. A data datagram may carry an
+acknowledgement too (flags bit 1: the sequence number `ack` it
+acknowledges on the reverse link), so a fact answered at once costs one
+datagram instead of two. `inc` is the sender's incarnation (it
 grows when a robot process restarts; a receiver keeps per-incarnation link
 state, so a restarted robot's sequence numbers start again at 0 without
 being taken for replays) and `dinc` the incarnation of the receiver the
@@ -29,7 +33,7 @@ from __future__ import annotations
 import json
 import math
 import struct
-from dataclasses import dataclass
+from typing import NamedTuple
 
 from rmr.vm.values import INT_MAX, INT_MIN, Text
 
@@ -40,8 +44,10 @@ MAX_ARGS = 64
 SIG_LEN = 64
 KINDS = ("data", "ack")
 SIGNED = 1
+ACKS = 2
 
 _HEAD = struct.Struct("<2sBBBQQQ")        # magic, version, kind, flags, inc, dinc, seq
+_ACK = struct.Struct("<Q")
 _I32 = struct.Struct("<i")
 _F64 = struct.Struct("<d")
 _U16 = struct.Struct("<H")
@@ -57,8 +63,7 @@ class WireError(ValueError):
         self.reason = reason
 
 
-@dataclass(frozen=True, slots=True)
-class Datagram:
+class Datagram(NamedTuple):          # a tuple: cheap to make, one per datagram
     fleet: str
     src: str
     inc: int
@@ -69,6 +74,7 @@ class Datagram:
     fact: tuple[str, tuple] | None = None
     sig: bytes | None = None          # decoded: the signature received
     signed: bytes = b""               # decoded: the bytes the signature covers
+    ack: int | None = None            # data only: a piggybacked ack of the reverse link
 
 
 def _str8(s: str) -> bytes:
@@ -99,16 +105,19 @@ def fact_bytes(pred: str, args: tuple) -> bytes:
 
 
 def pack(kind: int, flags: int, inc: int, dinc: int, seq: int, names: bytes,
-         fact: bytes = b"") -> bytes:
+         fact: bytes = b"", ack: int | None = None) -> bytes:
     """A datagram's bytes before any signature (the sender's fast path)."""
-    return _HEAD.pack(MAGIC, VERSION, kind, flags, inc, dinc, seq) + names + fact
+    if ack is None:
+        return _HEAD.pack(MAGIC, VERSION, kind, flags, inc, dinc, seq) + names + fact
+    return _HEAD.pack(MAGIC, VERSION, kind, flags | ACKS, inc, dinc, seq) + _ACK.pack(ack) \
+        + names + fact
 
 
 def encode(d: Datagram, key=None) -> bytes:
     """The bytes of `d`; signed by `key` (an Ed25519 private key) when given."""
     fact = fact_bytes(*d.fact) if d.kind == "data" and d.fact is not None else b""
     body = pack(KINDS.index(d.kind), SIGNED if key is not None else 0, d.inc, d.dinc, d.seq,
-                header(d.fleet, d.src, d.dst), fact)
+                header(d.fleet, d.src, d.dst), fact, d.ack if d.kind == "data" else None)
     return body + key.sign(body) if key is not None else body
 
 
@@ -127,7 +136,7 @@ def _decode(raw: bytes) -> Datagram:
     magic, version, kind, flags, inc, dinc, seq = _HEAD.unpack_from(raw, 0)
     if magic != MAGIC or version != VERSION:
         raise WireError("malformed", "not an RMR datagram of this version")
-    if kind > 1 or flags & ~SIGNED:
+    if kind > 1 or flags & ~(SIGNED | ACKS) or (flags & ACKS and kind != 0):
         raise WireError("malformed", "unknown datagram kind or flags")
     end = len(raw)
     sig = None
@@ -137,6 +146,10 @@ def _decode(raw: bytes) -> Datagram:
             raise WireError("malformed", "a signed datagram shorter than its signature")
         sig = bytes(raw[end:])
     pos = _HEAD.size
+    ack = None
+    if flags & ACKS:
+        ack = _ACK.unpack_from(raw, pos)[0]
+        pos += _ACK.size
     n1 = raw[pos]
     n2 = raw[pos + 1 + n1]
     n3 = raw[pos + 2 + n1 + n2]
@@ -196,7 +209,7 @@ def _decode(raw: bytes) -> Datagram:
     if pos != end:
         raise WireError("malformed", "a datagram's length does not match its fields")
     return Datagram(names[0], names[1], inc, names[2], dinc, KINDS[kind], seq, fact, sig,
-                    bytes(raw[:end]) if sig is not None else b"")
+                    bytes(raw[:end]) if sig is not None else b"", ack)
 
 
 # ------------------------------------------------------------------ JSON (bridge driver)

@@ -52,7 +52,9 @@ from rmr.net.scheduler import Scheduler
 from rmr.net.session import config as session_config, open_session
 
 STATUS_EVERY_MS = 250      # a robot's status goes out at least this often
-TRACE_FLUSH_S = 0.5        # a trace is written this often
+TRACE_FLUSH_S = 0.5        # a trace is written this often, when no datagram came
+TRACE_QUIET_MS = 100       # for this long
+TRACE_HELD = 200_000       # records; more are written at once
 CONFIRM_S = 0.5            # a liveliness DELETE is confirmed by a query this long
 SWITCH_INTERVAL_S = 0.0005  # the robot's loop yields the GIL to a datagram this soon
 STATUS_MIN_MS = 20         # and, when it changed, at most this often (not per datagram)
@@ -114,9 +116,20 @@ class ZenohNetwork(Network):
         out.timer = self.queue.schedule(self.queue.now + out.rto, self._timeout, src, dst, seq,
                                         lazy=True)
 
+    def piggyback(self, peer: str) -> int | None:
+        """An ack held for `peer`, to ride on a data datagram going there."""
+        held = self.held_acks
+        if held:
+            for i, (dst, ack) in enumerate(held):
+                if dst == peer:
+                    del held[i]
+                    return ack[1]
+        return None
+
     def receive_data(self, src: str, dst: str, packet: tuple) -> None:
         """A data datagram: delivered (and the VM run) first, acknowledged
-        right after, so the ack costs nothing on the fact's way."""
+        right after, so the ack costs nothing on the fact's way; a fact sent
+        back to `src` meanwhile carries the ack (piggyback)."""
         self.held_acks = []
         try:
             self._receive(src, dst, packet)
@@ -170,6 +183,7 @@ class RobotNode(Fleet):
         self._last_status = None
         self._last_status_ms = -STATUS_EVERY_MS
         self._peers: dict[str, tuple] = {}          # dst -> (cached names, publisher)
+        self._last_datagram_ms = -TRACE_QUIET_MS
         self._public_keys = ({rid: public_key(k) for rid, k in options.roster.robots.items()}
                              if options.roster is not None else {})
         # closed fleet: membership from signed beats, not from liveliness
@@ -265,7 +279,8 @@ class RobotNode(Fleet):
         if packet[0] == "data":
             pred, args = packet[2]
             raw = codec.pack(0, flags, o.incarnation, self.incarnations.get(dst, 0), packet[1],
-                             names, codec.fact_bytes(self.program.names[pred], args))
+                             names, codec.fact_bytes(self.program.names[pred], args),
+                             self.network.piggyback(dst))
         else:
             raw = codec.pack(1, flags, o.incarnation, self.incarnations.get(dst, 0), packet[1],
                              names)
@@ -275,6 +290,7 @@ class RobotNode(Fleet):
 
     def on_datagram(self, raw: bytes) -> None:
         o = self.options
+        self._last_datagram_ms = self.queue.now
         try:
             d = codec.decode(raw)
         except codec.WireError as e:
@@ -302,6 +318,8 @@ class RobotNode(Fleet):
         if d.kind == "ack":
             self.network._receive(d.src, o.me, ("ack", d.seq))
             return
+        if d.ack is not None:
+            self.network._receive(d.src, o.me, ("ack", d.ack))
         name, args = d.fact
         pred = self.program.pred_by_name.get(name)
         if pred is None or self.program.names[pred] != name:
@@ -509,7 +527,9 @@ class RobotNode(Fleet):
                         self._beat()
                     if self.scheduler is not None and self._started:
                         self._scheduled(self.scheduler.tick)
-                    records = self.trace.take(False) if isinstance(self.trace, TraceBuffer) else None
+                    records = (self.trace.take(False, busy=clock.wall_ms() - self._last_datagram_ms
+                                               < TRACE_QUIET_MS)
+                               if isinstance(self.trace, TraceBuffer) else None)
                     wait_s = clock.prepare_wait(0.05)
                 if records:
                     self.trace.write(records)
@@ -597,11 +617,14 @@ class TraceBuffer:
     def __call__(self, record: dict) -> None:
         self.records.append(record)
 
-    def take(self, force: bool = True) -> list[dict]:
-        """Holding the robot's lock: the records so far (unless `force`, only
-        every TRACE_FLUSH_S, so that writing seldom competes with datagrams)."""
+    def take(self, force: bool = True, busy: bool = False) -> list[dict]:
+        """Holding the robot's lock: the records so far. Unless `force`, only
+        every TRACE_FLUSH_S and not while datagrams come in (`busy`), so that
+        writing never competes with them for the GIL; at most TRACE_HELD
+        records wait."""
         now = time.monotonic()
-        if not force and now - self._taken < TRACE_FLUSH_S:
+        if not force and len(self.records) < TRACE_HELD and (
+                busy or now - self._taken < TRACE_FLUSH_S):
             return []
         self._taken = now
         records, self.records = self.records, []

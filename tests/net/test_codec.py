@@ -16,7 +16,8 @@ values = st.one_of(st.booleans(), st.integers(INT_MIN, INT_MAX),
 datagrams = st.builds(
     codec.Datagram, names, names, st.integers(0, 2**64 - 1), names, st.integers(0, 2**64 - 1),
     st.sampled_from(codec.KINDS), st.integers(0, 2**64 - 1),
-    st.tuples(names, st.lists(values, max_size=6).map(tuple)))
+    st.tuples(names, st.lists(values, max_size=6).map(tuple)),
+    sig=st.none(), signed=st.just(b""), ack=st.none())
 
 
 def _same(a: codec.Datagram, b: codec.Datagram) -> bool:
@@ -87,3 +88,11 @@ def test_truncation_is_detected_not_misread():
         except codec.WireError:
             continue
         raise AssertionError(f"a datagram cut at {cut} of {len(raw)} bytes was taken")
+
+
+@settings(max_examples=100, deadline=None)
+@given(datagrams, st.integers(0, 2**64 - 1))
+def test_a_piggybacked_ack_rides_on_data_only(d, ack):
+    got = codec.decode(codec.encode(d._replace(ack=ack)))
+    assert got.ack == (ack if d.kind == "data" else None)
+    assert _same(d, got)
