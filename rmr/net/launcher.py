@@ -175,7 +175,7 @@ class Watcher:
             tls = tls_settings(fleet.tls, "router")
         self.session = _open_retrying(session_config("client", connect=[fleet.endpoint], tls=tls))
         self.statuses: dict[str, dict] = {}
-        self.alive: set[str] = set()
+        self.tokens: set[str] = set()           # liveliness keys: robot and incarnation
         self._lock = threading.Lock()
         self._subs = [
             self.session.declare_subscriber(keys.status(fleet.fleet), self._on_status),
@@ -193,16 +193,30 @@ class Watcher:
                 self.statuses[st["robot"]] = st
 
     def _on_alive(self, sample) -> None:
-        parts = str(sample.key_expr).split("/")
-        if len(parts) == 5:
+        key = str(sample.key_expr)
+        parts = key.split("/")
+        if len(parts) != 5:
+            return
+        if str(sample.kind).endswith("PUT"):
             with self._lock:
-                (self.alive.add if str(sample.kind).endswith("PUT") else self.alive.discard)(parts[3])
+                self.tokens.add(key)
+        else:       # confirmed by a query, as robots do (robot.py: _confirm_gone)
+            threading.Thread(target=self._confirm_gone, args=(key,), daemon=True).start()
+
+    def _confirm_gone(self, key: str) -> None:
+        try:
+            still = any(r.ok is not None for r in self.session.liveliness().get(key, timeout=0.5))
+        except Exception:  # noqa: BLE001 - a closing session
+            still = False
+        if not still:
+            with self._lock:
+                self.tokens.discard(key)
 
     def quiet(self) -> tuple | None:
         """A fingerprint of the fleet when it looks quiescent, else None."""
         with self._lock:
             sts = [self.statuses.get(r) for r in self.fleet.robots]
-            alive = set(self.alive)
+            alive = {k.split("/")[3] for k in self.tokens}
         if any(s is None or not s["started"] for s in sts) or alive != set(self.fleet.robots):
             return None
         if any(s["pending"] or s["in_flight"] or s["running"] for s in sts):
