@@ -240,3 +240,20 @@ def test_forged_liveliness_and_beats_change_no_membership(closed, fleets, tmp_pa
     finally:
         spy.undeclare()
         watcher.close()
+
+
+def test_a_closed_fleet_takes_turns_through_its_signed_scheduler(closed):
+    from rmr.net import launcher
+    fleet_dir, _ = closed
+    code = compile_to(ROOT / "tests/net/programs/exclusive.rmr", fleet_dir.parent / "x.rmrb")
+    result = launcher.run_fleet(code.read_bytes(), ("r1", "r2", "r3", "r4"),
+                                trust=str(fleet_dir), limit_s=60)
+    assert result.quiescent
+    facts = {r.id: r.facts for r in result.result.robots}
+    assert all(f"!served({r})" in facts[r] for r in ("r2", "r3", "r4"))
+    assert result.rejected == {r: {} for r in ("r1", "r2", "r3", "r4")}   # all signed, all taken
+    # one robot in the dock at a time: the moveto of each turn starts after the last ends
+    turns = sorted((a["t"], r.id) for r in result.result.robots for a in r.actions
+                   if a["action"].startswith("moveto("))
+    assert len(turns) == 3
+    assert all(b - a >= 0.999 for (a, _), (b, _) in zip(turns, turns[1:]))   # moveto: 1 s
