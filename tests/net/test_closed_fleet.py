@@ -7,7 +7,6 @@ import json
 import subprocess
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -15,7 +14,7 @@ import zenoh
 
 from rmr.net import codec, keys
 from rmr.net.auth import (AuthError, add_robot, check_bytecode, init_fleet, load_roster, new_key,
-                          read_key, sign, sign_bytecode)
+                          read_key, sign_bytecode)
 from rmr.net.launcher import Watcher, ZenohFleet
 from rmr.net.session import config
 from tests.net.conftest import ROOT, compile_to
@@ -83,9 +82,8 @@ def test_a_robot_must_hold_the_key_the_roster_names(closed):
     assert proc.returncode == 1 and "error[E132]" in proc.stderr
 
 
-def _datagram(src, dst, seq, fact, key=None, inc=1):
-    d = codec.Datagram("lab", src, inc, dst, 0, "data", seq, fact)
-    return replace(d, sig=sign(key, d.signed_bytes())) if key is not None else d
+def _datagram(src, dst, seq, fact, key=None, inc=1) -> bytes:
+    return codec.encode(codec.Datagram("lab", src, inc, dst, 0, "data", seq, fact), key)
 
 
 def test_intruders_are_dropped_and_counted_never_inserted(closed, fleets):
@@ -103,11 +101,11 @@ def test_intruders_are_dropped_and_counted_never_inserted(closed, fleets):
         before = watcher.state("r2")
         assert before["robot"]["facts"] == ["!next(r2, r3)"]
         # the legitimate datagrams r2 received, captured before any forgery
-        data = [c for c in captured if json.loads(c)["kind"] == "data"]
+        data = [c for c in captured if codec.decode(c).kind == "data"]
         assert data, "no datagram for r2 was seen on the wire"
         forged = ("token", (("r2"), 7))
         r3_key = read_key(fleet_dir / "keys" / "r3.key")
-        put = lambda d: watcher.session.put(keys.inbox("lab", "r2"), codec.encode(d))
+        put = lambda raw: watcher.session.put(keys.inbox("lab", "r2"), raw)
         put(_datagram("r1", "r2", 0, forged))                        # unsigned
         put(_datagram("r1", "r2", 1, forged, key=new_key()))         # signed by a stranger
         put(_datagram("r9", "r2", 0, forged, key=new_key()))         # not in the roster
@@ -163,3 +161,99 @@ def test_bad_names_endpoints_and_keys_are_coded_errors(closed, tmp_path):
         assert proc.returncode == 1, (args, proc.stderr)
         assert f"error[{expected}]" in proc.stderr, (args, proc.stderr)
         assert "Traceback" not in proc.stderr
+
+
+def test_forged_liveliness_and_beats_change_no_membership(closed, fleets, tmp_path):
+    """A closed fleet's membership is its robots' signed beats: tokens
+    declared by an intruder, and forged or replayed beats, change nothing;
+    a robot killed with -9 is still seen leaving within 2 s."""
+    from rmr.net import beats
+    fleet_dir, _ = closed
+    source = ROOT / "tests/net/programs/membership.rmr"
+    code = tmp_path / "m.rmrb"
+    signed = subprocess.run([sys.executable, "-m", "rmr.cli.rmrc", "compile", str(source), "-o",
+                             str(code), "-q", "--sign", str(fleet_dir / "owner.key")],
+                            capture_output=True, text=True, cwd=ROOT)
+    assert signed.returncode == 0, signed.stderr
+    robots = ("r1", "r2", "r3", "r4")
+    (tmp_path / "traces").mkdir()
+    fleet = ZenohFleet(code, robots, fleet="lab", trust=str(fleet_dir),
+                       trace_dir=tmp_path / "traces")
+    fleets.append(fleet)
+    fleet.start()
+    watcher = Watcher(fleet)
+    s = watcher.session
+    captured: list[bytes] = []
+    spy = s.declare_subscriber(keys.beat("lab", "r3"), lambda x: captured.append(x.payload.to_bytes()))
+    try:
+        assert watcher.wait_quiescent(40.0)
+        time.sleep(0.5)                                   # a few of r3's beats captured
+        before = watcher.state("r1")
+        assert sorted(before["robot"]["facts"]) == ["alive(r1, r2)", "alive(r1, r3)",
+                                                    "alive(r1, r4)", "job(r1, survey)"]
+        assert captured
+        # liveliness: a stranger joins, r3 "restarts" and "leaves"
+        tokens = [s.liveliness().declare_token("rmr/lab/alive/r9/5"),
+                  s.liveliness().declare_token(f"rmr/lab/alive/r3/{2**62}")]
+        time.sleep(0.3)
+        for t in tokens:
+            t.undeclare()
+        # beats: replayed as captured, r3's leaving beat signed by a stranger and by r2,
+        # one of r3's own beats turned into a leaving one, and garbage
+        now = int((time.time() - fleet.epoch) * 1000)
+        put = lambda raw: s.put(keys.beat("lab", "r3"), raw)
+        replay = list(captured)
+        for raw in replay:
+            put(raw)
+        inc = beats.decode_beat(replay[-1]).inc
+        put(beats.encode_beat("lab", "r3", inc, 10**9, now, True, new_key()))
+        put(beats.encode_beat("lab", "r3", inc, 10**9, now, True,
+                              read_key(fleet_dir / "keys" / "r2.key")))
+        flipped = bytearray(replay[-1])
+        flipped[3] |= beats.LEAVING
+        put(bytes(flipped))
+        put(b"RB\x01garbage")
+        time.sleep(1.5)
+        after = watcher.state("r1")
+        assert sorted(after["robot"]["facts"]) == sorted(before["robot"]["facts"])
+        assert after["robot"]["firings"] == before["robot"]["firings"]
+        rejected = after["rejected"]
+        assert rejected.get("bad signature", 0) >= 3
+        # the captured beats: each too old (older than beats.FRESH_MS) or not newer
+        assert rejected.get("replayed", 0) >= 1
+        assert rejected.get("replayed", 0) + rejected.get("stale beat", 0) >= len(replay), \
+            (rejected, len(replay))
+        assert rejected.get("malformed", 0) >= 1
+        # a real kill -9 is still seen, from the beats stopping
+        killed_at = time.time() - fleet.epoch
+        fleet.kill(fleet.procs["r3"])
+        fleet.procs["r3"].wait(5)
+        deadline = time.time() + 10
+        left: list = []
+        while time.time() < deadline and not left:
+            left = [e for e in fleet.trace_events("r1")
+                    if e["event"] == "left" and e.get("peer") == "r3"]
+            time.sleep(0.1)
+        assert left, "r1 never saw r3 leave"
+        assert left[0]["wall"] - killed_at <= 2.0
+        assert "covered(r1, survey, r3)" in watcher.state("r1")["robot"]["facts"]
+    finally:
+        spy.undeclare()
+        watcher.close()
+
+
+def test_a_closed_fleet_takes_turns_through_its_signed_scheduler(closed):
+    from rmr.net import launcher
+    fleet_dir, _ = closed
+    code = compile_to(ROOT / "tests/net/programs/exclusive.rmr", fleet_dir.parent / "x.rmrb")
+    result = launcher.run_fleet(code.read_bytes(), ("r1", "r2", "r3", "r4"),
+                                trust=str(fleet_dir), limit_s=60)
+    assert result.quiescent
+    facts = {r.id: r.facts for r in result.result.robots}
+    assert all(f"!served({r})" in facts[r] for r in ("r2", "r3", "r4"))
+    assert result.rejected == {r: {} for r in ("r1", "r2", "r3", "r4")}   # all signed, all taken
+    # one robot in the dock at a time: the moveto of each turn starts after the last ends
+    turns = sorted((a["t"], r.id) for r in result.result.robots for a in r.actions
+                   if a["action"].startswith("moveto("))
+    assert len(turns) == 3
+    assert all(b - a >= 0.999 for (a, _), (b, _) in zip(turns, turns[1:]))   # moveto: 1 s
