@@ -26,6 +26,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Callable
 
+from rmr.fleet import native
 from rmr.fleet.events import EventQueue
 from rmr.fleet.network import Network, NetworkConfig
 from rmr.fleet.world import DEFAULT_WORLD, World
@@ -150,6 +151,7 @@ class Fleet:
     `_start_action`'s `hosted` table and `run`; rmr/sim/host.py is one."""
 
     HOST_NAME = "logical fleet"
+    native_loop = True       # run in the C loop when rmr/fleet/native.py admits the run
 
     def __init__(self, program: LoadedProgram, config: FleetConfig,
                  trace: Trace | None = None) -> None:
@@ -228,6 +230,10 @@ class Fleet:
     # ---------------------------------------------------------------- the run
 
     def run(self) -> RunResult:
+        if native.eligible(self):
+            if native.run(self):
+                return self._end(self.native_pending)
+            self._restart()
         for rid in self.vms:
             self.queue.schedule(0, self._start, rid)
         until = self.config.until_ms
@@ -238,7 +244,18 @@ class Fleet:
             self.queue.step()
             self.events += 1
             self._check_wall()
-        pending = self.queue.next_time() is not None
+        return self._end(self.queue.next_time() is not None)
+
+    def _restart(self) -> None:
+        """A fresh fleet for the Python loop after the C loop stopped (the
+        wall-clock budget still counts from the first start)."""
+        deadline = self._wall_deadline
+        self.__init__(self.program, self.config, self.trace)
+        self._wall_deadline = deadline
+        self.native_loop = False
+
+    def _end(self, pending: bool) -> RunResult:
+        until = self.config.until_ms
         end = self.queue.now if until is None or not pending else until
         result = self._result(end)
         result.hit_limit = until is not None and pending

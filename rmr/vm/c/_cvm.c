@@ -6,6 +6,7 @@
  * hook hands out, freed with it. */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
+#include <time.h>
 
 #include "vm.h"
 
@@ -553,8 +554,486 @@ static PyTypeObject MachineType = {
     .tp_new = PyType_GenericNew,
 };
 
+/* ------------------------------------------------------------ the logical fleet's loop */
+
+/* run_fleet: the event loop of rmr/fleet/fleet.py (Fleet.run with its Network)
+ * for the case rmr/fleet/native.py admits: C VMs, no trace, a radio without
+ * loss or duplication whose retransmission timeout exceeds any round trip (so
+ * no timer ever fires: they are not modelled), a program without time
+ * assertions. Events leave in (time, insertion order), as rmr/fleet/events.py;
+ * latencies come from a copy of the network's random.Random (MT19937 drawn as
+ * randint draws), so seeds, order and counts are the Python loop's. Anything
+ * else the Python loop does (an action, a fault, a send outside the fleet, a
+ * fleet-wide limit) makes it stop with BAIL; the caller then runs the fleet
+ * from scratch in Python, which is deterministic and says what happened. */
+
+enum { FEV_START, FEV_DATA, FEV_ACK, FEV_LOCAL };
+enum { FLEET_DONE = 0, FLEET_BAIL = 1, FLEET_WALL = 2 };
+
+typedef struct fevent {
+    int64_t time;
+    uint64_t seq;
+    uint32_t src, dst;           /* robot indexes; ACK: of the data message acknowledged */
+    uint32_t lseq;               /* sequence number on the link src->dst */
+    uint16_t pred;
+    uint8_t kind, arity;
+    rmr_word args[RMRB_MAX_ARITY];
+} fevent;
+
+typedef struct early { uint32_t lseq, slot; } early;
+
+typedef struct flink {
+    uint64_t key;                /* src * n + dst + 1; 0: empty slot */
+    uint32_t next_seq, expected, unacked;
+    uint32_t nearly, capearly;
+    early *early;                /* received out of order, not yet delivered */
+} flink;
+
+typedef struct mt19937 { uint32_t mt[624]; uint32_t index; } mt19937;
+
+static uint32_t mt_next(mt19937 *m)
+{
+    uint32_t y;
+    if (m->index >= 624) {
+        static const uint32_t mag01[2] = {0x0u, 0x9908b0dfu};
+        int kk;
+        for (kk = 0; kk < 624 - 397; kk++) {
+            y = (m->mt[kk] & 0x80000000u) | (m->mt[kk + 1] & 0x7fffffffu);
+            m->mt[kk] = m->mt[kk + 397] ^ (y >> 1) ^ mag01[y & 1u];
+        }
+        for (; kk < 623; kk++) {
+            y = (m->mt[kk] & 0x80000000u) | (m->mt[kk + 1] & 0x7fffffffu);
+            m->mt[kk] = m->mt[kk + (397 - 624)] ^ (y >> 1) ^ mag01[y & 1u];
+        }
+        y = (m->mt[623] & 0x80000000u) | (m->mt[0] & 0x7fffffffu);
+        m->mt[623] = m->mt[396] ^ (y >> 1) ^ mag01[y & 1u];
+        m->index = 0;
+    }
+    y = m->mt[m->index++];
+    y ^= (y >> 11);
+    y ^= (y << 7) & 0x9d2c5680u;
+    y ^= (y << 15) & 0xefc60000u;
+    y ^= (y >> 18);
+    return y;
+}
+
+typedef struct fleet {
+    MachineObject **vm;
+    uint32_t n;
+    int32_t *robot_of;           /* word -> robot index, -1: not in the fleet */
+    uint32_t nwords;
+    rmr_word *word;              /* robot index -> word */
+    const uint8_t *is_action;    /* per predicate */
+    uint32_t npreds;
+    int neighbor;                /* predicate inserted at start for every other robot, or -1 */
+    int64_t latency;
+    mt19937 rng;
+    fevent *pool;
+    uint32_t npool, cappool, *free_slots, nfree;
+    uint32_t *heap, nheap, capheap;
+    uint64_t seq;
+    flink *links;
+    uint32_t caplinks, nlinks;
+    int64_t now, instant;
+    uint64_t instant_firings, firings_cap, link_cap, flight_cap, in_flight;
+    uint64_t events, sent, delivered, datagrams, acks;
+    int nomem;
+} fleet;
+
+static int ev_before(const fleet *f, uint32_t a, uint32_t b)
+{
+    const fevent *x = &f->pool[a], *y = &f->pool[b];
+    return x->time < y->time || (x->time == y->time && x->seq < y->seq);
+}
+
+static void *grow(void *p, uint32_t *cap, size_t each, fleet *f)
+{
+    uint32_t c = *cap ? *cap * 2 : 64;
+    void *q = PyMem_Realloc(p, (size_t)c * each);
+    if (!q) { f->nomem = 1; return NULL; }
+    *cap = c;
+    return q;
+}
+
+/* A free event slot (its fields unset), or UINT32_MAX when out of memory. */
+static uint32_t ev_new(fleet *f)
+{
+    if (f->nfree) return f->free_slots[--f->nfree];
+    if (f->npool == f->cappool) {
+        uint32_t cap = f->cappool;
+        fevent *p = grow(f->pool, &cap, sizeof(fevent), f);
+        uint32_t *fr;
+        if (!p) return UINT32_MAX;
+        f->pool = p;
+        fr = PyMem_Realloc(f->free_slots, (size_t)cap * sizeof(uint32_t));
+        if (!fr) { f->nomem = 1; f->cappool = cap; return UINT32_MAX; }
+        f->free_slots = fr;
+        f->cappool = cap;
+    }
+    return f->npool++;
+}
+
+static void ev_free(fleet *f, uint32_t slot) { f->free_slots[f->nfree++] = slot; }
+
+static int ev_push(fleet *f, uint32_t slot, int64_t at)
+{
+    uint32_t i;
+    f->pool[slot].time = at;
+    f->pool[slot].seq = f->seq++;
+    if (f->nheap == f->capheap) {
+        uint32_t *h = grow(f->heap, &f->capheap, sizeof(uint32_t), f);
+        if (!h) return -1;
+        f->heap = h;
+    }
+    i = f->nheap++;
+    while (i > 0) {
+        uint32_t parent = (i - 1) / 2;
+        if (!ev_before(f, slot, f->heap[parent])) break;
+        f->heap[i] = f->heap[parent];
+        i = parent;
+    }
+    f->heap[i] = slot;
+    return 0;
+}
+
+static uint32_t ev_pop(fleet *f)
+{
+    uint32_t top = f->heap[0], last = f->heap[--f->nheap], i = 0;
+    for (;;) {
+        uint32_t c = 2 * i + 1;
+        if (c >= f->nheap) break;
+        if (c + 1 < f->nheap && ev_before(f, f->heap[c + 1], f->heap[c])) c++;
+        if (!ev_before(f, f->heap[c], last)) break;
+        f->heap[i] = f->heap[c];
+        i = c;
+    }
+    if (f->nheap) f->heap[i] = last;
+    return top;
+}
+
+static flink *link_of(fleet *f, uint32_t src, uint32_t dst)
+{
+    uint64_t key = (uint64_t)src * f->n + dst + 1, h;
+    uint32_t i;
+    if (2 * (f->nlinks + 1) > f->caplinks) {          /* keep the table at most half full */
+        uint32_t cap = f->caplinks ? f->caplinks * 2 : 64, j;
+        flink *t = PyMem_Calloc(cap, sizeof(flink));
+        if (!t) { f->nomem = 1; return NULL; }
+        for (j = 0; j < f->caplinks; j++) {
+            flink *old = &f->links[j];
+            if (!old->key) continue;
+            for (h = old->key * 0x9E3779B97F4A7C15ull; t[(uint32_t)(h >> 32) & (cap - 1)].key; h += 0x100000000ull)
+                ;
+            t[(uint32_t)(h >> 32) & (cap - 1)] = *old;
+        }
+        PyMem_Free(f->links);
+        f->links = t;
+        f->caplinks = cap;
+    }
+    for (h = key * 0x9E3779B97F4A7C15ull;; h += 0x100000000ull) {
+        i = (uint32_t)(h >> 32) & (f->caplinks - 1);
+        if (f->links[i].key == key) return &f->links[i];
+        if (!f->links[i].key) break;
+    }
+    f->links[i].key = key;
+    f->nlinks++;
+    return &f->links[i];
+}
+
+/* Network._latency: random.Random.randint(lat - lat//2, lat + lat//2). */
+static int64_t latency(fleet *f)
+{
+    int64_t lat = f->latency, lo, width;
+    uint32_t k = 0, r;
+    if (lat == 0) return 0;
+    lo = lat - lat / 2;
+    width = lat + lat / 2 - lo + 1;
+    while (((int64_t)1 << k) <= width) k++;        /* width.bit_length() (width < 2^31) */
+    do r = mt_next(&f->rng) >> (32 - k); while ((int64_t)r >= width);
+    return lo + r;
+}
+
+/* Network.send + _transmit + _datagram, and Fleet._check_in_flight. */
+static int fleet_send(fleet *f, uint32_t src, uint32_t dst, const rmr_fact_view *fact)
+{
+    flink *l = link_of(f, src, dst);
+    uint32_t slot;
+    fevent *e;
+    if (!l) return FLEET_BAIL;
+    slot = ev_new(f);
+    if (slot == UINT32_MAX) return FLEET_BAIL;
+    e = &f->pool[slot];
+    e->kind = FEV_DATA;
+    e->src = src;
+    e->dst = dst;
+    e->lseq = l->next_seq++;
+    e->pred = fact->pred;
+    e->arity = fact->arity;
+    memcpy(e->args, fact->args, fact->arity * sizeof(rmr_word));
+    l->unacked++;
+    f->in_flight++;
+    f->sent++;
+    f->datagrams++;
+    if (ev_push(f, slot, f->now + latency(f))) return FLEET_BAIL;
+    f->seq++;                                        /* the retransmission timer's place */
+    if (l->unacked > f->link_cap || f->in_flight > f->flight_cap) return FLEET_BAIL;
+    return FLEET_DONE;
+}
+
+/* Fleet._activate: robot r reacts (kind START, or an insert of pred/args), runs
+ * to quiescence, and its outputs are routed. */
+static int fleet_activate(fleet *f, uint32_t r, int start, uint32_t pred, const rmr_word *args)
+{
+    rmr_vm *vm = f->vm[r]->vm;
+    uint64_t before = rmr_vm_firings(vm), fired;
+    uint32_t i, nout;
+    rmr_vm_set_now(vm, f->now);
+    if (start) {
+        if (rmr_vm_start(vm, f->now)) return FLEET_BAIL;
+        if (f->neighbor >= 0)
+            for (i = 0; i < f->n; i++) {
+                rmr_word w[2];
+                if (i == r) continue;
+                w[0] = f->word[r];
+                w[1] = f->word[i];
+                if (rmr_vm_insert_fact(vm, (uint32_t)f->neighbor, w)) return FLEET_BAIL;
+            }
+    } else if (rmr_vm_insert_fact(vm, pred, args)) {
+        return FLEET_BAIL;
+    }
+    if (rmr_vm_run(vm, NULL)) return FLEET_BAIL;
+    fired = rmr_vm_firings(vm) - before;
+    if (f->now != f->instant) { f->instant = f->now; f->instant_firings = 0; }
+    f->instant_firings += fired;
+    if (f->instant_firings > f->firings_cap) return FLEET_BAIL;
+    nout = rmr_vm_output_count(vm);
+    for (i = 0; i < nout; i++) {
+        rmr_output o = rmr_vm_output(vm, i);
+        int32_t to = o.to < f->nwords ? f->robot_of[o.to] : -1;
+        if (o.kind != RMR_OUT_SEND || to < 0) return FLEET_BAIL;
+        if ((uint32_t)to == r) {
+            uint32_t slot = ev_new(f);
+            fevent *e;
+            if (slot == UINT32_MAX) return FLEET_BAIL;
+            e = &f->pool[slot];
+            e->kind = FEV_LOCAL;
+            e->dst = r;
+            e->pred = o.fact.pred;
+            e->arity = o.fact.arity;
+            memcpy(e->args, o.fact.args, o.fact.arity * sizeof(rmr_word));
+            if (ev_push(f, slot, f->now)) return FLEET_BAIL;
+        } else {
+            int rc = fleet_send(f, r, (uint32_t)to, &o.fact);
+            if (rc) return rc;
+        }
+    }
+    rmr_vm_clear_outputs(vm);
+    return FLEET_DONE;
+}
+
+/* Fleet._receive of a fact (an action would start one: not here). */
+static int fleet_receive(fleet *f, uint32_t r, const fevent *e)
+{
+    if (e->pred >= f->npreds || f->is_action[e->pred]) return FLEET_BAIL;
+    return fleet_activate(f, r, 0, e->pred, e->args);
+}
+
+/* Network._receive of a data datagram (the event's slot is this call's to
+ * keep or free): acknowledge, then deliver in order. */
+static int fleet_data(fleet *f, uint32_t slot)
+{
+    fevent *e = &f->pool[slot];
+    uint32_t src = e->src, dst = e->dst, lseq = e->lseq, ack, i;
+    flink *l;
+    f->acks++;
+    f->datagrams++;
+    ack = ev_new(f);
+    if (ack == UINT32_MAX) { ev_free(f, slot); return FLEET_BAIL; }
+    f->pool[ack].kind = FEV_ACK;
+    f->pool[ack].src = src;
+    f->pool[ack].dst = dst;
+    f->pool[ack].lseq = lseq;
+    l = link_of(f, src, dst);
+    if (!l || ev_push(f, ack, f->now + latency(f))) { ev_free(f, slot); return FLEET_BAIL; }
+    for (i = 0; i < l->nearly; i++)
+        if (l->early[i].lseq == lseq) break;
+    if (lseq < l->expected || i < l->nearly) {       /* a duplicate: no radio here makes one */
+        ev_free(f, slot);
+        return FLEET_BAIL;
+    }
+    if (lseq != l->expected) {                       /* kept until its turn */
+        if (l->nearly == l->capearly) {
+            early *p = grow(l->early, &l->capearly, sizeof(early), f);
+            if (!p) { ev_free(f, slot); return FLEET_BAIL; }
+            l->early = p;
+        }
+        l->early[l->nearly].lseq = lseq;
+        l->early[l->nearly++].slot = slot;
+        return FLEET_DONE;
+    }
+    while (slot != UINT32_MAX) {
+        int rc;
+        l->expected++;
+        f->delivered++;
+        rc = fleet_receive(f, dst, &f->pool[slot]);
+        ev_free(f, slot);
+        if (rc) return rc;
+        l = link_of(f, src, dst);                    /* sends may have moved the table */
+        if (!l) return FLEET_BAIL;
+        slot = UINT32_MAX;
+        for (i = 0; i < l->nearly; i++)
+            if (l->early[i].lseq == l->expected) {
+                slot = l->early[i].slot;
+                l->early[i] = l->early[--l->nearly];
+                break;
+            }
+    }
+    return FLEET_DONE;
+}
+
+static double mono_seconds(void)
+{
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return (double)ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static PyObject *run_fleet(PyObject *module, PyObject *args)
+{
+    PyObject *machines, *words, *members, *state, *out = NULL, *mt_out;
+    Py_buffer actions;
+    int neighbor;
+    long long lat, until;
+    unsigned long long firings_cap, link_cap, flight_cap;
+    double wall_left, wall_end;
+    uint32_t i;
+    int status = FLEET_DONE;
+    fleet f;
+    (void)module;
+    if (!PyArg_ParseTuple(args, "O!O!O!y*iLO!LKKKd", &PyList_Type, &machines, &PyList_Type, &words,
+                          &PyList_Type, &members,
+                          &actions, &neighbor, &lat, &PyTuple_Type, &state, &until, &firings_cap,
+                          &link_cap, &flight_cap, &wall_left))
+        return NULL;
+    memset(&f, 0, sizeof f);
+    f.n = (uint32_t)PyList_GET_SIZE(machines);
+    f.is_action = actions.buf;
+    f.npreds = (uint32_t)actions.len;
+    f.neighbor = neighbor;
+    f.latency = lat;
+    f.firings_cap = firings_cap;
+    f.link_cap = link_cap;
+    f.flight_cap = flight_cap;
+    f.instant = -1;
+    if (PyList_GET_SIZE(words) != (Py_ssize_t)f.n || PyTuple_GET_SIZE(state) != 625 || lat < 0
+        || lat > 0x3FFFFFFF) {
+        PyErr_SetString(PyExc_ValueError, "run_fleet: one word per machine, a MT19937 state, 0 <= latency < 2^30");
+        goto done;
+    }
+    for (i = 0; i < 625; i++) {
+        unsigned long v = PyLong_AsUnsignedLong(PyTuple_GET_ITEM(state, i));
+        if (v == (unsigned long)-1 && PyErr_Occurred()) goto done;
+        if (i < 624) f.rng.mt[i] = (uint32_t)v; else f.rng.index = (uint32_t)v;
+    }
+    f.vm = PyMem_Calloc(f.n ? f.n : 1, sizeof *f.vm);
+    f.word = PyMem_Calloc(f.n ? f.n : 1, sizeof *f.word);
+    if (!f.vm || !f.word) { PyErr_NoMemory(); goto done; }
+    for (i = 0; i < f.n; i++) {
+        PyObject *m = PyList_GET_ITEM(machines, i);
+        unsigned long w;
+        if (!PyObject_TypeCheck(m, &MachineType)) {
+            PyErr_SetString(PyExc_TypeError, "run_fleet: machines are Machine objects");
+            goto done;
+        }
+        f.vm[i] = (MachineObject *)m;
+        w = PyLong_AsUnsignedLong(PyList_GET_ITEM(words, i));
+        if (w == (unsigned long)-1 && PyErr_Occurred()) goto done;
+        f.word[i] = (rmr_word)w;
+    }
+    f.nwords = (uint32_t)PyList_GET_SIZE(members);
+    f.robot_of = PyMem_Malloc((f.nwords ? f.nwords : 1) * sizeof(int32_t));
+    if (!f.robot_of) { PyErr_NoMemory(); goto done; }
+    for (i = 0; i < f.nwords; i++) {
+        long r = PyLong_AsLong(PyList_GET_ITEM(members, i));
+        if (r == -1 && PyErr_Occurred()) goto done;
+        if (r < -1 || r >= (long)f.n) {
+            PyErr_SetString(PyExc_ValueError, "run_fleet: members maps words to robot indexes or -1");
+            goto done;
+        }
+        f.robot_of[i] = (int32_t)r;
+    }
+    for (i = 0; i < f.n; i++) {                      /* Fleet.run: every robot starts at 0 */
+        uint32_t slot = ev_new(&f);
+        if (slot == UINT32_MAX || (f.pool[slot].kind = FEV_START, f.pool[slot].dst = i,
+                                   ev_push(&f, slot, 0))) { PyErr_NoMemory(); goto done; }
+    }
+    wall_end = mono_seconds() + wall_left;
+    while (f.nheap) {
+        uint32_t slot = f.heap[0];
+        fevent *e = &f.pool[slot];
+        int rc;
+        if (until >= 0 && e->time > until) break;
+        ev_pop(&f);
+        f.now = e->time;
+        f.events++;
+        if ((f.events & 255) == 0) {
+            if (mono_seconds() > wall_end) { status = FLEET_WALL; break; }
+            if ((f.events & 4095) == 0 && PyErr_CheckSignals()) goto done;
+        }
+        switch (e->kind) {
+        case FEV_START:
+            rc = fleet_activate(&f, e->dst, 1, 0, NULL);
+            break;
+        case FEV_LOCAL:
+            rc = fleet_receive(&f, e->dst, e);
+            break;
+        case FEV_DATA:
+            rc = fleet_data(&f, slot);
+            slot = UINT32_MAX;                       /* fleet_data kept or freed it */
+            break;
+        default: {                                   /* FEV_ACK */
+            flink *l = link_of(&f, e->src, e->dst);
+            if (!l) { rc = FLEET_BAIL; break; }
+            l->unacked--;
+            f.in_flight--;
+            rc = 0;
+        }
+        }
+        if (slot != UINT32_MAX) ev_free(&f, slot);
+        if (rc) { status = rc; break; }
+        if (f.nomem) { status = FLEET_BAIL; break; }
+    }
+    mt_out = PyTuple_New(625);
+    if (!mt_out) goto done;
+    for (i = 0; i < 625; i++)
+        PyTuple_SET_ITEM(mt_out, i, PyLong_FromUnsignedLong(i < 624 ? f.rng.mt[i] : f.rng.index));
+    out = Py_BuildValue("(iLKiKKKKKN)", status, (long long)f.now, (unsigned long long)f.events,
+                        f.nheap != 0, (unsigned long long)f.sent, (unsigned long long)f.delivered,
+                        (unsigned long long)f.datagrams, (unsigned long long)f.acks,
+                        (unsigned long long)f.in_flight, mt_out);
+done:
+    PyBuffer_Release(&actions);
+    for (i = 0; i < f.caplinks; i++) PyMem_Free(f.links[i].early);
+    PyMem_Free(f.links);
+    PyMem_Free(f.pool);
+    PyMem_Free(f.free_slots);
+    PyMem_Free(f.heap);
+    PyMem_Free(f.vm);
+    PyMem_Free(f.word);
+    PyMem_Free(f.robot_of);
+    return out;
+}
+
+static PyMethodDef module_methods[] = {
+    {"run_fleet", run_fleet, METH_VARARGS,
+     "run_fleet(machines, words, members, is_action, neighbor, latency_ms, mt_state, until_ms, firings_cap, "
+     "link_cap, in_flight_cap, wall_seconds) -> (status, now, events, pending, sent, delivered, "
+     "datagrams, acks, in_flight, mt_state); status 0 done, 1 not for this loop, 2 wall limit"},
+    {NULL, NULL, 0, NULL},
+};
+
 static struct PyModuleDef module = {
-    PyModuleDef_HEAD_INIT, "rmr.vm._cvm", "The C VM (rmr/vm/c) for CPython.", -1, NULL,
+    PyModuleDef_HEAD_INIT, "rmr.vm._cvm", "The C VM (rmr/vm/c) for CPython.", -1, module_methods,
     NULL, NULL, NULL, NULL,
 };
 

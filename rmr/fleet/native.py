@@ -1,0 +1,101 @@
+"""The logical fleet's event loop in C (rmr.vm._cvm.run_fleet), for the runs
+where it gives exactly what Fleet.run's Python loop gives.
+
+It serves a run when every robot has a C VM, nothing is traced, the radio
+neither loses nor duplicates and its retransmission timeout is longer than
+any round trip (so no retransmission ever happens), and the program has no
+time assertions. The C loop then keeps the event queue, the reliable links
+and the network's random.Random (MT19937, drawn as `randint` draws) itself
+and calls the VMs directly: the same events in the same order, the same
+latencies, firings, facts and statistics.
+
+Whatever else the Python loop would do (an action starts, a VM faults, a
+fact is sent outside the fleet, a fleet-wide limit is passed) stops the C
+loop; the fleet is then rebuilt and run from the start in Python, which is
+deterministic and reports it as always. Only the wall-clock limit (E211)
+is reported from the C loop's counts.
+"""
+
+from __future__ import annotations
+
+import time
+
+from rmr.vm import engine
+
+DONE, BAIL, WALL = 0, 1, 2
+
+
+def eligible(fleet) -> bool:
+    """Whether the C loop gives exactly the Python loop's run for `fleet`."""
+    from rmr.fleet.fleet import Fleet
+    config = fleet.config
+    net = config.network
+    program = fleet.program
+    if type(fleet) is not Fleet or not fleet.native_loop or fleet.trace is not None:
+        return False
+    if engine.engine_of(program) != "c" or not hasattr(engine._cvm()._cvm, "run_fleet"):
+        return False
+    if net.loss or net.duplication or program.assertions:
+        return False
+    lat = net.latency_ms
+    # an ack is back after at most 2 (lat + lat // 2) ms; the timer must be later
+    if net.initial_rto <= 2 * (lat + lat // 2) or lat >= 2**30:
+        return False
+    if set(fleet.vms) != set(config.robots) or any(vm.fault for vm in fleet.vms.values()):
+        return False
+    if _neighbor(fleet) == -2:
+        return False
+    return True
+
+
+def _neighbor(fleet) -> int:
+    """The predicate every robot gets `neighbor(self, other)` of at start, -1
+    for none, -2 when its shape is not (robot, robot)."""
+    if fleet.config.world.neighbors != "all":
+        return -1
+    pred = fleet.program.pred_by_name.get("neighbor")
+    if pred is None:
+        return -1
+    return pred if tuple(fleet.program.types[pred]) == ("robot", "robot") else -2
+
+
+def run(fleet) -> bool:
+    """Run `fleet` (freshly built, eligible) in the C loop. True: its state is
+    the end of the run (queue time, events, network statistics and random
+    state, the VMs); False: the Python loop must run it from a fresh start.
+    Raises the E211 FleetLimitError when the wall-clock budget runs out."""
+    from rmr.fleet.fleet import FleetLimitError
+    program = fleet.program
+    robots = list(fleet.config.robots)
+    words = [program.symbol(rid) for rid in robots]
+    index = {rid: i for i, rid in enumerate(robots)}
+    members = [index.get(s, -1) for s in program._strings]   # word -> robot (by name)
+    rng = fleet.network.rng
+    version, state, gauss = rng.getstate()
+    config = fleet.config
+    limits = config.limits
+    until = -1 if config.until_ms is None else config.until_ms
+    status, now, events, pending, sent, delivered, datagrams, acks, in_flight, state = \
+        engine._cvm()._cvm.run_fleet(
+            [fleet.vms[rid].native for rid in robots], words, members,
+            bytes(1 if a else 0 for a in program.is_action), _neighbor(fleet),
+            config.network.latency_ms, state, until, fleet._firings_cap,
+            limits.in_flight_per_link, fleet._in_flight_cap,
+            max(0.0, fleet._wall_deadline - time.monotonic()))
+    if status == BAIL:
+        return False
+    fleet.queue.now = now
+    fleet.events = events
+    fleet.native_pending = bool(pending)
+    stats = fleet.network.stats
+    stats.sent, stats.delivered, stats.datagrams, stats.acks = sent, delivered, datagrams, acks
+    fleet.network._in_flight = in_flight
+    rng.setstate((version, state, gauss))
+    if status == WALL:
+        busiest = sorted(fleet.vms.items(), key=lambda kv: -kv[1].firings)[:3]
+        most = ", ".join(f"{rid} {vm.firings}" for rid, vm in busiest)
+        raise FleetLimitError(
+            "E211", f"the run took more than {limits.wall_seconds:g} s of wall time "
+            f"(--wall-limit) and reached virtual time t={now / 1000:g}s after {events} events; "
+            f"most firings: {most}; {in_flight} messages in flight")
+    return True

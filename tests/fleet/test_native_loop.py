@@ -1,0 +1,138 @@
+"""The logical fleet's C loop (rmr/fleet/native.py) gives exactly the run of
+the Python loop: results, event counts, network statistics and the
+network's random state; runs it does not serve fall back to Python."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+from hypothesis import given, settings, strategies as st
+
+from rmr.codegen.encode import encode
+from rmr.codegen.lower import lower
+from rmr.fleet import native
+from rmr.fleet.fleet import Fleet, FleetConfig, FleetLimitError, FleetLimits
+from rmr.fleet.network import NetworkConfig
+from rmr.fleet.world import DEFAULT_WORLD
+from rmr.typecheck import check_source
+from rmr.vm import engine
+
+pytestmark = pytest.mark.skipif(not engine.available("c"), reason="the C engine is not built")
+
+
+def load(text: str):
+    checked = check_source(text, "native.rmr")
+    errors = [d.message for d in checked.diagnostics if d.is_error]
+    assert not errors, errors
+    return engine.load_program("c", encode(lower(checked)))
+
+
+def run_both(text: str, *, expect_native: bool, **config):
+    """(C loop's fleet, its result, Python loop's fleet, its result); asserts
+    they agree in everything a run reports."""
+    program = load(text)
+    cfg = FleetConfig(**config)
+    fast = Fleet(program, cfg)
+    assert native.eligible(fast)
+    fast_result = fast.run()
+    assert fast.native_loop is expect_native      # False: it fell back to Python
+    slow = Fleet(program, cfg)
+    slow.native_loop = False
+    slow_result = slow.run()
+    assert fast_result.as_json() == slow_result.as_json()
+    assert fast_result.events == slow_result.events
+    assert fast.queue.now == slow.queue.now
+    assert fast.network.rng.getstate() == slow.network.rng.getstate()
+    assert fast.network.in_flight() == slow.network.in_flight()
+    return fast, fast_result, slow, slow_result
+
+
+def ring(n: int, hops: int) -> str:
+    names = [f"r{i}" for i in range(1, n + 1)]
+    links = " ".join(f"!next({a}, {b})." for a, b in zip(names, names[1:] + names[:1]))
+    return (f"{links}\ntoken(r1, {hops}).\n"
+            "token(A, K), !next(A, B), K > 0, J = K - 1 -o token(B, J).\n"
+            "token(A, 0) -o !holder(A).\n")
+
+
+GOSSIP = """type ping(robot, int).
+type got(robot, int).
+start(r1). start(r2). start(r3).
+start(R), !neighbor(R, S) :- ping(S, 3).
+ping(R, K), K > 0, !neighbor(R, S), J = K - 1 -o ping(S, J), got(R, K).
+"""
+
+
+@settings(max_examples=25, deadline=None)
+@given(n=st.integers(1, 6), hops=st.integers(0, 300), latency=st.integers(0, 40),
+       seed=st.integers(0, 2**32), until=st.none() | st.integers(0, 200))
+def test_the_c_loop_runs_a_ring_as_the_python_loop(n, hops, latency, seed, until):
+    names = tuple(f"r{i}" for i in range(1, n + 1))
+    _, result, _, _ = run_both(ring(n, hops), expect_native=True, robots=names, seed=seed,
+                               until_ms=until, network=NetworkConfig(latency_ms=latency))
+    if until is None:
+        assert sum(r.firings for r in result.robots) == hops + 1
+        assert result.network["delivered"] == (hops if n > 1 else 0)   # r1 -> r1 is local
+
+
+@settings(max_examples=15, deadline=None)
+@given(latency=st.integers(1, 30), seed=st.integers(0, 2**32))
+def test_messages_that_overtake_each_other_are_delivered_in_send_order(latency, seed):
+    # every robot pings every other: latencies in [lat/2, 3 lat/2] reorder datagrams
+    world = dataclasses.replace(DEFAULT_WORLD, neighbors="all")
+    _, result, _, _ = run_both(GOSSIP, expect_native=True, robots=("r1", "r2", "r3", "r4"),
+                               seed=seed, world=world, network=NetworkConfig(latency_ms=latency))
+    assert result.network["delivered"] > 20
+
+
+def test_the_c_loop_is_the_default_for_the_benchmark_ring():
+    fleet, result, _, _ = run_both(ring(8, 2_000), expect_native=True,
+                                   robots=tuple(f"r{i}" for i in range(1, 9)), seed=1,
+                                   network=NetworkConfig(latency_ms=1))
+    assert result.robot("r1").facts == ["!next(r1, r2)", "!holder(r1)"]
+    assert result.events == 8 + 2 * 2_000          # starts, then a datagram and its ack per hop
+
+
+@pytest.mark.parametrize("text, robots", [
+    # an action: the logical fleet's stdlib runs it
+    ("go(r1).\ngo(R) -o moveto(R, s).\n", ("r1", "r2")),
+    # a fault on the receiver
+    ("type v(robot, int).\n!peer(r1, r2).\nv(r1, 0).\n"
+     "v(A, X), !peer(A, B) -o w(B, X).\nw(B, X), Y = 10 / X -o u(B, Y).\n", ("r1", "r2")),
+    # a robot sending to itself and to another
+    ("type v(robot, int).\n!peer(r1, r1). !peer(r1, r2).\nv(r1, 1).\n"
+     "v(A, X), !peer(A, B), X < 50, Y = X + 1 -o v(B, Y).\n", ("r1", "r2")),
+])
+def test_runs_the_c_loop_does_not_serve_fall_back_to_python(text, robots):
+    run_both(text, expect_native="moveto" not in text and "/" not in text, robots=robots, seed=2)
+
+
+def test_a_fleet_wide_limit_is_reported_by_the_python_loop():
+    # r1 floods r2 faster than the acks return: E208 on the link
+    text = ("type f(robot, int).\n!peer(r1, r2).\nf(r1, 0).\n"
+            "f(A, K), !peer(A, B), K < 100, J = K + 1 -o f(A, J), g(B, K).\n")
+    program = load(text)
+    cfg = FleetConfig(robots=("r1", "r2"), limits=FleetLimits(in_flight_per_link=10))
+    fleet = Fleet(program, cfg)
+    with pytest.raises(FleetLimitError) as err:
+        fleet.run()
+    assert err.value.code == "E208" and fleet.native_loop is False
+    slow = Fleet(program, cfg)
+    slow.native_loop = False
+    with pytest.raises(FleetLimitError) as err2:
+        slow.run()
+    assert err2.value.message == err.value.message
+
+
+def test_traced_lossy_or_python_runs_use_the_python_loop():
+    program = load(ring(2, 3))
+    assert not native.eligible(Fleet(program, FleetConfig(robots=("r1", "r2")), trace=print))
+    assert not native.eligible(Fleet(program, FleetConfig(
+        robots=("r1", "r2"), network=NetworkConfig(loss=0.1))))
+    assert not native.eligible(Fleet(program, FleetConfig(
+        robots=("r1", "r2"), network=NetworkConfig(latency_ms=10, rto_ms=30))))
+    assert native.eligible(Fleet(program, FleetConfig(
+        robots=("r1", "r2"), network=NetworkConfig(latency_ms=10, rto_ms=31))))
+    py = engine.load_program("py", encode(lower(check_source(ring(2, 3), "r.rmr"))))
+    assert not native.eligible(Fleet(py, FleetConfig(robots=("r1", "r2"))))
