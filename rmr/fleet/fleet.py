@@ -230,8 +230,11 @@ class Fleet:
     # ---------------------------------------------------------------- the run
 
     def run(self) -> RunResult:
-        if native.eligible(self):
-            if native.run(self):
+        if type(self) is Fleet and native.eligible(self):
+            status = native.run(self)
+            if status == native.WALL:
+                self._wall_limit()
+            if status == native.DONE:
                 return self._end(self.native_pending)
             self._restart()
         for rid in self.vms:
@@ -352,8 +355,9 @@ class Fleet:
     def _complete(self, rid: str, pred: int, args: tuple) -> None:
         if pred == self._moveto:
             self.area[rid] = args[1]
-        self._emit({"event": "action_done", "robot": rid,
-                    "action": self.program.fact_text(pred, args)})
+        if self.trace:
+            self._emit({"event": "action_done", "robot": rid,
+                        "action": self.program.fact_text(pred, args)})
         self._activate(rid, lambda vm: vm.complete_action(pred, args))
 
     # ---------------------------------------------------------------- timers
@@ -425,13 +429,17 @@ class Fleet:
             return
         self._wall_tick = 0
         if time.monotonic() > self._wall_deadline:
-            busiest = sorted(self.vms.items(), key=lambda kv: -kv[1].firings)[:3]
-            robots = ", ".join(f"{rid} {vm.firings}" for rid, vm in busiest)
-            raise FleetLimitError(
-                "E211", f"the run took more than {self.config.limits.wall_seconds:g} s of wall "
-                f"time (--wall-limit) and reached virtual time t={self.queue.now / 1000:g}s "
-                f"after {self.events} events; most firings: {robots}; "
-                f"{self.network.in_flight()} messages in flight")
+            self._wall_limit()
+
+    def _wall_limit(self) -> None:
+        """E211, naming how far the run got."""
+        busiest = sorted(self.vms.items(), key=lambda kv: -kv[1].firings)[:3]
+        robots = ", ".join(f"{rid} {vm.firings}" for rid, vm in busiest)
+        raise FleetLimitError(
+            "E211", f"the run took more than {self.config.limits.wall_seconds:g} s of wall "
+            f"time (--wall-limit) and reached virtual time t={self.queue.now / 1000:g}s "
+            f"after {self.events} events; most firings: {robots}; "
+            f"{self.network.in_flight()} messages in flight")
 
     def _flight_summary(self) -> str:
         links = ", ".join(f"{s}->{d} {n}" for s, d, n in self.network.busiest_links())

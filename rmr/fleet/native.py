@@ -27,11 +27,10 @@ DONE, BAIL, WALL = 0, 1, 2
 
 def eligible(fleet) -> bool:
     """Whether the C loop gives exactly the Python loop's run for `fleet`."""
-    from rmr.fleet.fleet import Fleet
     config = fleet.config
     net = config.network
     program = fleet.program
-    if type(fleet) is not Fleet or not fleet.native_loop or fleet.trace is not None:
+    if not fleet.native_loop or fleet.trace is not None:
         return False
     if engine.engine_of(program) != "c" or not hasattr(engine._cvm()._cvm, "run_fleet"):
         return False
@@ -59,12 +58,11 @@ def _neighbor(fleet) -> int:
     return pred if tuple(fleet.program.types[pred]) == ("robot", "robot") else -2
 
 
-def run(fleet) -> bool:
-    """Run `fleet` (freshly built, eligible) in the C loop. True: its state is
-    the end of the run (queue time, events, network statistics and random
-    state, the VMs); False: the Python loop must run it from a fresh start.
-    Raises the E211 FleetLimitError when the wall-clock budget runs out."""
-    from rmr.fleet.fleet import FleetLimitError
+def run(fleet) -> int:
+    """Run `fleet` (freshly built, eligible) in the C loop. DONE or WALL (the
+    wall-clock budget ran out): its state is where the run stopped (queue
+    time, events, network statistics and random state, the VMs); BAIL: the
+    Python loop must run it from a fresh start."""
     program = fleet.program
     robots = list(fleet.config.robots)
     words = [program.symbol(rid) for rid in robots]
@@ -83,7 +81,7 @@ def run(fleet) -> bool:
             limits.in_flight_per_link, fleet._in_flight_cap,
             max(0.0, fleet._wall_deadline - time.monotonic()))
     if status == BAIL:
-        return False
+        return BAIL
     fleet.queue.now = now
     fleet.events = events
     fleet.native_pending = bool(pending)
@@ -91,11 +89,4 @@ def run(fleet) -> bool:
     stats.sent, stats.delivered, stats.datagrams, stats.acks = sent, delivered, datagrams, acks
     fleet.network._in_flight = in_flight
     rng.setstate((version, state, gauss))
-    if status == WALL:
-        busiest = sorted(fleet.vms.items(), key=lambda kv: -kv[1].firings)[:3]
-        most = ", ".join(f"{rid} {vm.firings}" for rid, vm in busiest)
-        raise FleetLimitError(
-            "E211", f"the run took more than {limits.wall_seconds:g} s of wall time "
-            f"(--wall-limit) and reached virtual time t={now / 1000:g}s after {events} events; "
-            f"most firings: {most}; {in_flight} messages in flight")
-    return True
+    return status

@@ -136,3 +136,14 @@ def test_traced_lossy_or_python_runs_use_the_python_loop():
         robots=("r1", "r2"), network=NetworkConfig(latency_ms=10, rto_ms=31))))
     py = engine.load_program("py", encode(lower(check_source(ring(2, 3), "r.rmr"))))
     assert not native.eligible(Fleet(py, FleetConfig(robots=("r1", "r2"))))
+
+
+def test_the_wall_clock_limit_stops_the_c_loop_with_e211():
+    program = load(ring(3, 10**6))
+    cfg = FleetConfig(robots=("r1", "r2", "r3"), work_budget=10**12,
+                      limits=FleetLimits(wall_seconds=0.05))
+    fleet = Fleet(program, cfg)
+    with pytest.raises(FleetLimitError) as err:
+        fleet.run()
+    assert err.value.code == "E211" and fleet.native_loop is True
+    assert fleet.events > 0 and f"after {fleet.events} events" in err.value.message
