@@ -5,7 +5,10 @@ outputs, timers) against the host's own work (events, network, physics).
 
     ring      a token passed around 8 robots on the logical fleet, one hop
               per firing (bench_vm.py's ring): VM calls vs the fleet's event
-              queue and reliable network
+              queue and reliable network; for the C engine once in the
+              fleet's C loop (rmr/fleet/native.py, the default for such a
+              run: queue, network and VM calls all in C, so no share is
+              metered) and once in the Python loop
     physical  samples/s_to_t_moveto.rmr on N PiBots on the physical host
               (bench_sim_throughput.py's `full` part): VM calls vs physics,
               sensing, planning and avoidance; with the physics-only
@@ -31,7 +34,7 @@ sys.path.insert(0, str(ROOT))
 
 from rmr.codegen.encode import encode  # noqa: E402
 from rmr.codegen.lower import lower  # noqa: E402
-from rmr.fleet.fleet import FleetConfig, run_fleet  # noqa: E402
+from rmr.fleet.fleet import Fleet, FleetConfig  # noqa: E402
 from rmr.fleet.network import NetworkConfig  # noqa: E402
 from rmr.typecheck import check_source  # noqa: E402
 from rmr.vm import engine  # noqa: E402
@@ -68,7 +71,7 @@ class Meter:
             setattr(self.cls, name, orig)
 
 
-def ring(kind: str, hops: int):
+def ring(kind: str, hops: int, c_loop: bool = True):
     names = [f"r{i}" for i in range(1, 9)]
     links = " ".join(f"!next({a}, {b})." for a, b in zip(names, names[1:] + names[:1]))
     text = (f"{links}\ntoken(r1, {hops}).\n"
@@ -77,11 +80,13 @@ def ring(kind: str, hops: int):
     program = engine.load_program(kind, encode(lower(check_source(text, "ring.rmr"))))
     config = FleetConfig(robots=tuple(names), seed=1, network=NetworkConfig(latency_ms=1),
                          work_budget=10**9, capacity=10**7)
+    fleet = Fleet(program, config)
+    fleet.native_loop = c_loop
     with Meter(kind) as m:
         t = time.process_time()
-        result = run_fleet(program, config)
+        result = fleet.run()
         total = time.process_time() - t
-    return sum(r.firings for r in result.robots), total, m.spent
+    return sum(r.firings for r in result.robots), total, None if c_loop and kind == "c" else m.spent
 
 
 def physical(kind: str, robots: int, seconds: float):
@@ -111,10 +116,13 @@ def main(argv=None) -> None:
     sys.path.insert(0, str(ROOT / "bench"))
     kinds = args.engine.split(",")
     print(f"ring of 8 robots, {args.hops} hops (logical fleet)")
-    print(f"{'engine':>7} {'firings/s':>11} {'total s':>8} {'VM s':>7} {'VM share':>9}")
+    print(f"{'engine':>7} {'loop':>7} {'firings/s':>11} {'total s':>8} {'VM s':>7} {'VM share':>9}")
     for kind in kinds:
-        firings, total, vm = ring(kind, args.hops)
-        print(f"{kind:>7} {firings / total:>11,.0f} {total:>8.3f} {vm:>7.3f} {vm / total:>9.0%}")
+        for c_loop in ((True, False) if kind == "c" else (False,)):
+            firings, total, vm = ring(kind, args.hops, c_loop)
+            share = (f"{'-':>7} {'-':>9}" if vm is None else f"{vm:>7.3f} {vm / total:>9.0%}")
+            print(f"{kind:>7} {'C' if c_loop else 'Python':>7} {firings / total:>11,.0f} "
+                  f"{total:>8.3f} {share}")
     print(f"\n{args.robots} PiBots, {args.seconds:g} simulated s of samples/s_to_t_moveto.rmr "
           "(physical host)")
     print(f"{'engine':>7} {'physics x rt':>13} {'full x rt':>10} {'full/physics':>13} "
