@@ -147,3 +147,46 @@ def test_the_wall_clock_limit_stops_the_c_loop_with_e211():
         fleet.run()
     assert err.value.code == "E211" and fleet.native_loop is True
     assert fleet.events > 0 and f"after {fleet.events} events" in err.value.message
+
+
+@st.composite
+def fleet_program(draw):
+    """A random one-robot program of tests/vm/programs.py run by three robots,
+    plus rules that forward facts along random `!peer` links (self-links too)."""
+    from tests.vm.programs import program
+    text = draw(program())
+    names = ["r1", "r2", "r3"]
+    peers = draw(st.lists(st.tuples(st.sampled_from(names), st.sampled_from(names)),
+                          min_size=1, max_size=5, unique=True))
+    lines = [text, "type peer(robot, robot)."] + [f"!peer({a}, {b})." for a, b in peers]
+    for _ in range(draw(st.integers(1, 3))):
+        src, dst = draw(st.sampled_from("abc")), draw(st.sampled_from("abc"))
+        arrow = draw(st.sampled_from(["-o", ":-"]))
+        lines.append(f"{src}(R, X), !peer(R, S), X < {draw(st.integers(1, 6))}, Y = X + 1 "
+                     f"{arrow} {dst}(S, Y).")
+    return "\n".join(lines) + "\n"
+
+
+@settings(max_examples=30, deadline=None)
+@given(text=fleet_program(), latency=st.integers(0, 20), seed=st.integers(0, 2**32),
+       until=st.none() | st.integers(0, 100))
+def test_random_fleet_programs_run_in_the_c_loop_as_in_the_python_loop(text, latency, seed,
+                                                                         until):
+    checked = check_source(text, "random.rmr")
+    if any(d.is_error for d in checked.diagnostics):
+        return
+    program = engine.load_program("c", encode(lower(checked)))
+    cfg = FleetConfig(robots=("r1", "r2", "r3"), seed=seed, until_ms=until, work_budget=5_000,
+                      capacity=500, network=NetworkConfig(latency_ms=latency))
+    fast = Fleet(program, cfg)
+    assert native.eligible(fast)
+    slow = Fleet(program, cfg)
+    slow.native_loop = False
+    outcomes = []
+    for fleet in (fast, slow):
+        try:
+            result = fleet.run()
+            outcomes.append((result.as_json(), result.events, fleet.network.rng.getstate()))
+        except FleetLimitError as e:
+            outcomes.append((e.code, e.message))
+    assert outcomes[0] == outcomes[1]
