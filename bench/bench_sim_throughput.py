@@ -15,8 +15,9 @@ For 10, 100, 1,000 and 10,000 PiBots (arena grown to keep one robot per
             areas s (the arena), middle (the centre half), t (the upper
             right quarter)
 
-Reported: robot-steps per second (robots x physics steps / wall second) and
-the real-time factor (simulated seconds / wall second); for `full` also the
+Reported: robot-steps per second (robots x physics steps / wall second),
+the real-time factor (simulated seconds / wall second) and its ratio to the
+physics-only factor of the same arena (`x physics`); for `full` also the
 start-up (VM creation, first activation, first plans), which is not in the
 rate. PiBot's control rate is 60 Hz, so sensing and control run on every
 physics step.
@@ -165,7 +166,8 @@ def main(argv=None):
         return markdown(args)
     print(f"PiBot: radius {PIBOT.radius} m, profile control rate {PIBOT.control_rate:.0f} Hz, "
           f"physics 60 Hz; {AREA_PER_ROBOT} m^2 per robot\n")
-    print(f"{'robots':>7} {'control':>8} {'part':>9} {'robot-steps/s':>14} {'x real time':>12}")
+    print(f"{'robots':>7} {'control':>8} {'part':>9} {'robot-steps/s':>14} {'x real time':>12} "
+          f"{'x physics':>10}")
     for n in [int(s) for s in args.sizes.split(",")]:
         for rate in [float(r) for r in args.control_rates.split(",")]:
             sim_s, out = measure(n, args.seconds if n <= 1000 else max(1.0, args.seconds / 2),
@@ -173,7 +175,7 @@ def main(argv=None):
             for part in ("physics", "+sensing", "native", "full"):
                 wall = out[part]
                 print(f"{n:>7} {rate:>6g}Hz {part:>9} {n * sim_s * 60 / wall:>14,.0f} "
-                      f"{sim_s / wall:>12.2f}")
+                      f"{sim_s / wall:>12.2f} {out['physics'] / wall:>10.2f}")
             print(f"{'':>7} {'':>8} {'':>9} (native: {out['native_arrivals']} arrivals, "
                   f"{out['native_contacts']} contacts; full: start-up {out['startup']:.2f} s, "
                   f"{out['completions']} moveto completions, {out['moving']} robots moving, "

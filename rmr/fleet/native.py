@@ -40,6 +40,11 @@ def eligible(fleet) -> bool:
     # an ack is back after at most 2 (lat + lat // 2) ms; the timer must be later
     if net.initial_rto <= 2 * (lat + lat // 2) or lat >= 2**30:
         return False
+    if config.until_ms is not None and not 0 <= config.until_ms < 2**62:
+        return False
+    caps = (fleet._firings_cap, config.limits.in_flight_per_link, fleet._in_flight_cap)
+    if any(not 0 <= c < 2**63 for c in caps):
+        return False
     if set(fleet.vms) != set(config.robots) or any(vm.fault for vm in fleet.vms.values()):
         return False
     if _neighbor(fleet) == -2:
