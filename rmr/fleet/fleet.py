@@ -18,7 +18,8 @@ seed: the network's `random.Random(seed)` and each robot's PRNG
 (`robot_seed(seed, index)`), so a run is reproducible bit for bit.
 
 When rmr/fleet/native.py admits a run (C engine, no trace, a loss-free
-radio, no time assertions) its event loop runs in C, with the same result.
+radio, no time assertions) its event loop runs in C, with the same result
+(the stdlib's moveto included).
 """
 
 from __future__ import annotations
@@ -238,6 +239,8 @@ class Fleet:
             if status == native.WALL:
                 self._wall_limit()
             if status == native.DONE:
+                for rid, now, pred, args in self.native_actions:
+                    self._record_action(rid, now, pred, args)
                 return self._end(self.native_pending)
             self._restart()
         for rid in self.vms:
@@ -339,16 +342,22 @@ class Fleet:
     # ---------------------------------------------------------------- actions
 
     def _start_action(self, rid: str, pred: int, args: tuple) -> None:
+        host = self._record_action(rid, self.queue.now, pred, args)
+        if host is not None:
+            host(rid, pred, args)
+
+    def _record_action(self, rid: str, now: int, pred: int, args: tuple):
+        """An action started at `now`: in the robot's record, W200 once if no
+        host runs it; the host that runs it, or None."""
         text = self.program.fact_text(pred, args)
-        self.actions[rid].append({"t": self.queue.now / 1000, "action": text})
+        self.actions[rid].append({"t": now / 1000, "action": text})
         host = self.hosted.get(pred)
         if host is None:
             name = self.program.names[pred]
             if name not in self._warned:
                 self.unimplemented.append(name)
             self._warn_once(name, unimplemented_warning(name, self.HOST_NAME))
-            return
-        host(rid, pred, args)
+        return host
 
     def _moveto_action(self, rid: str, pred: int, args: tuple) -> None:
         goal = args[1]

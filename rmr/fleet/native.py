@@ -7,11 +7,14 @@ any round trip (so no retransmission ever happens), and the program has no
 time assertions. The C loop then keeps the event queue, the reliable links
 and the network's random.Random (MT19937, drawn as `randint` draws) itself
 and calls the VMs directly: the same events in the same order, the same
-latencies, firings, facts and statistics.
+latencies, firings, facts and statistics. Actions are the logical fleet's:
+`moveto` completes after the world's travel time (a table of
+World.travel_ms over the areas, computed here), any other action is
+recorded and never completes; the fleet turns the C loop's log of started
+actions into its records and W200 warnings (Fleet._record_action).
 
-Whatever else the Python loop would do (an action starts, a VM faults, a
-fact is sent outside the fleet, a fleet-wide limit is passed) stops the C
-loop; the fleet is then rebuilt and run from the start in Python, which is
+Whatever else the Python loop would do (a VM faults, a fact is sent outside
+the fleet, a fleet-wide limit is passed) stops the C loop; the fleet is then rebuilt and run from the start in Python, which is
 deterministic and reports it as always. Only the wall-clock limit (E211)
 is reported from the C loop's counts.
 """
@@ -19,6 +22,7 @@ is reported from the C loop's counts.
 from __future__ import annotations
 
 import time
+from array import array
 
 from rmr.vm import engine
 
@@ -49,6 +53,12 @@ def eligible(fleet) -> bool:
         return False
     if _neighbor(fleet) == -2:
         return False
+    # the hosted actions are the logical fleet's (moveto), and the travel
+    # table of the world's and the program's areas stays small
+    if set(fleet.hosted) - {fleet._moveto}:
+        return False
+    if len(set(program.areas) | set(config.world.areas)) > 1000:
+        return False
     return True
 
 
@@ -78,10 +88,17 @@ def run(fleet) -> int:
     config = fleet.config
     limits = config.limits
     until = -1 if config.until_ms is None else config.until_ms
-    status, now, events, pending, sent, delivered, datagrams, acks, in_flight, state = \
+    areas = list(dict.fromkeys([*program.areas, *config.world.areas]))
+    column = {a: j for j, a in enumerate(areas)}
+    travel = array("q", [config.world.travel_ms(start, goal)
+                         for start in [None, *areas] for goal in areas])
+    status, now, events, pending, sent, delivered, datagrams, acks, in_flight, state, log = \
         engine._cvm()._cvm.run_fleet(
             [fleet.vms[rid].native for rid in robots], words, members,
+            [column.get(s, -1) for s in program._strings], travel.tobytes(),
             bytes(1 if a else 0 for a in program.is_action), _neighbor(fleet),
+            -1 if fleet._moveto is None else fleet._moveto,
+            -1 if fleet._location is None else fleet._location,
             config.network.latency_ms, state, until, fleet._firings_cap,
             limits.in_flight_per_link, fleet._in_flight_cap,
             max(0.0, fleet._wall_deadline - time.monotonic()))
@@ -90,6 +107,7 @@ def run(fleet) -> int:
     fleet.queue.now = now
     fleet.events = events
     fleet.native_pending = bool(pending)
+    fleet.native_actions = [(robots[r], ms, pred, args) for r, ms, pred, args in log]
     stats = fleet.network.stats
     stats.sent, stats.delivered, stats.datagrams, stats.acks = sent, delivered, datagrams, acks
     fleet.network._in_flight = in_flight

@@ -14,7 +14,7 @@ from rmr.codegen.lower import lower
 from rmr.fleet import native
 from rmr.fleet.fleet import Fleet, FleetConfig, FleetLimitError, FleetLimits
 from rmr.fleet.network import NetworkConfig
-from rmr.fleet.world import DEFAULT_WORLD
+from rmr.fleet.world import DEFAULT_WORLD, world_from_dict
 from rmr.typecheck import check_source
 from rmr.vm import engine
 
@@ -95,8 +95,6 @@ def test_the_c_loop_is_the_default_for_the_benchmark_ring():
 
 
 @pytest.mark.parametrize("text, robots", [
-    # an action: the logical fleet's stdlib runs it
-    ("go(r1).\ngo(R) -o moveto(R, s).\n", ("r1", "r2")),
     # a fault on the receiver
     ("type v(robot, int).\n!peer(r1, r2).\nv(r1, 0).\n"
      "v(A, X), !peer(A, B) -o w(B, X).\nw(B, X), Y = 10 / X -o u(B, Y).\n", ("r1", "r2")),
@@ -105,7 +103,50 @@ def test_the_c_loop_is_the_default_for_the_benchmark_ring():
      "v(A, X), !peer(A, B), X < 50, Y = X + 1 -o v(B, Y).\n", ("r1", "r2")),
 ])
 def test_runs_the_c_loop_does_not_serve_fall_back_to_python(text, robots):
-    run_both(text, expect_native="moveto" not in text and "/" not in text, robots=robots, seed=2)
+    run_both(text, expect_native="/" not in text, robots=robots, seed=2)
+
+
+MOVES = """type job(robot, int).
+type action beep(robot, int).
+location(r1, s).
+job(r1, 3).
+job(R, K), K > 0, J = K - 1, !peer(R, S) -o moveto(R, t), beep(R, K), job(S, J).
+location(R, t), !peer(R, S) -o moveto(R, s), beep(S, 0).
+!peer(r1, r2). !peer(r2, r3). !peer(r3, r1).
+"""
+
+
+@pytest.mark.parametrize("world", [
+    DEFAULT_WORLD,
+    world_from_dict({"areas": {"s": {"x": 0.0, "y": 0.0}, "t": {"x": 3.0, "y": 4.0}},
+                     "motion": {"speed": 2.5}}, "w.toml"),
+])
+def test_actions_run_in_the_c_loop_as_in_the_python_loop(world):
+    # moveto completes after the world's travel time (from the area a robot
+    # is in, or unknown); beep is not implemented: recorded, W200 once;
+    # beep(S, 0) for another robot is an action delivered over the radio
+    _, result, _, _ = run_both(MOVES, expect_native=True, robots=("r1", "r2", "r3"), seed=4,
+                               world=world, network=NetworkConfig(latency_ms=7))
+    assert result.unimplemented == ["beep"] and len(result.warnings) == 1
+    assert sum(len(r.actions) for r in result.robots) > 6
+
+
+def test_the_samples_run_in_the_c_loop_as_in_the_python_loop():
+    from pathlib import Path
+    from rmr.typecheck import check_file
+    served = 0
+    for path in sorted(Path(__file__).resolve().parents[2].joinpath("samples").glob("*.rmr")):
+        checked = check_file(str(path))
+        program = engine.load_program("c", encode(lower(checked)))
+        names = tuple(sorted(set(program.robots) | {"r1", "r2", "r3"}, key=lambda r: (len(r), r)))
+        fast = Fleet(program, FleetConfig(robots=names, seed=3, until_ms=60_000))
+        if not native.eligible(fast):
+            continue
+        slow = Fleet(program, FleetConfig(robots=names, seed=3, until_ms=60_000))
+        slow.native_loop = False
+        assert fast.run().as_json() == slow.run().as_json(), path.name
+        served += fast.native_loop
+    assert served >= 5
 
 
 def test_a_fleet_wide_limit_is_reported_by_the_python_loop():
@@ -152,7 +193,8 @@ def test_the_wall_clock_limit_stops_the_c_loop_with_e211():
 @st.composite
 def fleet_program(draw):
     """A random one-robot program of tests/vm/programs.py run by three robots,
-    plus rules that forward facts along random `!peer` links (self-links too)."""
+    plus rules that forward facts along random `!peer` links (self-links too),
+    and sometimes actions (moveto, an unimplemented one, one sent to a peer)."""
     from tests.vm.programs import program
     text = draw(program())
     names = ["r1", "r2", "r3"]
@@ -164,6 +206,11 @@ def fleet_program(draw):
         arrow = draw(st.sampled_from(["-o", ":-"]))
         lines.append(f"{src}(R, X), !peer(R, S), X < {draw(st.integers(1, 6))}, Y = X + 1 "
                      f"{arrow} {dst}(S, Y).")
+    if draw(st.booleans()):         # actions: moveto (hosted) and one never completing
+        lines += ["type action beep(robot, int).",
+                  "b(R, X), X < 3, Y = X + 1 -o moveto(R, t), b(R, Y).",
+                  "location(R, t), !peer(R, S) -o moveto(R, s), beep(S, 1).",
+                  "c(R, X), X < 2 -o beep(R, X)."]
     return "\n".join(lines) + "\n"
 
 

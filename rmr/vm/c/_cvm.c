@@ -562,12 +562,16 @@ static PyTypeObject MachineType = {
  * no timer ever fires: they are not modelled), a program without time
  * assertions. Events leave in (time, insertion order), as rmr/fleet/events.py;
  * latencies come from a copy of the network's random.Random (MT19937 drawn as
- * randint draws), so seeds, order and counts are the Python loop's. Anything
- * else the Python loop does (an action, a fault, a send outside the fleet, a
+ * randint draws), so seeds, order and counts are the Python loop's. Actions
+ * are the logical fleet's: `moveto` completes after the travel time of a
+ * table the caller computed from its world (from the robot's area, row 0
+ * when unknown), any other action never completes; every action started is
+ * logged (robot, time, pred, args) for the caller's records and warnings.
+ * Anything else the Python loop does (a fault, a send outside the fleet, a
  * fleet-wide limit) makes it stop with BAIL; the caller then runs the fleet
  * from scratch in Python, which is deterministic and says what happened. */
 
-enum { FEV_START, FEV_DATA, FEV_ACK, FEV_LOCAL };
+enum { FEV_START, FEV_DATA, FEV_ACK, FEV_LOCAL, FEV_COMPLETE };
 enum { FLEET_DONE = 0, FLEET_BAIL = 1, FLEET_WALL = 2 };
 
 typedef struct fevent {
@@ -626,6 +630,13 @@ typedef struct fleet {
     const uint8_t *is_action;    /* per predicate */
     uint32_t npreds;
     int neighbor;                /* predicate inserted at start for every other robot, or -1 */
+    int moveto, location;        /* predicates, or -1 */
+    int32_t *area_of;            /* word -> column of `travel`, -1: not an area (nwords) */
+    const int64_t *travel;       /* (1 + K) x K ms: row 0 from nowhere, row 1 + j from area j */
+    uint32_t nareas;             /* K */
+    int32_t *area;               /* robot -> its area's column, -1: unknown */
+    PyObject *log;               /* [(robot, ms, pred, args)] of the actions started */
+    ProgramObject *program;
     int64_t latency;
     mt19937 rng;
     fevent *pool;
@@ -780,15 +791,42 @@ static int fleet_send(fleet *f, uint32_t src, uint32_t dst, const rmr_fact_view 
     return FLEET_DONE;
 }
 
+/* Fleet._start_action: record it; a moveto completes after its travel time. */
+static int fleet_action(fleet *f, uint32_t r, const rmr_fact_view *fact)
+{
+    PyObject *args = values_tuple(f->program, fact->pred, fact->args), *entry;
+    if (!args) { PyErr_Clear(); return FLEET_BAIL; }
+    entry = Py_BuildValue("(ILIN)", r, (long long)f->now, (unsigned)fact->pred, args);
+    if (!entry || PyList_Append(f->log, entry)) { Py_XDECREF(entry); PyErr_Clear(); return FLEET_BAIL; }
+    Py_DECREF(entry);
+    if ((int)fact->pred == f->moveto) {
+        int32_t goal = fact->arity == 2 && fact->args[1] < f->nwords ? f->area_of[fact->args[1]] : -1;
+        uint32_t slot;
+        fevent *e;
+        if (goal < 0) return FLEET_BAIL;
+        slot = ev_new(f);
+        if (slot == UINT32_MAX) return FLEET_BAIL;
+        e = &f->pool[slot];
+        e->kind = FEV_COMPLETE;
+        e->dst = r;
+        e->pred = fact->pred;
+        e->arity = fact->arity;
+        memcpy(e->args, fact->args, fact->arity * sizeof(rmr_word));
+        if (ev_push(f, slot, f->now + f->travel[(size_t)(f->area[r] + 1) * f->nareas + goal]))
+            return FLEET_BAIL;
+    }
+    return FLEET_DONE;
+}
+
 /* Fleet._activate: robot r reacts (kind START, or an insert of pred/args), runs
  * to quiescence, and its outputs are routed. */
-static int fleet_activate(fleet *f, uint32_t r, int start, uint32_t pred, const rmr_word *args)
+static int fleet_activate(fleet *f, uint32_t r, int kind, uint32_t pred, const rmr_word *args)
 {
     rmr_vm *vm = f->vm[r]->vm;
     uint64_t before = rmr_vm_firings(vm), fired;
     uint32_t i, nout;
     rmr_vm_set_now(vm, f->now);
-    if (start) {
+    if (kind == FEV_START) {
         if (rmr_vm_start(vm, f->now)) return FLEET_BAIL;
         if (f->neighbor >= 0)
             for (i = 0; i < f->n; i++) {
@@ -798,6 +836,18 @@ static int fleet_activate(fleet *f, uint32_t r, int start, uint32_t pred, const 
                 w[1] = f->word[i];
                 if (rmr_vm_insert_fact(vm, (uint32_t)f->neighbor, w)) return FLEET_BAIL;
             }
+        if (f->location >= 0) {                      /* the area it starts in, if any */
+            const void *cursor = NULL;
+            rmr_fact_view v;
+            uint32_t copies;
+            while (rmr_vm_next_fact(vm, (uint32_t)f->location, &cursor, &v, &copies))
+                if (v.arity == 2 && v.args[0] < f->nwords && f->robot_of[v.args[0]] == (int32_t)r) {
+                    f->area[r] = v.args[1] < f->nwords ? f->area_of[v.args[1]] : -1;
+                    break;
+                }
+        }
+    } else if (kind == FEV_COMPLETE) {
+        if (rmr_vm_complete_action(vm, pred, args)) return FLEET_BAIL;
     } else if (rmr_vm_insert_fact(vm, pred, args)) {
         return FLEET_BAIL;
     }
@@ -810,7 +860,12 @@ static int fleet_activate(fleet *f, uint32_t r, int start, uint32_t pred, const 
     for (i = 0; i < nout; i++) {
         rmr_output o = rmr_vm_output(vm, i);
         int32_t to = o.to < f->nwords ? f->robot_of[o.to] : -1;
-        if (o.kind != RMR_OUT_SEND || to < 0) return FLEET_BAIL;
+        if (o.kind == RMR_OUT_ACTION) {
+            int rc = fleet_action(f, r, &o.fact);
+            if (rc) return rc;
+            continue;
+        }
+        if (to < 0) return FLEET_BAIL;
         if ((uint32_t)to == r) {
             uint32_t slot = ev_new(f);
             fevent *e;
@@ -831,11 +886,18 @@ static int fleet_activate(fleet *f, uint32_t r, int start, uint32_t pred, const 
     return FLEET_DONE;
 }
 
-/* Fleet._receive of a fact (an action would start one: not here). */
+/* Fleet._receive: a fact wakes the robot; an action starts. */
 static int fleet_receive(fleet *f, uint32_t r, const fevent *e)
 {
-    if (e->pred >= f->npreds || f->is_action[e->pred]) return FLEET_BAIL;
-    return fleet_activate(f, r, 0, e->pred, e->args);
+    if (e->pred >= f->npreds) return FLEET_BAIL;
+    if (f->is_action[e->pred]) {
+        rmr_fact_view v;
+        v.pred = e->pred;
+        v.arity = e->arity;
+        v.args = e->args;
+        return fleet_action(f, r, &v);
+    }
+    return fleet_activate(f, r, FEV_LOCAL, e->pred, e->args);
 }
 
 /* Network._receive of a data datagram (the event's slot is this call's to
@@ -900,9 +962,9 @@ static double mono_seconds(void)
 
 static PyObject *run_fleet(PyObject *module, PyObject *args)
 {
-    PyObject *machines, *words, *members, *state, *out = NULL, *mt_out;
-    Py_buffer actions;
-    int neighbor;
+    PyObject *machines, *words, *members, *areas, *state, *out = NULL, *mt_out;
+    Py_buffer actions, travel;
+    int neighbor, moveto, location;
     long long lat, until;
     unsigned long long firings_cap, link_cap, flight_cap;
     double wall_left, wall_end;
@@ -910,12 +972,17 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
     int status = FLEET_DONE;
     fleet f;
     (void)module;
-    if (!PyArg_ParseTuple(args, "O!O!O!y*iLO!LKKKd", &PyList_Type, &machines, &PyList_Type, &words,
-                          &PyList_Type, &members,
-                          &actions, &neighbor, &lat, &PyTuple_Type, &state, &until, &firings_cap,
-                          &link_cap, &flight_cap, &wall_left))
+    if (!PyArg_ParseTuple(args, "O!O!O!O!y*y*iiiLO!LKKKd", &PyList_Type, &machines,
+                          &PyList_Type, &words, &PyList_Type, &members, &PyList_Type, &areas,
+                          &travel, &actions, &neighbor, &moveto, &location, &lat, &PyTuple_Type,
+                          &state, &until, &firings_cap, &link_cap, &flight_cap, &wall_left))
         return NULL;
     memset(&f, 0, sizeof f);
+    f.moveto = moveto;
+    f.location = location;
+    f.travel = travel.buf;
+    f.log = PyList_New(0);
+    if (!f.log) goto done;
     f.n = (uint32_t)PyList_GET_SIZE(machines);
     f.is_action = actions.buf;
     f.npreds = (uint32_t)actions.len;
@@ -926,8 +993,9 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
     f.flight_cap = flight_cap;
     f.instant = -1;
     if (PyList_GET_SIZE(words) != (Py_ssize_t)f.n || PyTuple_GET_SIZE(state) != 625 || lat < 0
-        || lat > 0x3FFFFFFF) {
-        PyErr_SetString(PyExc_ValueError, "run_fleet: one word per machine, a MT19937 state, 0 <= latency < 2^30");
+        || lat > 0x3FFFFFFF || PyList_GET_SIZE(areas) != PyList_GET_SIZE(members)) {
+        PyErr_SetString(PyExc_ValueError, "run_fleet: one word per machine, a MT19937 state, "
+                        "0 <= latency < 2^30, members and areas per word");
         goto done;
     }
     for (i = 0; i < 625; i++) {
@@ -937,7 +1005,9 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
     }
     f.vm = PyMem_Calloc(f.n ? f.n : 1, sizeof *f.vm);
     f.word = PyMem_Calloc(f.n ? f.n : 1, sizeof *f.word);
-    if (!f.vm || !f.word) { PyErr_NoMemory(); goto done; }
+    f.area = PyMem_Malloc((f.n ? f.n : 1) * sizeof *f.area);
+    if (!f.vm || !f.word || !f.area) { PyErr_NoMemory(); goto done; }
+    for (i = 0; i < f.n; i++) f.area[i] = -1;
     for (i = 0; i < f.n; i++) {
         PyObject *m = PyList_GET_ITEM(machines, i);
         unsigned long w;
@@ -946,21 +1016,34 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
             goto done;
         }
         f.vm[i] = (MachineObject *)m;
+        if (i && f.vm[i]->program != f.vm[0]->program) {
+            PyErr_SetString(PyExc_ValueError, "run_fleet: the machines run one program");
+            goto done;
+        }
+        f.program = f.vm[0]->program;
         w = PyLong_AsUnsignedLong(PyList_GET_ITEM(words, i));
         if (w == (unsigned long)-1 && PyErr_Occurred()) goto done;
         f.word[i] = (rmr_word)w;
     }
     f.nwords = (uint32_t)PyList_GET_SIZE(members);
     f.robot_of = PyMem_Malloc((f.nwords ? f.nwords : 1) * sizeof(int32_t));
-    if (!f.robot_of) { PyErr_NoMemory(); goto done; }
+    f.area_of = PyMem_Malloc((f.nwords ? f.nwords : 1) * sizeof(int32_t));
+    if (!f.robot_of || !f.area_of) { PyErr_NoMemory(); goto done; }
     for (i = 0; i < f.nwords; i++) {
         long r = PyLong_AsLong(PyList_GET_ITEM(members, i));
-        if (r == -1 && PyErr_Occurred()) goto done;
-        if (r < -1 || r >= (long)f.n) {
+        long a = PyLong_AsLong(PyList_GET_ITEM(areas, i));
+        if ((r == -1 || a == -1) && PyErr_Occurred()) goto done;
+        if (r < -1 || r >= (long)f.n || a < -1 || a >= 0x7FFFFFFF) {
             PyErr_SetString(PyExc_ValueError, "run_fleet: members maps words to robot indexes or -1");
             goto done;
         }
         f.robot_of[i] = (int32_t)r;
+        f.area_of[i] = (int32_t)a;
+        if (a + 1 > (long)f.nareas) f.nareas = (uint32_t)(a + 1);
+    }
+    if ((size_t)travel.len != (size_t)(f.nareas + 1) * f.nareas * sizeof(int64_t)) {
+        PyErr_SetString(PyExc_ValueError, "run_fleet: travel is (1 + K) x K int64 for K areas");
+        goto done;
     }
     for (i = 0; i < f.n; i++) {                      /* Fleet.run: every robot starts at 0 */
         uint32_t slot = ev_new(&f);
@@ -982,7 +1065,11 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
         }
         switch (e->kind) {
         case FEV_START:
-            rc = fleet_activate(&f, e->dst, 1, 0, NULL);
+            rc = fleet_activate(&f, e->dst, FEV_START, 0, NULL);
+            break;
+        case FEV_COMPLETE:                           /* Fleet._complete */
+            if ((int)e->pred == f.moveto) f.area[e->dst] = f.area_of[e->args[1]];
+            rc = fleet_activate(&f, e->dst, FEV_COMPLETE, e->pred, e->args);
             break;
         case FEV_LOCAL:
             rc = fleet_receive(&f, e->dst, e);
@@ -1007,12 +1094,14 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
     if (!mt_out) goto done;
     for (i = 0; i < 625; i++)
         PyTuple_SET_ITEM(mt_out, i, PyLong_FromUnsignedLong(i < 624 ? f.rng.mt[i] : f.rng.index));
-    out = Py_BuildValue("(iLKiKKKKKN)", status, (long long)f.now, (unsigned long long)f.events,
+    out = Py_BuildValue("(iLKiKKKKKNO)", status, (long long)f.now, (unsigned long long)f.events,
                         f.nheap != 0, (unsigned long long)f.sent, (unsigned long long)f.delivered,
                         (unsigned long long)f.datagrams, (unsigned long long)f.acks,
-                        (unsigned long long)f.in_flight, mt_out);
+                        (unsigned long long)f.in_flight, mt_out, f.log);
 done:
+    Py_XDECREF(f.log);
     PyBuffer_Release(&actions);
+    PyBuffer_Release(&travel);
     for (i = 0; i < f.caplinks; i++) PyMem_Free(f.links[i].early);
     PyMem_Free(f.links);
     PyMem_Free(f.pool);
@@ -1021,14 +1110,17 @@ done:
     PyMem_Free(f.vm);
     PyMem_Free(f.word);
     PyMem_Free(f.robot_of);
+    PyMem_Free(f.area_of);
+    PyMem_Free(f.area);
     return out;
 }
 
 static PyMethodDef module_methods[] = {
     {"run_fleet", run_fleet, METH_VARARGS,
-     "run_fleet(machines, words, members, is_action, neighbor, latency_ms, mt_state, until_ms, firings_cap, "
-     "link_cap, in_flight_cap, wall_seconds) -> (status, now, events, pending, sent, delivered, "
-     "datagrams, acks, in_flight, mt_state); status 0 done, 1 not for this loop, 2 wall limit"},
+     "run_fleet(machines, words, members, areas, travel, is_action, neighbor, moveto, location, "
+     "latency_ms, mt_state, until_ms, firings_cap, link_cap, in_flight_cap, wall_seconds) -> "
+     "(status, now, events, pending, sent, delivered, datagrams, acks, in_flight, mt_state, "
+     "actions); status 0 done, 1 not for this loop, 2 wall limit"},
     {NULL, NULL, 0, NULL},
 };
 
