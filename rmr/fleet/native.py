@@ -95,7 +95,7 @@ def run(fleet) -> int:
     status, now, events, pending, sent, delivered, datagrams, acks, in_flight, state, log = \
         engine._cvm()._cvm.run_fleet(
             [fleet.vms[rid].native for rid in robots], words, members,
-            [column.get(s, -1) for s in program._strings], travel.tobytes(),
+            [column.get(s, -1) for s in program._strings], travel.tobytes(), len(areas),
             bytes(1 if a else 0 for a in program.is_action), _neighbor(fleet),
             -1 if fleet._moveto is None else fleet._moveto,
             -1 if fleet._location is None else fleet._location,

@@ -118,8 +118,8 @@ location(R, t), !peer(R, S) -o moveto(R, s), beep(S, 0).
 
 @pytest.mark.parametrize("world", [
     DEFAULT_WORLD,
-    world_from_dict({"areas": {"s": {"x": 0.0, "y": 0.0}, "t": {"x": 3.0, "y": 4.0}},
-                     "motion": {"speed": 2.5}}, "w.toml"),
+    world_from_dict({"areas": {"s": {"x": 0.0, "y": 0.0}, "t": {"x": 3.0, "y": 4.0},
+                               "hall": {}}, "motion": {"speed": 2.5}}, "w.toml"),
 ])
 def test_actions_run_in_the_c_loop_as_in_the_python_loop(world):
     # moveto completes after the world's travel time (from the area a robot

@@ -965,6 +965,7 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
     PyObject *machines, *words, *members, *areas, *state, *out = NULL, *mt_out;
     Py_buffer actions, travel;
     int neighbor, moveto, location;
+    unsigned int nareas;
     long long lat, until;
     unsigned long long firings_cap, link_cap, flight_cap;
     double wall_left, wall_end;
@@ -972,15 +973,16 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
     int status = FLEET_DONE;
     fleet f;
     (void)module;
-    if (!PyArg_ParseTuple(args, "O!O!O!O!y*y*iiiLO!LKKKd", &PyList_Type, &machines,
+    if (!PyArg_ParseTuple(args, "O!O!O!O!y*Iy*iiiLO!LKKKd", &PyList_Type, &machines,
                           &PyList_Type, &words, &PyList_Type, &members, &PyList_Type, &areas,
-                          &travel, &actions, &neighbor, &moveto, &location, &lat, &PyTuple_Type,
+                          &travel, &nareas, &actions, &neighbor, &moveto, &location, &lat, &PyTuple_Type,
                           &state, &until, &firings_cap, &link_cap, &flight_cap, &wall_left))
         return NULL;
     memset(&f, 0, sizeof f);
     f.moveto = moveto;
     f.location = location;
     f.travel = travel.buf;
+    f.nareas = nareas;
     f.log = PyList_New(0);
     if (!f.log) goto done;
     f.n = (uint32_t)PyList_GET_SIZE(machines);
@@ -1033,15 +1035,15 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
         long r = PyLong_AsLong(PyList_GET_ITEM(members, i));
         long a = PyLong_AsLong(PyList_GET_ITEM(areas, i));
         if ((r == -1 || a == -1) && PyErr_Occurred()) goto done;
-        if (r < -1 || r >= (long)f.n || a < -1 || a >= 0x7FFFFFFF) {
-            PyErr_SetString(PyExc_ValueError, "run_fleet: members maps words to robot indexes or -1");
+        if (r < -1 || r >= (long)f.n || a < -1 || a >= (long)f.nareas) {
+            PyErr_SetString(PyExc_ValueError, "run_fleet: members and areas map words to robot "
+                            "indexes and area columns, or -1");
             goto done;
         }
         f.robot_of[i] = (int32_t)r;
         f.area_of[i] = (int32_t)a;
-        if (a + 1 > (long)f.nareas) f.nareas = (uint32_t)(a + 1);
     }
-    if ((size_t)travel.len != (size_t)(f.nareas + 1) * f.nareas * sizeof(int64_t)) {
+    if (f.nareas > 4096 || (size_t)travel.len != (size_t)(f.nareas + 1) * f.nareas * sizeof(int64_t)) {
         PyErr_SetString(PyExc_ValueError, "run_fleet: travel is (1 + K) x K int64 for K areas");
         goto done;
     }
@@ -1117,7 +1119,7 @@ done:
 
 static PyMethodDef module_methods[] = {
     {"run_fleet", run_fleet, METH_VARARGS,
-     "run_fleet(machines, words, members, areas, travel, is_action, neighbor, moveto, location, "
+     "run_fleet(machines, words, members, areas, travel, nareas, is_action, neighbor, moveto, location, "
      "latency_ms, mt_state, until_ms, firings_cap, link_cap, in_flight_cap, wall_seconds) -> "
      "(status, now, events, pending, sent, delivered, datagrams, acks, in_flight, mt_state, "
      "actions); status 0 done, 1 not for this loop, 2 wall limit"},
