@@ -18,8 +18,7 @@ seed: the network's `random.Random(seed)` and each robot's PRNG
 (`robot_seed(seed, index)`), so a run is reproducible bit for bit.
 
 When rmr/fleet/native.py admits a run (C engine, no trace, a loss-free
-radio, no time assertions) its event loop runs in C, with the same result
-(the stdlib's moveto included).
+radio) its event loop runs in C, with the same result.
 """
 
 from __future__ import annotations

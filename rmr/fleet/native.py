@@ -3,15 +3,16 @@ where it gives exactly what Fleet.run's Python loop gives.
 
 It serves a run when every robot has a C VM, nothing is traced, the radio
 neither loses nor duplicates and its retransmission timeout is longer than
-any round trip (so no retransmission ever happens), and the program has no
-time assertions. The C loop then keeps the event queue, the reliable links
+any round trip (so no retransmission ever happens). The C loop then keeps the event queue, the reliable links
 and the network's random.Random (MT19937, drawn as `randint` draws) itself
 and calls the VMs directly: the same events in the same order, the same
 latencies, firings, facts and statistics. Actions are the logical fleet's:
 `moveto` completes after the world's travel time (a table of
 World.travel_ms over the areas, computed here), any other action is
 recorded and never completes; the fleet turns the C loop's log of started
-actions into its records and W200 warnings (Fleet._record_action).
+actions into its records and W200 warnings (Fleet._record_action). Time
+assertions' timers are re-armed after every activation as Fleet._arm_timer
+does, and run after everything else of their millisecond.
 
 Whatever else the Python loop would do (a VM faults, a fact is sent outside
 the fleet, a fleet-wide limit is passed) stops the C loop; the fleet is then rebuilt and run from the start in Python, which is
@@ -38,7 +39,7 @@ def eligible(fleet) -> bool:
         return False
     if engine.engine_of(program) != "c" or not hasattr(engine._cvm()._cvm, "run_fleet"):
         return False
-    if net.loss or net.duplication or program.assertions:
+    if net.loss or net.duplication:
         return False
     lat = net.latency_ms
     # an ack is back after at most 2 (lat + lat // 2) ms; the timer must be later

@@ -237,3 +237,30 @@ def test_random_fleet_programs_run_in_the_c_loop_as_in_the_python_loop(text, lat
         except FleetLimitError as e:
             outcomes.append((e.code, e.message))
     assert outcomes[0] == outcomes[1]
+
+
+TIMED = """type action alarm(robot).
+type job(robot, int).
+type ping(robot, robot, int).
+job(r1, 0). job(r2, 0).
+assert(waiting(A, K), ack(A, K), {deadline}, alarm(A)).
+job(R, K), !peer(R, S) -o waiting(R, K), ping(S, R, K).
+ping(S, R, K) -o pong(R, K).
+pong(R, K), waiting(R, K) -o ack(R, K), next(R, K).
+next(R, K), K < 4, J = K + 1 -o job(R, J).
+!peer(r1, r2). !peer(r2, r3). !peer(r3, r1).
+"""
+
+
+@settings(max_examples=15, deadline=None)
+@given(deadline=st.sampled_from(["0.001", "0.5", "1", "3"]), latency=st.integers(0, 600), seed=st.integers(0, 2**32),
+       until=st.none() | st.integers(0, 5000))
+def test_time_assertions_run_in_the_c_loop_as_in_the_python_loop(deadline, latency, seed, until):
+    # deadlines of 1 ms - 3 s against 0-0.9 s hops: met, violated, re-armed, and
+    # timers due at the very millisecond a fact arrives (phase 1 runs last)
+    _, result, _, _ = run_both(TIMED.format(deadline=deadline), expect_native=True,
+                               robots=("r1", "r2", "r3"), seed=seed, until_ms=until,
+                               network=NetworkConfig(latency_ms=latency))
+    if until is None:
+        counts = result.assertions[0]
+        assert counts["met"] + counts["violated"] + counts["pending"] >= 1

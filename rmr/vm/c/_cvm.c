@@ -559,19 +559,21 @@ static PyTypeObject MachineType = {
 /* run_fleet: the event loop of rmr/fleet/fleet.py (Fleet.run with its Network)
  * for the case rmr/fleet/native.py admits: C VMs, no trace, a radio without
  * loss or duplication whose retransmission timeout exceeds any round trip (so
- * no timer ever fires: they are not modelled), a program without time
- * assertions. Events leave in (time, insertion order), as rmr/fleet/events.py;
+ * no retransmission timer ever fires: they are not modelled). Events leave in
+ * (time, phase, insertion order), as rmr/fleet/events.py;
  * latencies come from a copy of the network's random.Random (MT19937 drawn as
  * randint draws), so seeds, order and counts are the Python loop's. Actions
  * are the logical fleet's: `moveto` completes after the travel time of a
  * table the caller computed from its world (from the robot's area, row 0
  * when unknown), any other action never completes; every action started is
  * logged (robot, time, pred, args) for the caller's records and warnings.
+ * Each robot has at most one timer event (phase 1) at its VM's next
+ * deadline, re-armed after every activation as Fleet._arm_timer does.
  * Anything else the Python loop does (a fault, a send outside the fleet, a
  * fleet-wide limit) makes it stop with BAIL; the caller then runs the fleet
  * from scratch in Python, which is deterministic and says what happened. */
 
-enum { FEV_START, FEV_DATA, FEV_ACK, FEV_LOCAL, FEV_COMPLETE };
+enum { FEV_START, FEV_DATA, FEV_ACK, FEV_LOCAL, FEV_COMPLETE, FEV_TIMER };
 enum { FLEET_DONE = 0, FLEET_BAIL = 1, FLEET_WALL = 2 };
 
 typedef struct fevent {
@@ -581,6 +583,8 @@ typedef struct fevent {
     uint32_t lseq;               /* sequence number on the link src->dst */
     uint16_t pred;
     uint8_t kind, arity;
+    uint8_t phase;               /* 1: a timer, after everything else of its ms */
+    uint8_t cancelled;           /* dropped when it reaches the top */
     rmr_word args[RMRB_MAX_ARITY];
 } fevent;
 
@@ -635,6 +639,7 @@ typedef struct fleet {
     const int64_t *travel;       /* (1 + K) x K ms: row 0 from nowhere, row 1 + j from area j */
     uint32_t nareas;             /* K */
     int32_t *area;               /* robot -> its area's column, -1: unknown */
+    uint32_t *timer;             /* robot -> slot of its armed timer event, UINT32_MAX: none */
     PyObject *log;               /* [(robot, ms, pred, args)] of the actions started */
     ProgramObject *program;
     int64_t latency;
@@ -654,7 +659,9 @@ typedef struct fleet {
 static int ev_before(const fleet *f, uint32_t a, uint32_t b)
 {
     const fevent *x = &f->pool[a], *y = &f->pool[b];
-    return x->time < y->time || (x->time == y->time && x->seq < y->seq);
+    if (x->time != y->time) return x->time < y->time;
+    if (x->phase != y->phase) return x->phase < y->phase;
+    return x->seq < y->seq;
 }
 
 static void *grow(void *p, uint32_t *cap, size_t each, fleet *f)
@@ -667,7 +674,7 @@ static void *grow(void *p, uint32_t *cap, size_t each, fleet *f)
 }
 
 /* A free event slot (its fields unset), or UINT32_MAX when out of memory. */
-static uint32_t ev_new(fleet *f)
+static uint32_t ev_new_slot(fleet *f)
 {
     if (f->nfree) return f->free_slots[--f->nfree];
     if (f->npool == f->cappool) {
@@ -682,6 +689,15 @@ static uint32_t ev_new(fleet *f)
         f->cappool = cap;
     }
     return f->npool++;
+}
+
+/* A free event slot of phase 0, not cancelled (other fields unset), or
+ * UINT32_MAX when out of memory. */
+static uint32_t ev_new(fleet *f)
+{
+    uint32_t slot = ev_new_slot(f);
+    if (slot != UINT32_MAX) { f->pool[slot].phase = 0; f->pool[slot].cancelled = 0; }
+    return slot;
 }
 
 static void ev_free(fleet *f, uint32_t slot) { f->free_slots[f->nfree++] = slot; }
@@ -818,6 +834,30 @@ static int fleet_action(fleet *f, uint32_t r, const rmr_fact_view *fact)
     return FLEET_DONE;
 }
 
+/* Fleet._arm_timer: the robot's timer event at its VM's next deadline (kept
+ * when it is there already, else cancelled and scheduled anew). */
+static int fleet_arm_timer(fleet *f, uint32_t r)
+{
+    rmr_vm *vm = f->vm[r]->vm;
+    rmr_ms deadline;
+    int armed = rmr_vm_next_deadline(vm, &deadline);
+    uint32_t old = f->timer[r], slot;
+    if (old != UINT32_MAX && armed && f->pool[old].time == deadline) return FLEET_DONE;
+    if (old != UINT32_MAX) {
+        f->pool[old].cancelled = 1;
+        f->timer[r] = UINT32_MAX;
+    }
+    if (!armed) return FLEET_DONE;
+    slot = ev_new(f);
+    if (slot == UINT32_MAX) return FLEET_BAIL;
+    f->pool[slot].kind = FEV_TIMER;
+    f->pool[slot].phase = 1;
+    f->pool[slot].dst = r;
+    if (ev_push(f, slot, deadline > f->now ? deadline : f->now)) return FLEET_BAIL;
+    f->timer[r] = slot;
+    return FLEET_DONE;
+}
+
 /* Fleet._activate: robot r reacts (kind START, or an insert of pred/args), runs
  * to quiescence, and its outputs are routed. */
 static int fleet_activate(fleet *f, uint32_t r, int kind, uint32_t pred, const rmr_word *args)
@@ -848,6 +888,8 @@ static int fleet_activate(fleet *f, uint32_t r, int kind, uint32_t pred, const r
         }
     } else if (kind == FEV_COMPLETE) {
         if (rmr_vm_complete_action(vm, pred, args)) return FLEET_BAIL;
+    } else if (kind == FEV_TIMER) {
+        if (rmr_vm_fire_timers(vm, f->now)) return FLEET_BAIL;
     } else if (rmr_vm_insert_fact(vm, pred, args)) {
         return FLEET_BAIL;
     }
@@ -883,19 +925,21 @@ static int fleet_activate(fleet *f, uint32_t r, int kind, uint32_t pred, const r
         }
     }
     rmr_vm_clear_outputs(vm);
-    return FLEET_DONE;
+    return fleet_arm_timer(f, r);
 }
 
 /* Fleet._receive: a fact wakes the robot; an action starts. */
 static int fleet_receive(fleet *f, uint32_t r, const fevent *e)
 {
+    int rc;
     if (e->pred >= f->npreds) return FLEET_BAIL;
     if (f->is_action[e->pred]) {
         rmr_fact_view v;
         v.pred = e->pred;
         v.arity = e->arity;
         v.args = e->args;
-        return fleet_action(f, r, &v);
+        rc = fleet_action(f, r, &v);
+        return rc ? rc : fleet_arm_timer(f, r);
     }
     return fleet_activate(f, r, FEV_LOCAL, e->pred, e->args);
 }
@@ -1008,8 +1052,9 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
     f.vm = PyMem_Calloc(f.n ? f.n : 1, sizeof *f.vm);
     f.word = PyMem_Calloc(f.n ? f.n : 1, sizeof *f.word);
     f.area = PyMem_Malloc((f.n ? f.n : 1) * sizeof *f.area);
-    if (!f.vm || !f.word || !f.area) { PyErr_NoMemory(); goto done; }
-    for (i = 0; i < f.n; i++) f.area[i] = -1;
+    f.timer = PyMem_Malloc((f.n ? f.n : 1) * sizeof *f.timer);
+    if (!f.vm || !f.word || !f.area || !f.timer) { PyErr_NoMemory(); goto done; }
+    for (i = 0; i < f.n; i++) { f.area[i] = -1; f.timer[i] = UINT32_MAX; }
     for (i = 0; i < f.n; i++) {
         PyObject *m = PyList_GET_ITEM(machines, i);
         unsigned long w;
@@ -1053,10 +1098,15 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
                                    ev_push(&f, slot, 0))) { PyErr_NoMemory(); goto done; }
     }
     wall_end = mono_seconds() + wall_left;
-    while (f.nheap) {
-        uint32_t slot = f.heap[0];
-        fevent *e = &f.pool[slot];
+    for (;;) {
+        uint32_t slot;
+        fevent *e;
         int rc;
+        while (f.nheap && f.pool[f.heap[0]].cancelled)   /* EventQueue._drop_cancelled */
+            ev_free(&f, ev_pop(&f));
+        if (!f.nheap) break;
+        slot = f.heap[0];
+        e = &f.pool[slot];
         if (until >= 0 && e->time > until) break;
         ev_pop(&f);
         f.now = e->time;
@@ -1068,6 +1118,10 @@ static PyObject *run_fleet(PyObject *module, PyObject *args)
         switch (e->kind) {
         case FEV_START:
             rc = fleet_activate(&f, e->dst, FEV_START, 0, NULL);
+            break;
+        case FEV_TIMER:                              /* Fleet._timer */
+            f.timer[e->dst] = UINT32_MAX;
+            rc = fleet_activate(&f, e->dst, FEV_TIMER, 0, NULL);
             break;
         case FEV_COMPLETE:                           /* Fleet._complete */
             if ((int)e->pred == f.moveto) f.area[e->dst] = f.area_of[e->args[1]];
@@ -1114,6 +1168,7 @@ done:
     PyMem_Free(f.robot_of);
     PyMem_Free(f.area_of);
     PyMem_Free(f.area);
+    PyMem_Free(f.timer);
     return out;
 }
 
