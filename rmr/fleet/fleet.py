@@ -16,6 +16,9 @@ and wall-clock time; each ends the run with its own code and names where
 the growth was. Everything random comes from the
 seed: the network's `random.Random(seed)` and each robot's PRNG
 (`robot_seed(seed, index)`), so a run is reproducible bit for bit.
+
+When rmr/fleet/native.py admits a run (C engine, no trace, a loss-free
+radio) its event loop runs in C, with the same result.
 """
 
 from __future__ import annotations
@@ -26,6 +29,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from typing import Callable
 
+from rmr.fleet import native
 from rmr.fleet.events import EventQueue
 from rmr.fleet.network import Network, NetworkConfig
 from rmr.fleet.world import DEFAULT_WORLD, World
@@ -150,6 +154,7 @@ class Fleet:
     `_start_action`'s `hosted` table and `run`; rmr/sim/host.py is one."""
 
     HOST_NAME = "logical fleet"
+    native_loop = True       # run in the C loop when rmr/fleet/native.py admits the run
 
     def __init__(self, program: LoadedProgram, config: FleetConfig,
                  trace: Trace | None = None) -> None:
@@ -228,6 +233,15 @@ class Fleet:
     # ---------------------------------------------------------------- the run
 
     def run(self) -> RunResult:
+        if type(self) is Fleet and native.eligible(self):
+            status = native.run(self)
+            if status == native.WALL:
+                self._wall_limit()
+            if status == native.DONE:
+                for rid, now, pred, args in self.native_actions:
+                    self._record_action(rid, now, pred, args)
+                return self._end(self.native_pending)
+            self._restart()
         for rid in self.vms:
             self.queue.schedule(0, self._start, rid)
         until = self.config.until_ms
@@ -238,7 +252,18 @@ class Fleet:
             self.queue.step()
             self.events += 1
             self._check_wall()
-        pending = self.queue.next_time() is not None
+        return self._end(self.queue.next_time() is not None)
+
+    def _restart(self) -> None:
+        """A fresh fleet for the Python loop after the C loop stopped (the
+        wall-clock budget still counts from the first start)."""
+        deadline = self._wall_deadline
+        self.__init__(self.program, self.config, self.trace)
+        self._wall_deadline = deadline
+        self.native_loop = False
+
+    def _end(self, pending: bool) -> RunResult:
+        until = self.config.until_ms
         end = self.queue.now if until is None or not pending else until
         result = self._result(end)
         result.hit_limit = until is not None and pending
@@ -316,16 +341,22 @@ class Fleet:
     # ---------------------------------------------------------------- actions
 
     def _start_action(self, rid: str, pred: int, args: tuple) -> None:
+        host = self._record_action(rid, self.queue.now, pred, args)
+        if host is not None:
+            host(rid, pred, args)
+
+    def _record_action(self, rid: str, now: int, pred: int, args: tuple):
+        """An action started at `now`: in the robot's record, W200 once if no
+        host runs it; the host that runs it, or None."""
         text = self.program.fact_text(pred, args)
-        self.actions[rid].append({"t": self.queue.now / 1000, "action": text})
+        self.actions[rid].append({"t": now / 1000, "action": text})
         host = self.hosted.get(pred)
         if host is None:
             name = self.program.names[pred]
             if name not in self._warned:
                 self.unimplemented.append(name)
             self._warn_once(name, unimplemented_warning(name, self.HOST_NAME))
-            return
-        host(rid, pred, args)
+        return host
 
     def _moveto_action(self, rid: str, pred: int, args: tuple) -> None:
         goal = args[1]
@@ -335,8 +366,9 @@ class Fleet:
     def _complete(self, rid: str, pred: int, args: tuple) -> None:
         if pred == self._moveto:
             self.area[rid] = args[1]
-        self._emit({"event": "action_done", "robot": rid,
-                    "action": self.program.fact_text(pred, args)})
+        if self.trace:
+            self._emit({"event": "action_done", "robot": rid,
+                        "action": self.program.fact_text(pred, args)})
         self._activate(rid, lambda vm: vm.complete_action(pred, args))
 
     # ---------------------------------------------------------------- timers
@@ -408,13 +440,17 @@ class Fleet:
             return
         self._wall_tick = 0
         if time.monotonic() > self._wall_deadline:
-            busiest = sorted(self.vms.items(), key=lambda kv: -kv[1].firings)[:3]
-            robots = ", ".join(f"{rid} {vm.firings}" for rid, vm in busiest)
-            raise FleetLimitError(
-                "E211", f"the run took more than {self.config.limits.wall_seconds:g} s of wall "
-                f"time (--wall-limit) and reached virtual time t={self.queue.now / 1000:g}s "
-                f"after {self.events} events; most firings: {robots}; "
-                f"{self.network.in_flight()} messages in flight")
+            self._wall_limit()
+
+    def _wall_limit(self) -> None:
+        """E211, naming how far the run got."""
+        busiest = sorted(self.vms.items(), key=lambda kv: -kv[1].firings)[:3]
+        robots = ", ".join(f"{rid} {vm.firings}" for rid, vm in busiest)
+        raise FleetLimitError(
+            "E211", f"the run took more than {self.config.limits.wall_seconds:g} s of wall "
+            f"time (--wall-limit) and reached virtual time t={self.queue.now / 1000:g}s "
+            f"after {self.events} events; most firings: {robots}; "
+            f"{self.network.in_flight()} messages in flight")
 
     def _flight_summary(self) -> str:
         links = ", ".join(f"{s}->{d} {n}" for s, d, n in self.network.busiest_links())
