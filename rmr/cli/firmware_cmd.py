@@ -133,6 +133,8 @@ def measure(code: bytes, loaded, mcu_name: str) -> dict:
     report = {"mcu": mcu.name, "flash": mcu.flash, "ram": mcu.ram, "pool": mcu.pool,
               "program_bytes": len(strip_debug(code)), "rules": len(loaded.rules),
               "predicates": len(loaded.names), "objects": {k: vars(v) for k, v in parts.items()}}
+    report["parts"] = parts_of(report["objects"])
+    report["without_verifier"] = _without_verifier(code, loaded, mcu)
     with tempfile.TemporaryDirectory(prefix="rmr-fw-size-") as tmp:
         try:
             if emulator_missing(mcu):
@@ -156,7 +158,37 @@ def measure(code: bytes, loaded, mcu_name: str) -> dict:
             return report
     report["fits"] = True
     report["linked"] = {k: vars(v) for k, v in linked.items()}
+    report["parts"] = parts_of(report["linked"])
     return report
+
+
+# The parts of an image, by object file stem (the rest: libraries).
+PARTS = {"VM core": ("program", "store", "match", "exec"), "verifier": ("verify",),
+         "host": ("host", "port_cm3", "port_avr", "port_native"), "program": ("image",)}
+
+
+def parts_of(sizes: dict) -> dict:
+    """{part: {"flash", "ram"}} of a {object stem: text/data/bss} table."""
+    out = {name: {"flash": 0, "ram": 0} for name in (*PARTS, "libraries")}
+    for stem, v in sizes.items():
+        part = next((n for n, stems in PARTS.items() if stem in stems), "libraries")
+        out[part]["flash"] += v["text"] + v["data"]
+        out[part]["ram"] += v["data"] + v["bss"]
+    return out
+
+
+def _without_verifier(code: bytes, loaded, mcu) -> dict:
+    """The same image linked with the verifier left out (the host verified the bytes)."""
+    from rmr.firmware.build import FirmwareError, link, map_sizes, size_of, without_verifier
+    from rmr.firmware.run import settings_for, strip_debug
+    lean = without_verifier(mcu)
+    with tempfile.TemporaryDirectory(prefix="rmr-fw-size-") as tmp:
+        try:
+            elf = link(lean, strip_debug(code), settings_for(loaded, 0, None, 4096, 100_000), Path(tmp))
+        except FirmwareError as e:
+            return {"fits": False, "error": f"error[{e.code}]: {e.message}"}
+        linked = {k: vars(v) for k, v in map_sizes(Path(tmp) / "image.map").items()}
+        return {"fits": True, "image": vars(size_of(lean, [elf])), "parts": parts_of(linked)}
 
 
 def _on_larger_avr(code: bytes, loaded) -> dict:
@@ -175,16 +207,6 @@ def _on_larger_avr(code: bytes, loaded) -> dict:
             "fault": fw.result.robots[0].fault.code if fw.result.robots[0].fault else None}
 
 
-CORE = ("verify", "program", "store", "match", "exec", "vm")
-
-
-def _core(sizes: dict) -> tuple[int, int]:
-    """(flash, RAM) of the VM core objects in a {stem: size} table."""
-    flash = sum(v["text"] + v["data"] for k, v in sizes.items() if k in CORE or k.startswith("vm"))
-    ram = sum(v["data"] + v["bss"] for k, v in sizes.items() if k in CORE or k.startswith("vm"))
-    return flash, ram
-
-
 def print_size(r: dict, program: str) -> None:
     from rich.console import Console
     from rich.table import Table
@@ -193,42 +215,54 @@ def print_size(r: dict, program: str) -> None:
     title = (f"{program} on {r['mcu']}: {r['flash'] // 1024} KB flash, {r['ram'] // 1024} KB RAM; "
              f"bytecode {r['program_bytes']} bytes, {r['rules']} rules, {r['predicates']} predicates")
     table = Table(title=title)
-    for col in ("part", "text", "data", "bss", "flash", "RAM"):
-        table.add_column(col, justify="left" if col == "part" else "right")
-    sizes = r.get("linked") or r["objects"]
-    kept = "linked" in r
-    for name, s in sorted(sizes.items(), key=lambda kv: -kv[1]["text"]):
-        label = name if name not in ("image",) else "image.c (program + settings)"
-        if name in CORE:
-            label = f"VM core: {name}"
-        table.add_row(label, str(s["text"]), str(s["data"]), str(s["bss"]),
-                      str(s["text"] + s["data"]), str(s["data"] + s["bss"]))
-    flash, ram = _core(sizes)
-    table.add_row("[bold]VM core total[/bold]", "", "", "", f"[bold]{flash}[/bold]", f"[bold]{ram}[/bold]")
+    for col in ("part", "flash", "RAM", "what"):
+        table.add_column(col, justify="left" if col in ("part", "what") else "right")
+    parts = r["parts"]
+    what = {"VM core": "program.c store.c match.c exec.c", "verifier": "verify.c",
+            "host": "host.c + port (event queue, console, pool)", "program": "image.c: bytecode + settings",
+            "libraries": "libgcc (soft float, 64-bit division), libc"}
+    for name in ("VM core", "verifier", "host", "program", "libraries"):
+        table.add_row(name, str(parts[name]["flash"]), str(parts[name]["ram"]), what[name])
+    core = parts["VM core"]["flash"] + parts["verifier"]["flash"]
+    table.add_row("[bold]VM core + verifier[/bold]", f"[bold]{core}[/bold]",
+                  str(parts["VM core"]["ram"] + parts["verifier"]["ram"]), "")
     if "image" in r:
         i = r["image"]
-        table.add_row("[bold]image[/bold]", str(i["text"]), str(i["data"]), str(i["bss"]),
-                      str(i["text"] + i["data"]), str(i["data"] + i["bss"]))
+        table.add_row("[bold]image[/bold]", str(i["text"] + i["data"]), str(i["data"] + i["bss"]),
+                      "as linked (RAM: static data, pool included)")
     console.print(table)
-    if not kept:
+    if "linked" not in r:
         console.print("(object sizes before the linker's garbage collection)")
+    lean = r.get("without_verifier")
+    if lean and lean.get("fits"):
+        lp = lean["parts"]
+        console.print(f"verifier left out (-DRMR_NO_VERIFY; the host verifies the bytecode when it builds "
+                      f"the image): VM core {lp['VM core']['flash'] + lp['verifier']['flash']} bytes of flash, "
+                      f"image {lean['image']['text'] + lean['image']['data']}")
+    elif lean:
+        console.print(f"verifier left out (-DRMR_NO_VERIFY): {lean['error']}")
     if not r["fits"]:
         console.print(f"[red]{r['error']}[/red]")
     run = r.get("run")
     if run:
-        console.print(f"measured at run time: program plan {run['plan']} bytes, VM fixed part "
-                      f"{run['vm_fixed']} bytes, VM memory used {run['used']} bytes of a "
-                      f"{run['arena']}-byte arena, ~{run['bytes_per_fact']} bytes per stored fact"
-                      + (f", stack high-water {run['stack']} bytes" if "stack" in run else ""))
+        _print_run(console, "measured at run time", run)
     if r.get("note"):
         console.print(r["note"])
     big = r.get("larger_avr")
     if big:
         if "run" in big:
-            run = big["run"]
-            console.print(f"the same build on an ATmega1284P (16 KB RAM): program plan {run['plan']} bytes, "
-                          f"VM fixed part {run['vm_fixed']} bytes, VM memory used {run['used']} bytes, "
-                          f"~{run['bytes_per_fact']} bytes per stored fact, stack {run.get('stack', '?')} bytes"
-                          + (f"; the VM stopped with {big['fault']}" if big.get("fault") else ""))
+            _print_run(console, "the same build on an ATmega1284P (16 KB RAM)", big["run"])
+            if big.get("fault"):
+                console.print(f"  the VM stopped with {big['fault']}")
         else:
             console.print(f"the same build on an ATmega1284P: {big['error']}")
+
+
+def _print_run(console, lead: str, run: dict) -> None:
+    per_rule = run["plan_rules"] // run["rules"] if run.get("rules") else 0
+    console.print(f"{lead}: program plan {run['plan']} bytes ({per_rule} per rule), VM fixed part "
+                  f"{run['vm_fixed']} bytes, VM memory used {run['used']} bytes of a "
+                  f"{run['arena']}-byte arena, ~{run['bytes_per_fact']} bytes per stored fact"
+                  + (f", stack high-water {run['stack']} bytes" if "stack" in run else ""))
+    if "stack" in run:
+        console.print(f"  RAM besides the arena: plan + stack = {run['plan'] + run['stack']} bytes")

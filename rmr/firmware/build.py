@@ -92,6 +92,23 @@ MCUS["native-asan"] = Mcu("native-asan", "gcc", "size", _NATIVE + _SANITIZE, _SA
                           1 << 30, 1 << 30, 1 << 20, 64, 32, (), "gcc")
 
 
+NO_VERIFY = "-DRMR_NO_VERIFY"
+
+
+def without_verifier(mcu: Mcu) -> Mcu:
+    """The same MCU's build with the C verifier left out of the image: the
+    host verifies the bytecode when it builds the image (link), so the
+    firmware only ever loads bytes that passed rmr/codegen/verify.py."""
+    import dataclasses
+    if NO_VERIFY in mcu.defines:
+        return mcu
+    return dataclasses.replace(mcu, name=f"{mcu.name}-noverify", defines=(*mcu.defines, NO_VERIFY))
+
+
+def has_verifier(mcu: Mcu) -> bool:
+    return NO_VERIFY not in mcu.defines
+
+
 def vm_sources() -> list[Path]:
     """The C VM core and the verifier: every .c of rmr/vm/c but the CPython extension."""
     return sorted(p for p in VM_C.glob("*.c") if p.name != "_cvm.c")
@@ -190,6 +207,11 @@ def image_source(code: bytes, s: HostSettings) -> str:
 
 def link(mcu: Mcu, code: bytes, settings: HostSettings, out_dir: Path) -> Path:
     """The ELF image of one program for the MCU."""
+    if not has_verifier(mcu):
+        from rmr.codegen.verify import verify
+        bad = verify(code)
+        if bad is not None:         # the image's loader would trust these bytes: refuse them here
+            raise FirmwareError(bad.code, f"the bytecode does not verify: {bad}")
     core, host = objects(mcu)
     out_dir.mkdir(parents=True, exist_ok=True)
     src = out_dir / "image.c"

@@ -12,7 +12,7 @@
  *
  * It prints one line per event on the console (port.h), then the final
  * facts; rmr/firmware/run.py reads them back:
- *   M plan arena vm_fixed bytes_per_fact   memory, after loading
+ *   M plan arena vm_fixed bytes_per_fact rule_bytes   memory, after loading
  *   L code offset [plan]                   the program was refused (E1xx, E201, E231)
  *   R t rule                               a firing (when tracing)
  *   A t pred w...                          an action handed to the host
@@ -290,32 +290,29 @@ static void final_report(rmr_ms end_ms, int hit_limit) {
 }
 
 int main(void) {
-    rmr_fault err;
+    /* static, not on the stack: the stack's high-water mark is then the VM's */
+    static rmr_fault err;
+    static rmr_vm_config cfg;
+    static event e;
     rmr_program *loaded;
-    rmr_vm_config cfg;
     size_t plan, vm_fixed;
     int rc, i;
     uint8_t *arena;
 
-    plan = rmr_program_size(rmr_image_code, rmr_image_len, &err);
-    if (plan == 0) {
-        begin('L'); put_dec(err.code); put_dec(err.offset); end_line();
+    /* plan into the whole pool; the VM's arena is what the plan leaves */
+    rc = rmr_program_load(&loaded, rmr_image_code, rmr_image_len, pool, sizeof pool, &err);
+    if (rc) {                                   /* L 231 0 pool: the plan alone needs more */
+        begin('L'); put_dec(rc); put_dec(err.offset);
+        if (rc == RMR_E_ARENA) put_dec((int64_t)sizeof pool);
+        end_line();
         rmr_port_exit(1);
     }
-    plan = (plan + 7u) & ~(size_t)7u;
-    if (plan >= sizeof pool) {                  /* L 231 0 plan: the plan alone needs more */
-        begin('L'); put_dec(RMR_E_ARENA); put_dec(0); put_dec((int64_t)plan); end_line();
-        rmr_port_exit(1);
-    }
-    rc = rmr_program_load(&loaded, rmr_image_code, rmr_image_len, pool, plan, &err);
-    if (rc) {
-        begin('L'); put_dec(rc); put_dec(err.offset); end_line();
-        rmr_port_exit(1);
-    }
+    plan = (rmr_program_bytes(loaded) + 7u) & ~(size_t)7u;
     prog = loaded;
     vm_fixed = rmr_vm_min_size(prog);
     begin('M'); put_dec((int64_t)plan); put_dec((int64_t)(sizeof pool - plan)); put_dec((int64_t)vm_fixed);
-    put_dec((int64_t)((rmr_vm_size(prog, 64) - rmr_vm_size(prog, 0)) / 64u)); end_line();
+    put_dec((int64_t)((rmr_vm_size(prog, 64) - rmr_vm_size(prog, 0)) / 64u));
+    put_dec((int64_t)rmr_program_rule_bytes(prog)); end_line();
 
     memset(&cfg, 0, sizeof cfg);
     cfg.robot = rmr_image_cfg.robot;
@@ -332,7 +329,6 @@ int main(void) {
 
     schedule(0, EV_START, 0, 0, 0, NULL);
     for (;;) {
-        event e;
         i = next_event();
         if (i < 0 || (rmr_image_cfg.until_ms >= 0 && queue[i].time > rmr_image_cfg.until_ms)) break;
         e = queue[i];

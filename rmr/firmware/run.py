@@ -14,7 +14,8 @@ import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from rmr.firmware.build import MCUS, FirmwareError, HostSettings, Mcu, emulator_missing, link, map_sizes, size_of
+from rmr.firmware.build import (MCUS, FirmwareError, HostSettings, Mcu, emulator_missing, link, map_sizes,
+                                size_of, without_verifier)
 from rmr.fleet.fleet import (Fleet, FleetConfig, RobotReport, RunResult, goal_report,
                              unimplemented_warning)
 from rmr.fleet.network import NetworkStats
@@ -195,11 +196,12 @@ def check_fleet(program: LoadedProgram) -> None:
 
 def run_image(code: bytes, program: LoadedProgram, mcu_name: str, seed: int = 0,
               until_ms: int | None = None, capacity: int = 4096, work_budget: int = 100_000,
-              out_dir: Path | None = None, timeout: float = 120.0) -> FirmwareRun:
+              out_dir: Path | None = None, timeout: float = 120.0, verifier: bool = True) -> FirmwareRun:
     """Run `code` as robot r1's firmware. The image carries the program without
     its debug sections (they only name things; the robot runs the same), the
-    reference program here supplies the names for the report."""
-    mcu = MCUS[mcu_name]
+    reference program here supplies the names for the report. `verifier=False`:
+    the image without the C verifier (the host verifies the bytes instead)."""
+    mcu = MCUS[mcu_name] if verifier else without_verifier(MCUS[mcu_name])
     check_fleet(program)
     settings = settings_for(program, seed, until_ms, capacity, work_budget)
     code = strip_debug(code)
@@ -211,8 +213,9 @@ def run_image(code: bytes, program: LoadedProgram, mcu_name: str, seed: int = 0,
         mem = console.tagged("M")
         memory = {}
         if mem:
-            plan, arena, fixed, per_fact = (int(x) for x in mem[0][:4])
+            plan, arena, fixed, per_fact, rule_bytes = (int(x) for x in mem[0][:5])
             memory = {"plan": plan, "arena": arena, "vm_fixed": fixed, "bytes_per_fact": per_fact,
+                      "plan_rules": rule_bytes, "rules": len(program.rules),
                       "used": int(console.tagged("N")[-1][3])}
             stack = console.tagged("K")
             if stack:

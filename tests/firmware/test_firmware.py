@@ -136,7 +136,7 @@ def test_avr_image_under_simavr_runs_like_the_fleet_where_it_fits(path):
     assert fw == ref
 
 
-AVR_FITS = {"countdown", "uniform_circle"}     # plan + VM data within the 1284P's 12.5 KB pool
+AVR_FITS = {"countdown", "uniform_circle", "s_to_t_moveto"}   # plan + VM data within the 1284P's 12.5 KB pool
 
 
 def rmr(*args):
@@ -249,3 +249,81 @@ def test_cli_size_on_the_atmega328p_says_what_is_missing():
         assert "E117" in report["error"] and "flash short by" in report["error"] and core > 0
         if shutil.which("simavr"):       # then measured on the larger AVR
             assert report["larger_avr"]["run"]["plan"] > 0
+
+
+# ------------------------------------------------------------ footprint targets (issue #10)
+# Size checks, not timings: the linked image's parts and what the image measured
+# on the emulated MCU (plan, stack). Targets: the Cortex-M3 VM core at most 16 KB
+# of flash and 1 KB of RAM besides the arena; on the ATmega328P the VM plus
+# samples/s_to_t_moveto.rmr within 32 KB of flash and 2 KB of RAM.
+KB = 1024
+
+
+def _size_report(mcu: str) -> dict:
+    from rmr.cli.firmware_cmd import measure
+    code, program = loaded(ROOT / "samples" / "s_to_t_moveto.rmr")
+    return measure(code, program, mcu)
+
+
+@pytest.fixture(scope="module")
+def cm3_report():
+    need("cortex-m3")
+    return _size_report("cortex-m3")
+
+
+def test_cortex_m3_size_report_has_every_part(cm3_report):
+    r = cm3_report
+    assert r["fits"] and set(r["parts"]) == {"VM core", "verifier", "host", "program", "libraries"}
+    parts = sum(p["flash"] for p in r["parts"].values())
+    # the rest: the vector table (64 bytes) and alignment fill, in no object's .text
+    assert parts <= r["image"]["text"] + r["image"]["data"] <= parts + 128
+    assert r["parts"]["program"]["flash"] >= r["program_bytes"]
+    assert r["run"]["plan_rules"] > 0 and r["run"]["plan_rules"] < r["run"]["plan"]
+    lean = r["without_verifier"]
+    assert lean["fits"] and lean["parts"]["verifier"]["flash"] < r["parts"]["verifier"]["flash"]
+
+
+def test_cortex_m3_core_without_the_verifier_is_within_16_kb(cm3_report):
+    lean = cm3_report["without_verifier"]["parts"]
+    assert lean["VM core"]["flash"] + lean["verifier"]["flash"] <= 16 * KB
+    assert lean["VM core"]["ram"] == 0 and cm3_report["parts"]["VM core"]["ram"] == 0   # no static data
+
+
+@pytest.mark.xfail(strict=True, reason="open: the core with the verifier is ~21.5 KB on the Cortex-M3")
+def test_cortex_m3_core_with_the_verifier_is_within_16_kb(cm3_report):
+    parts = cm3_report["parts"]
+    assert parts["VM core"]["flash"] + parts["verifier"]["flash"] <= 16 * KB
+
+
+@pytest.mark.xfail(strict=True, reason="open: the plan (~1.9 KB) and the stack (~1.2 KB) exceed 1 KB")
+def test_cortex_m3_core_ram_besides_the_arena_is_within_1_kb(cm3_report):
+    run = cm3_report["run"]
+    assert run["plan"] + run["stack"] + cm3_report["parts"]["VM core"]["ram"] <= 1 * KB
+
+
+def test_the_image_without_the_verifier_refuses_bytes_that_do_not_verify(tmp_path):
+    need("native", emulator=False)
+    from rmr.firmware.build import link, without_verifier
+    from rmr.firmware.run import settings_for, strip_debug
+    code, program = loaded(ROOT / "samples" / "countdown.rmr")
+    bad = bytearray(strip_debug(code))
+    bad[4] ^= 0xFF                                   # the header's version/flags: the verifier says no
+    with pytest.raises(FirmwareError) as e:
+        link(without_verifier(MCUS["native"]), bytes(bad), settings_for(program, 0, None, 64, 1000), tmp_path)
+    assert e.value.code.startswith("E1")
+
+
+@pytest.mark.parametrize("mcu", ["native", "cortex-m3"])
+def test_the_image_without_the_verifier_runs_like_the_fleet(mcu):
+    need(mcu)
+    code, program = loaded(ROOT / "samples" / "s_to_t_moveto.rmr")
+    assert run_image(code, program, mcu, verifier=False).result.as_json() == reference(program)
+
+
+@pytest.mark.xfail(strict=True, reason="open: the AVR image is ~61 KB of code and needs ~6.5 KB of RAM")
+def test_atmega328p_image_of_the_moveto_sample_fits_32_kb_and_2_kb():
+    need("atmega328p", emulator=False)
+    r = _size_report("atmega328p")
+    assert r["fits"]
+    assert r["image"]["text"] + r["image"]["data"] <= 32 * KB
+    assert r["image"]["data"] + r["image"]["bss"] + r["run"]["stack"] <= 2 * KB

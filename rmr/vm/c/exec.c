@@ -230,7 +230,7 @@ static int start_assertions(rmr_vm *vm, const fact *f)
         uint32_t aid = pp->starts[i];
         const assertion_plan *a = &p->assertions[aid];
         size_t kb = key_bytes(a->nregs);
-        rmr_word key[255 + 8];
+        rmr_word *key = vm->akey;
         uint8_t *bound = (uint8_t *)(key + a->nregs);
         rmr_ms deadline;
         armed *prev;
@@ -283,7 +283,7 @@ static void finish_assertions(rmr_vm *vm, const fact *f)
         size_t kb = key_bytes(a->nregs);
         armed *x = vm->as[aid].first, *nx;
         for (; x; x = nx) {
-            rmr_word key[255 + 8];
+            rmr_word *key = vm->akey;
             nx = x->next;
             if (x->deadline < vm->now) continue;     /* overdue: its violation is about to fire */
             memcpy(key, x->regs, kb);
@@ -424,9 +424,10 @@ static int derive(rmr_vm *vm, const head *h, rmr_word *frame, int where, uint32_
             if (rc) return rc;
             end = vm->found.n;
             for (j = base; j < end; j += k) {
-                fact *facts[64];
+                /* in place: only the nested derive below may move found.data
+                 * (it appends past `end`), and it is re-read each match */
+                fact **facts = (fact **)vm->found.data + j;
                 uint32_t q;
-                memcpy(facts, (fact **)vm->found.data + j, sizeof(fact *) * k);
                 /* an earlier match consumed a copy this one needs: skip it */
                 for (q = 0; q < k; q++) {
                     uint32_t r, uses = 0;
@@ -505,6 +506,7 @@ size_t rmr_vm_min_size(const rmr_program *p)
 {
     size_t n = sizeof(rmr_vm) + 64;
     n += 2 * 4u * p->max_regs + 2 * sizeof(fact *) * p->max_pat + sizeof(rmr_fact_view) * p->max_pat;
+    n += 2 * key_bytes(p->max_regs);
     n += sizeof(assertion_state) * (p->nassertions + 1);
     n += 2 * sizeof(fact *) * 64 + sizeof(bucket) * (p->npreds + 1);
     n += sizeof(rule_state) * (p->nrules + 1) + 2 * 4u * (p->nrules + 1) + 8 * 16 + p->ngoals + p->nrules + 16;
@@ -546,7 +548,10 @@ int rmr_vm_init(rmr_vm **out, const rmr_program *p, void *arena, size_t size, co
     vm->xmatched = rmr_alloc(vm, sizeof(fact *) * p->max_pat);
     vm->views = rmr_alloc(vm, sizeof(rmr_fact_view) * p->max_pat);
     vm->as = rmr_alloc(vm, sizeof(assertion_state) * (p->nassertions + 1));
-    if (!vm->jframe || !vm->xframe || !vm->jmatched || !vm->xmatched || !vm->views || !vm->as)
+    vm->akey = rmr_alloc(vm, key_bytes(p->max_regs));
+    vm->aframe = rmr_alloc(vm, key_bytes(p->max_regs));
+    if (!vm->jframe || !vm->xframe || !vm->jmatched || !vm->xmatched || !vm->views || !vm->as
+        || !vm->akey || !vm->aframe)
         return RMR_E_ARENA;
     memset(vm->jframe, 0, 4u * p->max_regs);
     memset(vm->xframe, 0, 4u * p->max_regs);
@@ -698,7 +703,7 @@ int rmr_vm_fire_timers(rmr_vm *vm, rmr_ms now)
         const assertion_plan *a = &vm->p->assertions[aid];
         size_t kb = key_bytes(a->nregs);
         armed *x = find_armed(vm, aid, t->regs);
-        rmr_word frame[255 + 8];
+        rmr_word *frame = vm->aframe;        /* not akey: the violation's inserts use that */
         heap_pop(vm);
         rmr_free(vm, t, sizeof(timer) + kb);
         unlink_armed(vm, aid, x);

@@ -64,7 +64,7 @@ static uint16_t index_of(planner *pl, pred_plan *pp, const uint8_t *pos, uint8_t
     if (npos == 0) return 0;
     for (i = 1; i <= pp->nidx; i++)
         if (pp->npos[i] == npos && memcmp(pp->pos[i], pos, npos) == 0) return (uint16_t)i;
-    if (pp->nidx >= RMR_MAX_INDEXES) {
+    if (pp->nidx >= RMR_MAX_INDEXES || pp->nidx >= pp->cap) {    /* cap: only on unverified code */
         if (!pl->err) {
             pl->err = RMR_E_ARENA;
             pl->why = "a predicate is read through more than 15 different key positions";
@@ -120,11 +120,10 @@ static body *plan_body(planner *pl, const uint32_t *pc, const uint32_t *end, con
         if (op == RMRB_OP_MATCH) {
             uint16_t pred = RMRB_INSTR_B(*q);
             pred_plan *pp = &p->preds[pred];
-            uint8_t arity = pp->arity, here[32], pos[32], a;
-            key_part keys[32];
-            pos_reg binds[32], checks[32];
+            uint8_t arity = pp->arity, here[32], pos[32], a, pass;
             unsigned nk = 0, nb = 0, nc = 0;
-            memset(here, 0, sizeof here);
+            key_part *keys = NULL;
+            pos_reg *binds = NULL, *checks = NULL;
             s->kind = S_MATCH;
             s->consume = RMRB_INSTR_A(*q) & RMRB_MATCH_CONSUME;
             s->pred = pred;
@@ -132,38 +131,45 @@ static body *plan_body(planner *pl, const uint32_t *pc, const uint32_t *end, con
             consumes[npat] = s->consume;
             preds[npat] = pred;
             npat++;
-            for (a = 0; a < arity; a++) {
-                uint32_t w = q[1 + a];
-                uint8_t pop = RMRB_INSTR_OP(w), reg = RMRB_INSTR_A(w);
-                if (pop == RMRB_OP_P_CONST) {
-                    pos[nk] = a;
-                    keys[nk].is_reg = 0;
-                    keys[nk].word = rmr_const_word(p, RMRB_INSTR_B(w));
-                    nk++;
-                } else if (pop == RMRB_OP_P_EQ && BIT(b->bound, reg) && !BIT(here, reg)) {
-                    pos[nk] = a;
-                    keys[nk].is_reg = 1;
-                    keys[nk].reg = reg;
-                    nk++;
-                } else if (pop == RMRB_OP_P_EQ || (pop == RMRB_OP_P_BIND && BIT(here, reg))) {
-                    checks[nc].pos = a;
-                    checks[nc].reg = reg;
-                    nc++;
-                } else if (pop == RMRB_OP_P_BIND) {
-                    binds[nb].pos = a;
-                    binds[nb].reg = reg;
-                    nb++;
-                    SETBIT(here, reg);
+            /* pass 0 counts the keys, checks and binds, pass 1 writes them
+             * into plan memory of their exact sizes (no arity-sized scratch) */
+            for (pass = 0; pass < 2; pass++) {
+                if (pass) {
+                    if (nk && !(keys = palloc(pl, sizeof(key_part) * nk))) return NULL;
+                    if (nb && !(binds = palloc(pl, sizeof(pos_reg) * nb))) return NULL;
+                    if (nc && !(checks = palloc(pl, sizeof(pos_reg) * nc))) return NULL;
+                    s->nkey = (uint8_t)nk;
+                    s->nbind = (uint8_t)nb;
+                    s->ncheck = (uint8_t)nc;
+                    s->key = keys;
+                    s->binds = binds;
+                    s->checks = checks;
+                    nk = nb = nc = 0;
+                }
+                memset(here, 0, sizeof here);
+                for (a = 0; a < arity; a++) {
+                    uint32_t w = q[1 + a];
+                    uint8_t pop = RMRB_INSTR_OP(w), reg = RMRB_INSTR_A(w);
+                    if (pop == RMRB_OP_P_CONST) {
+                        pos[nk] = a;
+                        if (keys) { keys[nk].is_reg = 0; keys[nk].word = rmr_const_word(p, RMRB_INSTR_B(w)); }
+                        nk++;
+                    } else if (pop == RMRB_OP_P_EQ && BIT(b->bound, reg) && !BIT(here, reg)) {
+                        pos[nk] = a;
+                        if (keys) { keys[nk].is_reg = 1; keys[nk].reg = reg; }
+                        nk++;
+                    } else if (pop == RMRB_OP_P_EQ || (pop == RMRB_OP_P_BIND && BIT(here, reg))) {
+                        if (checks) { checks[nc].pos = a; checks[nc].reg = reg; }
+                        nc++;
+                    } else if (pop == RMRB_OP_P_BIND) {
+                        if (binds) { binds[nb].pos = a; binds[nb].reg = reg; }
+                        nb++;
+                        SETBIT(here, reg);
+                    }
                 }
             }
             for (a = 0; a < 32; a++) b->bound[a] |= here[a];
             s->index = index_of(pl, pp, pos, (uint8_t)nk);
-            s->nkey = (uint8_t)nk;
-            s->nbind = (uint8_t)nb;
-            s->ncheck = (uint8_t)nc;
-            if (nk) { key_part *k = palloc(pl, sizeof(key_part) * nk); if (!k) return NULL; memcpy(k, keys, sizeof(key_part) * nk); s->key = k; }
-            if (nb) { pos_reg *r = palloc(pl, sizeof(pos_reg) * nb); if (!r) return NULL; memcpy(r, binds, sizeof(pos_reg) * nb); s->binds = r; }
-            if (nc) { pos_reg *r = palloc(pl, sizeof(pos_reg) * nc); if (!r) return NULL; memcpy(r, checks, sizeof(pos_reg) * nc); s->checks = r; }
             q += 1 + arity;
         } else {
             const uint32_t *start = q;
@@ -272,6 +278,21 @@ static int plan(planner *pl, rmr_program *p, const uint8_t *code, uint32_t len)
         pp->types = p->data + prow[i].types;
         if (pp->arity > p->max_arity) p->max_arity = pp->arity;
     }
+    /* index slots per predicate: one per MATCH of it in CODE (each planned
+     * MATCH adds at most one index), at most RMR_MAX_INDEXES */
+    for (i = 0; i < section_count(code, RMRB_SECTION_CODE); i++) {
+        uint32_t w = p->words[i];
+        if (RMRB_INSTR_OP(w) == RMRB_OP_MATCH && RMRB_INSTR_B(w) < p->npreds
+            && p->preds[RMRB_INSTR_B(w)].cap < RMR_MAX_INDEXES)
+            p->preds[RMRB_INSTR_B(w)].cap++;
+    }
+    for (i = 0; i < p->npreds; i++) {
+        pred_plan *pp = &p->preds[i];
+        if (!pp->cap) continue;
+        pp->npos = palloc(pl, 1u + pp->cap);
+        pp->pos = palloc(pl, sizeof(const uint8_t *) * (1u + pp->cap));
+        if (pl->err) return pl->err;
+    }
     for (i = 0; i < nact; i++) {
         pred_plan *pp = &p->preds[actrow[i].pred];
         pp->nens = actrow[i].nensures;
@@ -279,6 +300,7 @@ static int plan(planner *pl, rmr_program *p, const uint8_t *code, uint32_t len)
     }
     for (i = 0; i < p->nrules; i++) {
         rule_plan *r = &p->rules[i];
+        size_t before = pl->used;
         body *b;
         r->linear = rrow[i].flags & RMRB_RULE_LINEAR;
         r->nregs = rrow[i].nregs;
@@ -300,6 +322,7 @@ static int plan(planner *pl, rmr_program *p, const uint8_t *code, uint32_t len)
                 if (!(p->preds[r->body.preds[j]].flags & RMRB_PRED_PERSISTENT)) r->keeps_fired = 1;
         if (r->nregs > p->max_regs) p->max_regs = r->nregs;
         if (r->body.npat > p->max_pat) p->max_pat = r->body.npat;
+        p->rule_bytes += (uint32_t)(pl->used - before + sizeof(rule_plan));
     }
     for (i = 0; i < p->nassertions; i++) {
         assertion_plan *a = &p->assertions[i];
@@ -337,11 +360,12 @@ static int plan(planner *pl, rmr_program *p, const uint8_t *code, uint32_t len)
             ns += RMRB_INSTR_B(p->assertions[r].start[0]) == i;
             nf += RMRB_INSTR_B(p->assertions[r].finish[0]) == i;
         }
-        trig = palloc(pl, sizeof(trigger) * (nt ? nt : 1));
-        reb = palloc(pl, 2 * (nr ? nr : 1));
-        gl = palloc(pl, 2 * (ng ? ng : 1));
-        st = palloc(pl, 2 * (ns ? ns : 1));
-        fi = palloc(pl, 2 * (nf ? nf : 1));
+        /* empty lists take no plan memory (NULL, never read with a count of 0) */
+        trig = nt ? palloc(pl, sizeof(trigger) * nt) : NULL;
+        reb = nr ? palloc(pl, 2 * nr) : NULL;
+        gl = ng ? palloc(pl, 2 * ng) : NULL;
+        st = ns ? palloc(pl, 2 * ns) : NULL;
+        fi = nf ? palloc(pl, 2 * nf) : NULL;
         if (pl->err) return pl->err;
         pp->trig = trig; pp->rebuild = reb; pp->goal_ids = gl; pp->starts = st; pp->finishes = fi;
         nt = nr = ng = ns = nf = 0;
@@ -423,7 +447,7 @@ size_t rmr_program_size(const uint8_t *code, uint32_t len, rmr_fault *err)
     const rmrb_rules *rrow;
     const rmrb_assertions *arow;
     const uint32_t *words;
-    size_t n, npat = 0;
+    size_t n, npat = 0, nmatch = 0;
     uint32_t np, nr, na, ng, i;
     if (rc) {
         if (err) {
@@ -459,6 +483,11 @@ size_t rmr_program_size(const uint8_t *code, uint32_t len, rmr_fault *err)
         const uint32_t *v = words + arow[i].violation;
         n += head_bytes(prow, v, v + arow[i].violation_len);
     }
+    /* per predicate: its index slots (1 + cap key lengths and pointers, cap
+     * at most its MATCH words), each rounded to 8 */
+    for (i = 0; i < section_count(code, RMRB_SECTION_CODE); i++)
+        if (RMRB_INSTR_OP(words[i]) == RMRB_OP_MATCH) nmatch++;
+    n += (1 + sizeof(void *)) * ((size_t)np + nmatch) + 16 * (size_t)np;
     /* per predicate: triggers (one per pattern in all), rebuild rules (at most
      * one per pattern), goals, assertion starts and finishes; each list at
      * least one entry, rounded to 8 */
@@ -473,7 +502,14 @@ int rmr_program_load(rmr_program **out, const uint8_t *code, uint32_t len,
     rmr_verify_error ve;
     planner pl;
     rmr_program *p;
+#ifdef RMR_NO_VERIFY
+    /* a firmware image whose bytecode the host verified when it built the
+     * image (rmr/firmware/build.py): the verifier is left out of the image */
+    int rc = 0;
+    (void)ve;
+#else
     int rc = rmr_verify(code, len, &ve);
+#endif
     if (err) memset(err, 0, sizeof *err);
     *out = NULL;
     if (rc) {
@@ -493,9 +529,13 @@ int rmr_program_load(rmr_program **out, const uint8_t *code, uint32_t len,
         if (err) { err->code = rc; err->message = pl.why ? pl.why : ""; }
         return rc;
     }
+    p->plan_bytes = (uint32_t)pl.used;
     *out = p;
     return 0;
 }
+
+size_t rmr_program_bytes(const rmr_program *p) { return p->plan_bytes; }
+size_t rmr_program_rule_bytes(const rmr_program *p) { return p->rule_bytes; }
 
 uint32_t rmr_program_npreds(const rmr_program *p) { return p->npreds; }
 uint32_t rmr_program_nstrings(const rmr_program *p) { return p->nstrings; }

@@ -88,6 +88,13 @@ size_t rmr_program_size(const uint8_t *code, uint32_t len, rmr_fault *err);
 int rmr_program_load(rmr_program **out, const uint8_t *code, uint32_t len,
                      void *mem, size_t size, rmr_fault *err);
 
+/* Bytes of mem the loaded plan takes (at most rmr_program_size's figure):
+ * a caller that loaded into a larger buffer may use the rest. */
+size_t rmr_program_bytes(const rmr_program *p);
+/* Of those, the bytes of the rules' plans (their rows, bodies and heads; not the
+ * per-predicate tables): a program's plan per rule is this / its rules. */
+size_t rmr_program_rule_bytes(const rmr_program *p);
+
 uint32_t rmr_program_npreds(const rmr_program *p);
 uint32_t rmr_program_nstrings(const rmr_program *p);
 uint8_t rmr_program_arity(const rmr_program *p, uint32_t pred);

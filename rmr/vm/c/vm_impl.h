@@ -74,10 +74,10 @@ typedef struct pred_plan {
     uint8_t arity;
     uint8_t flags;                  /* RMRB_PRED_* */
     uint8_t nidx;                   /* keyed indexes (local 1..nidx) */
-    uint8_t _pad;
+    uint8_t cap;                    /* slots of npos/pos: its MATCHes in CODE, at most 15 */
     const uint8_t *types;
-    uint8_t npos[RMR_MAX_INDEXES + 1];
-    const uint8_t *pos[RMR_MAX_INDEXES + 1];   /* positions of each keyed index */
+    uint8_t *npos;                  /* [1 + cap]: key length of each keyed index */
+    const uint8_t **pos;            /* [1 + cap]: positions of each keyed index (ascending) */
     uint16_t gidx;                  /* global id of local index 0 */
     uint16_t links_off;             /* byte offset of a fact record's index links */
     uint32_t fact_size;             /* bytes of one fact record */
@@ -114,6 +114,8 @@ struct rmr_program {
     assertion_plan *assertions;
     uint32_t nglobal_idx;
     uint32_t max_regs, max_pat, max_arity;
+    uint32_t plan_bytes;            /* of the load buffer, this struct included */
+    uint32_t rule_bytes;            /* of plan_bytes: the rules' bodies and heads */
 };
 
 /* ------------------------------------------------------------ run time */
@@ -231,6 +233,8 @@ struct rmr_vm {
     rmr_word *xframe;               /* firing */
     fact **xmatched;
     rmr_fact_view *views;
+    rmr_word *akey;                 /* an assertion instance's key: regs + bound mask (start, finish) */
+    rmr_word *aframe;               /* a violated instance's frame while its head runs */
     vec outputs;                    /* words: kind, pred, to, args... */
     vec derived;                    /* words: op, pred, args... */
     vec found;                      /* fact pointers of comprehension matches */
