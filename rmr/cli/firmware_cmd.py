@@ -222,6 +222,9 @@ def print_size(r: dict, program: str) -> None:
             "host": "host.c + port (event queue, console, pool)", "program": "image.c: bytecode + settings",
             "libraries": "libgcc (soft float, 64-bit division), libc"}
     for name in ("VM core", "verifier", "host", "program", "libraries"):
+        if "linked" not in r and name in ("program", "libraries"):
+            table.add_row(name, "-", "-", what[name] + " (not linked)")
+            continue
         table.add_row(name, str(parts[name]["flash"]), str(parts[name]["ram"]), what[name])
     core = parts["VM core"]["flash"] + parts["verifier"]["flash"]
     table.add_row("[bold]VM core + verifier[/bold]", f"[bold]{core}[/bold]",

@@ -295,7 +295,7 @@ def test_cortex_m3_core_with_the_verifier_is_within_16_kb(cm3_report):
     assert parts["VM core"]["flash"] + parts["verifier"]["flash"] <= 16 * KB
 
 
-@pytest.mark.xfail(strict=True, reason="open: the plan (~1.9 KB) and the stack (~1.2 KB) exceed 1 KB")
+@pytest.mark.xfail(strict=True, reason="open: the plan (~1.3 KB) and the stack (~0.9 KB) exceed 1 KB")
 def test_cortex_m3_core_ram_besides_the_arena_is_within_1_kb(cm3_report):
     run = cm3_report["run"]
     assert run["plan"] + run["stack"] + cm3_report["parts"]["VM core"]["ram"] <= 1 * KB
@@ -320,7 +320,7 @@ def test_the_image_without_the_verifier_runs_like_the_fleet(mcu):
     assert run_image(code, program, mcu, verifier=False).result.as_json() == reference(program)
 
 
-@pytest.mark.xfail(strict=True, reason="open: the AVR image is ~61 KB of code and needs ~6.5 KB of RAM")
+@pytest.mark.xfail(strict=True, reason="open: the AVR image is ~61 KB of code and needs ~5.6 KB of RAM")
 def test_atmega328p_image_of_the_moveto_sample_fits_32_kb_and_2_kb():
     need("atmega328p", emulator=False)
     r = _size_report("atmega328p")

@@ -405,7 +405,7 @@ static int derive(rmr_vm *vm, const head *h, rmr_word *frame, int where, uint32_
     for (i = 0; i < h->n; i++) {
         const head_item *it = &h->items[i];
         if (it->kind == H_EMIT) {
-            rmr_word *w, stack[RMRB_MAX_STACK];
+            rmr_word *w, *stack = vm->estack;
             uint32_t sp = 0;
             int64_t value = 0;
             rc = rmr_eval(p, it->code, it->ncode, frame, stack, &sp, &value);
@@ -439,7 +439,7 @@ static int derive(rmr_vm *vm, const head *h, rmr_word *frame, int where, uint32_
                 if (q < k) continue;
                 for (q = 0; q < k; q++)
                     if (b->consumes[q]) { rc = remove_fact(vm, facts[q]); if (rc) return rc; }
-                rmr_rebuild_frame(p, b, facts, frame);
+                rmr_rebuild_frame(vm, b, facts, frame);
                 rc = derive(vm, it->chead, frame, where, index);
                 if (rc) return rc;
             }
@@ -454,10 +454,9 @@ static int emit_derived(rmr_vm *vm, int where, uint32_t index)
     uint32_t st = der_stride(vm->p), i, n = vm->derived.n;
     int rc;
     for (i = 0; i < n; i++) {
-        rmr_word buf[2 + 32];
+        /* in place: emitting inserts, matches and outputs, never derives */
         const rmr_word *w = (const rmr_word *)vm->derived.data + (size_t)i * st;
-        memcpy(buf, w, 4u * (2u + vm->p->preds[w[1]].arity));
-        rc = emit(vm, buf[0], buf[1], buf + 2, where, index);
+        rc = emit(vm, w[0], w[1], w + 2, where, index);
         if (rc) return rc;
     }
     vm->derived.n = 0;
@@ -474,7 +473,7 @@ static int fire(rmr_vm *vm, uint32_t r, match *m)
     vm->work++;
     if (vm->work > vm->cfg.work_budget) return rmr_raise(vm, RMR_E_BUDGET, RMR_WHERE_RULE, r, 0, 0);
     memcpy(vm->xmatched, m->facts, sizeof(fact *) * k);
-    rmr_rebuild_frame(p, &rp->body, vm->xmatched, vm->xframe);
+    rmr_rebuild_frame(vm, &rp->body, vm->xmatched, vm->xframe);
     if (vm->cfg.trace) {
         rmr_event ev;
         for (i = 0; i < k; i++) {
@@ -506,7 +505,7 @@ size_t rmr_vm_min_size(const rmr_program *p)
 {
     size_t n = sizeof(rmr_vm) + 64;
     n += 2 * 4u * p->max_regs + 2 * sizeof(fact *) * p->max_pat + sizeof(rmr_fact_view) * p->max_pat;
-    n += 2 * key_bytes(p->max_regs);
+    n += 2 * key_bytes(p->max_regs) + 4u * RMRB_MAX_STACK;
     n += sizeof(assertion_state) * (p->nassertions + 1);
     n += 2 * sizeof(fact *) * 64 + sizeof(bucket) * (p->npreds + 1);
     n += sizeof(rule_state) * (p->nrules + 1) + 2 * 4u * (p->nrules + 1) + 8 * 16 + p->ngoals + p->nrules + 16;
@@ -550,8 +549,9 @@ int rmr_vm_init(rmr_vm **out, const rmr_program *p, void *arena, size_t size, co
     vm->as = rmr_alloc(vm, sizeof(assertion_state) * (p->nassertions + 1));
     vm->akey = rmr_alloc(vm, key_bytes(p->max_regs));
     vm->aframe = rmr_alloc(vm, key_bytes(p->max_regs));
+    vm->estack = rmr_alloc(vm, 4u * RMRB_MAX_STACK);
     if (!vm->jframe || !vm->xframe || !vm->jmatched || !vm->xmatched || !vm->views || !vm->as
-        || !vm->akey || !vm->aframe)
+        || !vm->akey || !vm->aframe || !vm->estack)
         return RMR_E_ARENA;
     memset(vm->jframe, 0, 4u * p->max_regs);
     memset(vm->xframe, 0, 4u * p->max_regs);

@@ -319,7 +319,7 @@ static int guards(walker *w, uint32_t i, uint32_t *next)
     const body *b = w->b;
     for (; i < b->nsteps && b->steps[i].kind != S_MATCH; i++) {
         const step *s = &b->steps[i];
-        rmr_word stack[RMRB_MAX_STACK];
+        rmr_word *stack = w->vm->estack;
         uint32_t sp = 0;
         int64_t value = 0;
         int rc = rmr_eval(w->vm->p, s->code, s->ncode, w->frame, stack, &sp, &value);
@@ -468,8 +468,9 @@ int rmr_drop_fired(rmr_vm *vm, uint32_t rule, match *m)
 int rmr_enumerate_comp(rmr_vm *vm, const body *b, rmr_word *frame, int where, uint32_t index)
 {
     walker w;
-    fact *matched[64];
-    fact **mp = matched;
+    /* jmatched (max_pat >= 64 slots) is free here: joins never run inside a
+     * head, and the enumeration ends before the head's nested ones begin */
+    fact **mp = vm->jmatched;
     if (b->npat > 64) return rmr_arena_fault(vm);
     memset(&w, 0, sizeof w);
     w.vm = vm;
@@ -484,8 +485,9 @@ int rmr_enumerate_comp(rmr_vm *vm, const body *b, rmr_word *frame, int where, ui
 
 /* The registers of a match, from its facts (guards re-evaluated: they
  * succeeded on these values before, so they cannot fault now). */
-void rmr_rebuild_frame(const rmr_program *p, const body *b, fact *const *facts, rmr_word *frame)
+void rmr_rebuild_frame(rmr_vm *vm, const body *b, fact *const *facts, rmr_word *frame)
 {
+    const rmr_program *p = vm->p;
     uint32_t i, j;
     for (i = 0; i < b->nsteps; i++) {
         const step *s = &b->steps[i];
@@ -493,7 +495,7 @@ void rmr_rebuild_frame(const rmr_program *p, const body *b, fact *const *facts, 
             const fact *c = facts[s->pattern];
             for (j = 0; j < s->nbind; j++) frame[s->binds[j].reg] = c->args[s->binds[j].pos];
         } else if (s->kind == S_STORE) {
-            rmr_word stack[RMRB_MAX_STACK];
+            rmr_word *stack = vm->estack;
             uint32_t sp = 0;
             int64_t v;
             rmr_eval(p, s->code, s->ncode, frame, stack, &sp, &v);
@@ -553,22 +555,38 @@ static int lists_goal(const rule_plan *r, uint32_t g)
     return 0;
 }
 
-/* An open goal of this robot among the rule's `goals` is like (pred, args). */
-static int open_goal_like(rmr_vm *vm, const rule_plan *r, uint32_t pred, const rmr_word *args,
-                          const uint8_t *wild)
+/* Argument a of a derived fact: (values, wild) in place, or, for what an
+ * action ensures (ens: its ENSURES args, u16 each), a constant or one of the
+ * action's values. 1 when it is wild (unknown). */
+static int arg_of(const rmr_program *p, const rmr_word *vals, const uint8_t *wild, const uint8_t *ens,
+                  uint32_t a, rmr_word *w)
+{
+    uint16_t k;
+    if (!ens) { *w = vals[a]; return wild[a]; }
+    k = (uint16_t)(ens[2 * a] | ens[2 * a + 1] << 8);
+    if (k & RMRB_ENSURE_CONST) { *w = rmr_const_word(p, k & 0x7FFFu); return 0; }
+    *w = vals[k];
+    return wild[k];
+}
+
+/* An open goal of this robot among the rule's `goals` is like the fact
+ * (pred, arguments by arg_of). */
+static int open_goal_like(rmr_vm *vm, const rule_plan *r, uint32_t pred, const rmr_word *vals,
+                          const uint8_t *wild, const uint8_t *ens)
 {
     const rmr_program *p = vm->p;
     const pred_plan *pp = &p->preds[pred];
     uint32_t i, a;
+    rmr_word w;
     for (i = 0; i < pp->ngoal; i++) {
         uint32_t g = pp->goal_ids[i];
         const uint8_t *ga;
         if (!vm->goal_open[g] || !lists_goal(r, g)) continue;
-        if (!wild[0] && args[0] != vm->cfg.robot) continue;
+        if (!arg_of(p, vals, wild, ens, 0, &w) && w != vm->cfg.robot) continue;
         ga = p->data + p->goal_rows[g].args;
         for (a = 1; a < pp->arity; a++) {
             uint16_t k = (uint16_t)(ga[2 * (a - 1)] | ga[2 * (a - 1) + 1] << 8);
-            if (!wild[a] && args[a] != rmr_const_word(p, k)) break;
+            if (!arg_of(p, vals, wild, ens, a, &w) && w != rmr_const_word(p, k)) break;
         }
         if (a == pp->arity) return 1;
     }
@@ -618,10 +636,10 @@ static void dry_eval(const rmr_program *p, const uint32_t *code, uint32_t n, con
 static int head_derives(rmr_vm *vm, const rule_plan *r, const head *h, const uint8_t *bound, const rmr_word *frame)
 {
     const rmr_program *p = vm->p;
-    uint32_t i, e, a;
+    uint32_t i, e;
     for (i = 0; i < h->n; i++) {
         const head_item *it = &h->items[i];
-        rmr_word st[RMRB_MAX_STACK];
+        rmr_word *st = vm->estack;       /* the nested head_derives above returns first */
         uint8_t wild[RMRB_MAX_STACK];
         uint32_t sp = 0;
         const pred_plan *pp;
@@ -635,18 +653,9 @@ static int head_derives(rmr_vm *vm, const rule_plan *r, const head *h, const uin
         if (pp->flags & RMRB_PRED_ACTION) {
             for (e = 0; e < pp->nens; e++) {
                 const rmrb_ensures *en = &pp->ens[e];
-                const pred_plan *fp = &p->preds[en->fact];
-                const uint8_t *src = p->data + en->args;
-                rmr_word ea[32];
-                uint8_t ew[32];
-                for (a = 0; a < fp->arity; a++) {
-                    uint16_t k = (uint16_t)(src[2 * a] | src[2 * a + 1] << 8);
-                    if (k & RMRB_ENSURE_CONST) { ea[a] = rmr_const_word(p, k & 0x7FFFu); ew[a] = 0; }
-                    else { ea[a] = st[k]; ew[a] = wild[k]; }
-                }
-                if (open_goal_like(vm, r, en->fact, ea, ew)) return 1;
+                if (open_goal_like(vm, r, en->fact, st, wild, p->data + en->args)) return 1;
             }
-        } else if (open_goal_like(vm, r, it->pred, st, wild)) {
+        } else if (open_goal_like(vm, r, it->pred, st, wild, NULL)) {
             return 1;
         }
     }
@@ -666,7 +675,7 @@ static void reflag(rmr_vm *vm, const rule_plan *rp, match *t)
     if (!t) return;
     reflag(vm, rp, t->l);
     reflag(vm, rp, t->r);
-    rmr_rebuild_frame(vm->p, &rp->body, t->facts, vm->jframe);
+    rmr_rebuild_frame(vm, &rp->body, t->facts, vm->jframe);
     t->goal = (uint8_t)rmr_derives_open_goal(vm, rp, vm->jframe);
     upd(t);
 }

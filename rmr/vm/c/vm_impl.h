@@ -235,6 +235,9 @@ struct rmr_vm {
     rmr_fact_view *views;
     rmr_word *akey;                 /* an assertion instance's key: regs + bound mask (start, finish) */
     rmr_word *aframe;               /* a violated instance's frame while its head runs */
+    rmr_word *estack;               /* RMRB_MAX_STACK words: the evaluation stack of a guard,
+                                     * a head item or a dry run; each use ends before the next
+                                     * begins (none is live across a call that evaluates) */
     vec outputs;                    /* words: kind, pred, to, args... */
     vec derived;                    /* words: op, pred, args... */
     vec found;                      /* fact pointers of comprehension matches */
@@ -270,7 +273,7 @@ int rmr_on_remove(rmr_vm *vm, fact *f, int last);
 int rmr_drop_fired(rmr_vm *vm, uint32_t rule, match *m);
 int rmr_select(rmr_vm *vm, uint32_t *rule, match **m);
 int rmr_enumerate_comp(rmr_vm *vm, const body *b, rmr_word *frame, int where, uint32_t index);
-void rmr_rebuild_frame(const rmr_program *p, const body *b, fact *const *facts, rmr_word *frame);
+void rmr_rebuild_frame(rmr_vm *vm, const body *b, fact *const *facts, rmr_word *frame);
 int rmr_goals_closed(rmr_vm *vm);
 int rmr_derives_open_goal(rmr_vm *vm, const rule_plan *r, const rmr_word *frame);
 
