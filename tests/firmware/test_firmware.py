@@ -117,26 +117,12 @@ def test_atmega328p_runs_the_moveto_sample_or_refuses_cleanly():
 
 
 @pytest.mark.parametrize("path", SAMPLES, ids=lambda p: p.name)
-def test_avr_image_under_simavr_runs_like_the_fleet_where_it_fits(path):
-    """The 8-bit build (16-bit int and pointers) on the ATmega1284P, 16 KB RAM:
-    the fleet's result, or a clean refusal when the plan or the VM's data do not fit."""
+def test_avr_image_under_simavr_runs_like_the_fleet(path):
+    """The 8-bit build (16-bit int and pointers) on the ATmega1284P, 16 KB RAM
+    (a 12.5 KB pool for plan and arena): every sample gives the fleet's result."""
     need("atmega1284p")
     code, program = loaded(path)
-    ref = reference(program)
-    if path.stem in AVR_FITS:
-        assert firmware(code, program, "atmega1284p") == ref
-        return
-    try:
-        fw = firmware(code, program, "atmega1284p")
-    except FirmwareError as e:
-        assert e.code == "E117"
-        return
-    if isinstance(fw, dict) and fw["robots"][0].get("error", {}).get("code") == "E231":
-        return                          # the VM's arena ran out: a clean fault, reported as such
-    assert fw == ref
-
-
-AVR_FITS = {"countdown", "uniform_circle", "s_to_t_moveto"}   # plan + VM data within the 1284P's 12.5 KB pool
+    assert firmware(code, program, "atmega1284p") == reference(program)
 
 
 def rmr(*args):
