@@ -504,7 +504,8 @@ static int fire(rmr_vm *vm, uint32_t r, match *m)
 size_t rmr_vm_min_size(const rmr_program *p)
 {
     size_t n = sizeof(rmr_vm) + 64;
-    n += 2 * 4u * p->max_regs + 2 * sizeof(fact *) * p->max_pat + sizeof(rmr_fact_view) * p->max_pat;
+    n += 2 * 4u * p->max_regs + sizeof(fact *) * (p->max_pat + p->max_rule_pat)
+         + sizeof(rmr_fact_view) * p->max_rule_pat;
     n += 2 * key_bytes(p->max_regs) + 4u * RMRB_MAX_STACK;
     n += sizeof(assertion_state) * (p->nassertions + 1);
     n += 2 * sizeof(fact *) * 64 + sizeof(bucket) * (p->npreds + 1);
@@ -544,8 +545,8 @@ int rmr_vm_init(rmr_vm **out, const rmr_program *p, void *arena, size_t size, co
     vm->jframe = rmr_alloc(vm, 4u * p->max_regs);
     vm->xframe = rmr_alloc(vm, 4u * p->max_regs);
     vm->jmatched = rmr_alloc(vm, sizeof(fact *) * p->max_pat);
-    vm->xmatched = rmr_alloc(vm, sizeof(fact *) * p->max_pat);
-    vm->views = rmr_alloc(vm, sizeof(rmr_fact_view) * p->max_pat);
+    vm->xmatched = rmr_alloc(vm, sizeof(fact *) * p->max_rule_pat);     /* a firing's match */
+    vm->views = rmr_alloc(vm, sizeof(rmr_fact_view) * p->max_rule_pat);
     vm->as = rmr_alloc(vm, sizeof(assertion_state) * (p->nassertions + 1));
     vm->akey = rmr_alloc(vm, key_bytes(p->max_regs));
     vm->aframe = rmr_alloc(vm, key_bytes(p->max_regs));

@@ -340,7 +340,8 @@ static int plan(planner *pl, rmr_program *p, const uint8_t *code, uint32_t len)
             return pl->err ? pl->err : RMR_E_ARENA;
         if (a->nregs > p->max_regs) p->max_regs = a->nregs;
     }
-    /* comprehension bodies need pattern scratch too */
+    p->max_rule_pat = p->max_pat ? p->max_pat : 1;
+    /* comprehension bodies need pattern scratch too (the joins', jmatched) */
     if (p->max_pat < 64) p->max_pat = 64;
     /* per predicate: triggers, rebuilds, goals, assertions; the fact layout */
     for (i = 0; i < p->npreds; i++) {

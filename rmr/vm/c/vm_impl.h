@@ -114,6 +114,7 @@ struct rmr_program {
     assertion_plan *assertions;
     uint32_t nglobal_idx;
     uint32_t max_regs, max_pat, max_arity;
+    uint32_t max_rule_pat;          /* patterns of the largest rule body (>= 1): a firing's scratch */
     uint32_t plan_bytes;            /* of the load buffer, this struct included */
     uint32_t rule_bytes;            /* of plan_bytes: the rules' bodies and heads */
 };
