@@ -306,7 +306,7 @@ def test_the_image_without_the_verifier_runs_like_the_fleet(mcu):
     assert run_image(code, program, mcu, verifier=False).result.as_json() == reference(program)
 
 
-@pytest.mark.xfail(strict=True, reason="open: the AVR image is ~61 KB of code and needs ~5.6 KB of RAM")
+@pytest.mark.xfail(strict=True, reason="open: the AVR image is ~61 KB of code and needs ~5 KB of RAM")
 def test_atmega328p_image_of_the_moveto_sample_fits_32_kb_and_2_kb():
     need("atmega328p", emulator=False)
     r = _size_report("atmega328p")
