@@ -15,7 +15,7 @@ rmr.fleet.fleet.Fleet and runs exactly one local VM); what differs:
   `rmr/<fleet>/alive/<robot>/<incarnation>`; when robot M appears or goes,
   this robot gets `alive(R, M)` / `left(R, M)` (fleet.rmr). A closed fleet
   takes signed beats instead (beats.py), since anyone can declare a token;
-* `claim(R, A)` / `release(R, A)` (fleet.rmr) go to the scheduler service
+* `claim_area(R, A)` / `release_area(R, A)` (fleet.rmr) go to the scheduler service
   (scheduler.py), whose leader is the first live robot of the fleet;
 * other actions go to a driver (drivers.py).
 
@@ -201,7 +201,8 @@ class RobotNode(Fleet):
         self.scheduler = None
         self._sched_pub = None
         self._sched_actions: tuple[int, ...] = ()
-        claim, release = program.pred_by_name.get("claim"), program.pred_by_name.get("release")
+        claim = program.pred_by_name.get("claim_area")
+        release = program.pred_by_name.get("release_area")
         if claim is not None and release is not None and program.is_action[claim] \
                 and program.is_action[release]:
             # fleet.rmr's exclusive areas: the scheduler service (scheduler.py)

@@ -5,9 +5,9 @@ a shared resource to one robot at a time, earliest deadline first, through
 a leader; this is the same service for robot processes, with the leader
 chosen from the fleet's membership instead of its own heartbeats:
 
-* Programs `include "fleet.rmr".` and start `claim(R, A)`: R asks for
+* Programs `include "fleet.rmr".` and start `claim_area(R, A)`: R asks for
   area A alone. The claim completes (inserting `holds(R, A)`) when the
-  leader grants A to R; `release(R, A)` gives it back (completes at once).
+  leader grants A to R; `release_area(R, A)` gives it back (completes at once).
 * Order: earliest deadline first, the deadline being R's earliest armed
   time assertion when it claims (none: first come, first served after
   every claim with a deadline), then claim time, then fleet order.

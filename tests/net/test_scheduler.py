@@ -230,3 +230,15 @@ def test_in_a_closed_fleet_forged_and_replayed_grants_are_dropped_and_counted():
     assert s["r3"].mine.holds == {"dock"} and s["r3"].granted == ["dock"]
     s["r3"].on_message(720, real)
     assert s["r3"].rejected.get("replayed") == 1
+
+
+def test_the_scheduler_actions_do_not_take_everyday_words():
+    """A stdlib action's name is an error (E043) in a program that does not
+    include its module, so fleet.rmr's actions are `claim_area` and
+    `release_area`: a program of its own `claim` facts still checks."""
+    from rmr.typecheck import check_source
+    program = check_source("start(r1). free(r3).\nstart(A) -o claim(r3, A), release(r3, A).\n"
+                           "claim(B, A), free(B) -o !winner(B, A).\n", "t.rmr")
+    assert not [d for d in program.diagnostics if d.is_error]
+    used = check_source("job(r1, a).\njob(R, A) -o claim_area(R, A).\n", "t.rmr")
+    assert [d.code for d in used.diagnostics if d.is_error] == ["E043"]
