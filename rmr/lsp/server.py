@@ -6,7 +6,9 @@ What the server owns itself rather than leaving to pygls:
 - the open documents (incremental edits applied to an `IncrementalAnalysis`,
   with the positions in the encoding negotiated at `initialize`);
 - the JSON-RPC envelope: every malformed request gets its error response
-  (-32700 unreadable JSON, -32600 not a request, -32602 bad params), and a
+  (-32700 unreadable JSON, -32600 not a request or an id that is neither a
+  number nor a string (answered with id null), -32601 an unknown method or a
+  notification sent with an id, -32602 bad params), and a
   refused request (-32803) is logged without a traceback;
 - confinement: it serves only documents the client opened and files inside
   the workspace folders, and includes resolve inside the project root and
@@ -129,6 +131,12 @@ class RmrProtocol(LanguageServerProtocol):
             params = raw.get("params")
             caps = params.get("capabilities") if isinstance(params, dict) else None
             self.offered_offset_encoding = caps.get("offsetEncoding") if isinstance(caps, dict) else None
+        if msg_id is not None and isinstance(method, str) and _is_notification(self.get_message_type(method)):
+            # pygls would structure it as the notification and drop the id:
+            # the client waits for an answer that never comes
+            self._reply_error(msg_id, -32601, f"`{method}` is a notification, not a request: "
+                              "send it without an `id`")
+            return
         try:
             message = self._structure(raw)
         except Exception as e:              # noqa: BLE001 - reported to the client
@@ -217,6 +225,12 @@ class RmrProtocol(LanguageServerProtocol):
             self._send_data(body)
             return
         super()._send_response(msg_id, result, error)
+
+
+def _is_notification(message_type) -> bool:
+    """An LSP message type with no `id` field: a notification."""
+    fields = getattr(message_type, "__attrs_attrs__", None)
+    return fields is not None and not any(f.name == "id" for f in fields)
 
 
 def _reason(e: BaseException) -> str:

@@ -17,8 +17,6 @@ SEED = 20261218
 # Findings known and not yet fixed, kept under tests/fuzz/known/ (not replayed
 # by test_corpus): the campaign still runs and reports them.
 KNOWN_OPEN = {
-    "lsp": "the server sends no response to some requests with unusual ids "
-           "(tests/fuzz/known/lsp/*.bin; open, issue #13)",
     "cli": "under a loaded 2-core machine it reports hangs that do not reproduce alone "
            "(open: the worker's time limit is wall-clock sensitive)",
     "scenario": "under a loaded 2-core machine it reports hangs that do not reproduce alone "
