@@ -3,16 +3,21 @@
 from __future__ import annotations
 
 import importlib
+import io
 import sys
 import traceback
 
 import click
 
+from rmr.diagnostics.render import visible
+
 
 class LazyGroup(click.Group):
-    """A click group whose subcommands are imported on first use.
+    """A click group whose subcommands are imported on first use, and whose
+    usage errors (click's own, which quote the command line back) are printed
+    with control characters escaped.
 
-    `commands` maps a command name to "module:attribute"."""
+    `lazy` maps a command name to "module:attribute"."""
 
     def __init__(self, *args, lazy: dict[str, str], **kwargs):
         super().__init__(*args, **kwargs)
@@ -26,6 +31,31 @@ class LazyGroup(click.Group):
             module, attr = self.lazy[name].split(":")
             return getattr(importlib.import_module(module), attr)
         return super().get_command(ctx, name)
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        try:
+            rv = super().main(args, prog_name, complete_var, False, **extra)
+        except click.ClickException as e:
+            # escaped before click writes it (it drops ESC sequences it finds
+            # in text for a non-terminal, hiding what was typed), and after
+            e.message = visible(e.message)
+            buffer = io.StringIO()
+            e.show(file=buffer)
+            text = "\n".join(visible(line) for line in buffer.getvalue().rstrip("\n").split("\n"))
+            click.echo(text, err=True)
+            sys.exit(e.exit_code)
+        except click.exceptions.Exit as e:
+            if not standalone_mode:
+                raise
+            sys.exit(e.exit_code)
+        except click.exceptions.Abort:
+            if not standalone_mode:
+                raise
+            click.echo("aborted", err=True)
+            sys.exit(130)
+        if standalone_mode:
+            sys.exit(0)
+        return rv
 
 
 def run_guarded(group: click.Group, prog: str) -> None:

@@ -1,0 +1,44 @@
+"""click's usage errors quote the command line back: both groups (`rmr` and
+`rmrc`, one definition in rmr/cli/base.py) print them with control
+characters escaped, as the diagnostics print file names. Found by the cli
+fuzzer with RMR_FUZZ_CLI_RMRC=1 (`rmrc explain E207 x\\x17`)."""
+
+from __future__ import annotations
+
+import os
+import sys
+
+import pytest
+from click.testing import CliRunner
+
+from rmr.cli.rmr import rmr
+from rmr.cli.rmrc import rmrc
+from tests.cli.test_no_color import on_a_terminal
+from tests.fuzz import RAW_CONTROL
+
+CASES = [
+    (rmrc, ["explain", "E207", "x\x17"], r"(x\x17)"),
+    (rmrc, ["explain", "E2\x0007"], r"`E2\x0007`"),
+    (rmrc, ["explain", "\x1b[31m"], r"`\x1b[31m`"),          # not dropped either
+    (rmrc, ["explain", "\u2028\x85"], r"`\u2028\x85`"),
+    (rmrc, ["disasm", "a.rmrb", "b\x07"], r"(b\x07)"),
+    (rmrc, ["no\x1bsuch"], r"no\x1bsuch"),
+    (rmr, ["run", "x", "extra\x17"], r"(extra\x17)"),
+    (rmr, ["run", "--bogus\x07", "x"], r"--bogus\x07"),
+]
+
+
+@pytest.mark.parametrize("group,args,shown", CASES, ids=[repr(c[1]) for c in CASES])
+def test_a_usage_error_prints_the_argument_escaped(group, args, shown):
+    result = CliRunner().invoke(group, args)
+    assert result.exit_code == 2, result.output
+    assert not RAW_CONTROL.search(result.output), repr(result.output)
+    assert shown in result.output, repr(result.output)
+    assert "Usage:" in result.output and "Error:" in result.output
+
+
+def test_on_a_terminal_no_escape_sequence_reaches_it():
+    """On a terminal click keeps ESC sequences: the raw `\\x1b[2J` (clear the
+    screen) would act; it is printed as text."""
+    out = on_a_terminal(["-m", "rmr.cli.rmrc", "explain", "\x1b[2J"], dict(os.environ))
+    assert b"\x1b[2J" not in out and rb"`\x1b[2J`" in out, out
