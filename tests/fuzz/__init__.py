@@ -10,6 +10,9 @@ A fuzzer is a module `tests/fuzz/fuzz_<name>.py` defining
     optional: def mutate(data: bytes, rng: random.Random) -> bytes
     optional: TOKENS: list[bytes]       # dictionary for the token-level mutator
     optional: MAX_LEN: int              # inputs are cut to this many bytes
+    optional: def prepare() -> None     # one-time warm-up (imports, JIT) run in
+                                        # the parent before a worker is forked, so
+                                        # that no input is charged for it
 
 `campaign(module, seconds, seed)` runs the fuzzer in a forked worker
 process, so that a hang (CPU time over HANG_SECONDS), a memory blow-up (RSS
@@ -17,6 +20,14 @@ over RSS_LIMIT) or a hard crash (the worker dies) is a finding too and the
 campaign goes on with a fresh worker. Every finding with a new key is
 written, minimised, to `tests/fuzz/crashes/<name>/<sha1>.bin` and kept
 forever; `test_corpus.py` replays those files through `one()`.
+
+The verdict does not depend on the machine's load: time is the CPU time of
+the worker and all its descendants (live ones from /proc, reaped ones
+through their parents' cutime/cstime), and memory their summed resident
+size. Wall time only backs that up (WALL_LIMIT, 10x the CPU limit, catches
+an input that blocks without using CPU). Every finding is confirmed by
+running the input again, alone, in a fresh worker (`Worker.judge`): one that
+does not recur with the same key is counted as `flaky`, not saved.
 
 Guidance is behavioural, not coverage: an input whose features (what
 `one` returns, e.g. exit status and diagnostic codes) were never seen joins
@@ -43,9 +54,9 @@ from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
 CRASHES = HERE / "crashes"
-HANG_SECONDS = 5.0                 # CPU seconds one input may take
-RSS_LIMIT = 1 << 30                # bytes of resident memory the worker may reach
-WALL_LIMIT = 120.0                 # wall seconds, whatever the load (a stuck worker)
+HANG_SECONDS = 5.0                 # CPU seconds one input may take (worker + children)
+RSS_LIMIT = 1 << 30                # bytes of resident memory an input may add (worker + children)
+WALL_LIMIT = 10 * HANG_SECONDS     # wall seconds: only a safety net for an input that blocks
 MAX_LEN = 64 * 1024                # default cut of a mutated input
 MINIMISE_SECONDS = 20.0
 
@@ -176,13 +187,64 @@ def _rss_bytes(pid: int) -> int:
         return 0
 
 
+def _children(pid: int) -> list[int]:
+    out = []
+    try:
+        tasks = os.listdir(f"/proc/{pid}/task")
+    except OSError:
+        return out
+    for tid in tasks:
+        try:
+            with open(f"/proc/{pid}/task/{tid}/children") as f:
+                out.extend(int(c) for c in f.read().split())
+        except (OSError, ValueError):
+            pass
+    return out
+
+
+def process_tree(pid: int) -> list[int]:
+    """`pid` and its live descendants."""
+    tree, todo = [], [pid]
+    while todo and len(tree) < 10_000:
+        p = todo.pop()
+        tree.append(p)
+        todo.extend(_children(p))
+    return tree
+
+
 def _cpu_seconds(pid: int) -> float:
+    """CPU time of `pid` and of its children it has waited for."""
     try:
         with open(f"/proc/{pid}/stat") as f:
             fields = f.read().rsplit(")", 1)[1].split()
-        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+        return sum(int(x) for x in fields[11:15]) / os.sysconf("SC_CLK_TCK")
     except (OSError, IndexError, ValueError):
         return 0.0
+
+
+def tree_cpu_seconds(pid: int) -> float:
+    """CPU time of `pid` and all its descendants, live or reaped: a reaped
+    process is in its parent's cutime, a live one counts itself."""
+    return sum(_cpu_seconds(p) for p in process_tree(pid))
+
+
+def _pss_bytes(pid: int) -> int:
+    """Proportional resident size: a forked child's pages shared with its
+    parent are not counted twice."""
+    try:
+        with open(f"/proc/{pid}/smaps_rollup") as f:
+            for line in f:
+                if line.startswith("Pss:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, IndexError, ValueError):
+        pass
+    return _rss_bytes(pid)
+
+
+def tree_rss_bytes(pid: int) -> int:
+    """Resident size of `pid` plus the proportional size of its descendants."""
+    tree = process_tree(pid)
+    return _rss_bytes(pid) + sum(_pss_bytes(p) for p in tree[1:])
 
 
 def _worker(module_name: str, conn) -> None:
@@ -213,6 +275,19 @@ def _hashable(x):
         return repr(x)
 
 
+_PREPARED: set[str] = set()
+
+
+def _prepare(module_name: str) -> None:
+    """Run the fuzzer's `prepare()` once in this process: forked workers
+    inherit what it loaded and compiled."""
+    if module_name not in _PREPARED:
+        _PREPARED.add(module_name)
+        prepare = getattr(importlib.import_module(module_name), "prepare", None)
+        if prepare is not None:
+            prepare()
+
+
 class Worker:
     """A forked process running `one()` on the inputs it is sent."""
 
@@ -223,6 +298,7 @@ class Worker:
         self.base = 0
 
     def start(self):
+        _prepare(self.module_name)
         ctx = multiprocessing.get_context("fork")
         parent, child = ctx.Pipe()
         self.proc = ctx.Process(target=_worker, args=(self.module_name, child), daemon=True)
@@ -236,17 +312,35 @@ class Worker:
 
     def stop(self):
         if self.proc is not None and self.proc.is_alive():
+            for p in reversed(process_tree(self.proc.pid)[1:]):   # its children too
+                try:
+                    os.kill(p, signal.SIGKILL)
+                except OSError:
+                    pass
             self.proc.kill()
         if self.proc is not None:
             self.proc.join(5)
         self.proc = self.conn = None
 
+    def judge(self, data: bytes):
+        """`run`, with a finding confirmed by a re-run alone in a fresh
+        worker: ('ok', features), ('finding', Finding) when the re-run gives
+        the same key, else ('flaky', Finding) (the first run's)."""
+        status, res = self.run(data)
+        if status == "ok":
+            return status, res
+        self.stop()
+        again, res2 = self.run(data)
+        if again == "finding" and res2.key == res.key:
+            return "finding", res2
+        return "flaky", res
+
     def run(self, data: bytes):
-        """('ok', features) or ('finding', Finding)."""
+        """('ok', features) or ('finding', Finding), on one run."""
         if self.proc is None:
             self.start()
         pid = self.proc.pid
-        cpu0 = _cpu_seconds(pid)
+        cpu0 = tree_cpu_seconds(pid)
         t0 = time.monotonic()
         try:
             self.conn.send(data)
@@ -267,12 +361,17 @@ class Worker:
                 return "ok", payload
             if not self.proc.is_alive():
                 break
-            cpu = _cpu_seconds(pid) - cpu0
-            if cpu > HANG_SECONDS or time.monotonic() - t0 > WALL_LIMIT:
+            cpu = tree_cpu_seconds(pid) - cpu0
+            wall = time.monotonic() - t0
+            if cpu > HANG_SECONDS:
                 self.stop()
                 return "finding", Finding("hang", f"one input took over {HANG_SECONDS:g} s of CPU "
-                                          f"({time.monotonic() - t0:.1f} s wall)", "hang")
-            rss = _rss_bytes(pid)
+                                          f"({wall:.1f} s wall)", "hang")
+            if wall > WALL_LIMIT:
+                self.stop()
+                return "finding", Finding("stuck", f"one input took {wall:.0f} s of wall time "
+                                          f"but only {cpu:.1f} s of CPU", "stuck")
+            rss = tree_rss_bytes(pid)
             if rss > RSS_LIMIT + self.base:
                 self.stop()
                 return "finding", Finding("rss", f"resident memory reached {rss >> 20} MB", "rss")
@@ -290,12 +389,14 @@ class Stats:
     seconds: float = 0.0
     corpus: int = 0
     findings: dict = field(default_factory=dict)      # key -> (Finding, saved path)
+    flaky: int = 0                                    # findings a re-run did not confirm
 
     def line(self) -> str:
         rate = self.inputs / self.seconds if self.seconds else 0.0
-        return (f"{self.name}: {self.inputs} inputs in {self.seconds:.0f} s ({rate:.0f}/s), "
+        return (f"{self.name}: {self.inputs} inputs in {self.seconds:.0f} s ({rate:.1f}/s), "
                 f"corpus {self.corpus}, {len(self.findings)} unique finding"
-                f"{'s' if len(self.findings) != 1 else ''}")
+                f"{'s' if len(self.findings) != 1 else ''}"
+                + (f", {self.flaky} unconfirmed" if self.flaky else ""))
 
 
 def fuzzer_names() -> list[str]:
@@ -364,14 +465,20 @@ def campaign(module, seconds: float, seed: int = 0, *, max_inputs: int | None = 
                     data = default_mutate(parent, rng, dictionary, corpus)
                 data = data[:cut]
             stats.inputs += 1
-            status, res = worker.run(data)
+            status, res = worker.judge(data)
             if status == "ok":
                 if res is not None and res not in seen:
                     seen.add(res)
                     if data not in corpus:
                         corpus.append(data)
+            elif status == "flaky":
+                stats.flaky += 1
+                if log:
+                    log(f"{name}: not confirmed by a re-run (not saved): {res.key}")
             elif res.key not in stats.findings:
                 small = minimise(worker, data, res.key) if save else data
+                if small != data and worker.judge(small)[0] != "finding":
+                    small = data                # a cut that only reproduced by chance
                 path = save_crash(name, small) if save else None
                 stats.findings[res.key] = (res, path)
                 if log:
@@ -388,21 +495,6 @@ def campaign(module, seconds: float, seed: int = 0, *, max_inputs: int | None = 
 
 
 # ---------------------------------------------------------------- helpers for fuzzers
-
-def call_with_timeout(fn, seconds: float):
-    """Run fn() in this process, raising Finding('hang') after `seconds` (wall)."""
-    def alarm(signum, frame):
-        raise TimeoutError(f"over {seconds:g} s")
-    old = signal.signal(signal.SIGALRM, alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        return fn()
-    except TimeoutError as e:
-        raise Finding("hang", str(e), "hang") from None
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
-
 
 # Bytes a terminal must never receive raw from a diagnostic: C0 controls but
 # tab and newline, DEL, and C1 controls (ESC starts escape sequences).

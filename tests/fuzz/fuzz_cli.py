@@ -99,6 +99,13 @@ def seeds() -> list[bytes]:
     return [_vector(v) for v in base]
 
 
+def prepare() -> None:
+    """Load and compile the simulator once (numba compiles its kernels on
+    the first physical run, over 5 s of CPU when the cache is cold): that
+    cost is the process's, not an input's."""
+    one(_vector(["run", "s_to_t_moveto.rmr", "--world", "testbed", "--until", "1"]))
+
+
 def mutate(data: bytes, rng: random.Random) -> bytes:
     args = data.decode("utf-8", "replace").split("\n")
     op = rng.randrange(6)

@@ -7,7 +7,8 @@ costs milliseconds, not a process start. A finding is:
 - a traceback or an ERROR in the server's log (a handler or the checker failed);
 - a request whose frame was intact that got no response (silence);
 - a final probe request that gets no response (the server stopped answering);
-- more than 5 s for one input (hang), or an input that raises the peak RSS
+- more than 5 s of CPU for one input (hang; CPU, so that the verdict does
+  not depend on the machine's load), or an input that raises the peak RSS
   by over 1 GB.
 
 The interface is tests/fuzz's (NAME, seeds, one, mutate; see the framework).
@@ -267,9 +268,9 @@ def one(data: bytes) -> None:
 
     def alarm(*_):
         raise _Hang()
-    old = signal.signal(signal.SIGALRM, alarm) if timer else None
+    old = signal.signal(signal.SIGPROF, alarm) if timer else None
     if timer:
-        signal.setitimer(signal.ITIMER_REAL, TIME_LIMIT_S)
+        signal.setitimer(signal.ITIMER_PROF, TIME_LIMIT_S)
     try:
         async def run():
             reader = asyncio.StreamReader()
@@ -283,11 +284,11 @@ def one(data: bytes) -> None:
         except SystemExit:
             ends = True
     except _Hang:
-        raise Finding("hang", f"the server took over {TIME_LIMIT_S} s on this input") from None
+        raise Finding("hang", f"the server took over {TIME_LIMIT_S} s of CPU on this input") from None
     finally:
         if timer:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, old)
+            signal.setitimer(signal.ITIMER_PROF, 0)
+            signal.signal(signal.SIGPROF, old)
         root.removeHandler(handler)
     for r in handler.records:
         if r.exc_info or r.levelno >= logging.ERROR:

@@ -89,6 +89,13 @@ def seeds() -> list[bytes]:
     return physical + extra + [s.encode() for s in RUN_SEEDS]
 
 
+def prepare() -> None:
+    """Load and compile the simulator once (numba compiles its kernels on
+    the first physical run, over 5 s of CPU when the cache is cold): that
+    cost is the process's, not an input's."""
+    one((ROOT / "samples" / "testbed.toml").read_bytes())
+
+
 def _project() -> Path:
     global _DIR
     if _DIR is None:

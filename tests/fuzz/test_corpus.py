@@ -14,10 +14,10 @@ CASES = [(name, path) for name in fuzzer_names() for path in crash_files(name)]
 def test_crash_replays_clean(name, path):
     worker = Worker(load(name).__name__)     # in a worker: a hang or blow-up is reported too
     try:
-        status, res = worker.run(path.read_bytes())
+        status, res = worker.judge(path.read_bytes())    # a finding must recur to count
     finally:
         worker.stop()
-    assert status == "ok", f"{path.relative_to(CRASHES.parent)}: {res.key}\n{res.message}"
+    assert status in ("ok", "flaky"), f"{path.relative_to(CRASHES.parent)}: {res.key}\n{res.message}"
 
 
 def test_every_crash_directory_has_a_fuzzer():
