@@ -14,18 +14,9 @@ SECONDS = float(os.environ.get("RMR_FUZZ_CI_SECONDS", "60"))
 SEED = 20261218
 
 
-# Findings known and not yet fixed, kept under tests/fuzz/known/ (not replayed
-# by test_corpus): the campaign still runs and reports them.
-KNOWN_OPEN = {
-    "cli": "under a loaded 2-core machine it reports hangs that do not reproduce alone "
-           "(open: the worker's time limit is wall-clock sensitive)",
-    "scenario": "under a loaded 2-core machine it reports hangs that do not reproduce alone "
-                "(open: the worker's time limit is wall-clock sensitive)",
-}
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(
-    reason=KNOWN_OPEN[n], strict=False)) if n in KNOWN_OPEN else n for n in fuzzer_names()])
+# Every fuzzer must find nothing: no expected failures (a finding is fixed,
+# and its input kept under tests/fuzz/crashes/, before this passes).
+@pytest.mark.parametrize("name", fuzzer_names())
 def test_campaign_finds_nothing(name):
     stats = campaign(load(name), SECONDS, SEED)
     print(stats.line())
