@@ -58,6 +58,17 @@ class LazyGroup(click.Group):
         return rv
 
 
+class FilePath(click.Path):
+    """click.Path for every path argument and option: a NUL byte is a usage
+    error (click.Path would stat it and raise ValueError inside). A real
+    command line cannot carry NUL; a program invoking the commands can."""
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, str) and "\x00" in value:
+            self.fail(f"{visible(value)!s} contains a NUL byte", param, ctx)
+        return super().convert(value, param, ctx)
+
+
 def run_guarded(group: click.Group, prog: str) -> None:
     """Run a click group; an unexpected exception becomes a short report and
     exit status 3, never a traceback."""

@@ -6,19 +6,20 @@ import sys
 
 import click
 
+from rmr.cli.base import FilePath
 from rmr.diagnostics import CODES
 from rmr.diagnostics.render import Renderer, summary, to_json, visible
 from rmr.typecheck import check_file
 
 
 @click.command()
-@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.argument("files", nargs=-1, required=True, type=FilePath(dir_okay=False))
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True, help="`json`: one JSON object per diagnostic, per line.")
 @click.option("--werror", is_flag=True, help="Treat warnings as errors.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only diagnostics, no summary.")
 @click.option("--include-path", "-I", "include_paths", multiple=True,
-              type=click.Path(file_okay=False), metavar="DIR",
+              type=FilePath(file_okay=False), metavar="DIR",
               help="Also let `include` read files under DIR (repeatable). Without it, "
                    "includes stay in the main file's directory tree and the stdlib.")
 def check(files, fmt, werror, quiet, include_paths):

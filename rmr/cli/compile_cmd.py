@@ -7,6 +7,7 @@ import sys
 
 import click
 
+from rmr.cli.base import FilePath
 from rmr.diagnostics.render import Renderer, summary, visible
 
 
@@ -41,8 +42,8 @@ def _signature(key_path: str, code: bytes) -> bytes:
 
 
 @click.command("compile")
-@click.argument("source", type=click.Path(dir_okay=False))
-@click.option("-o", "--output", type=click.Path(dir_okay=False),
+@click.argument("source", type=FilePath(dir_okay=False))
+@click.option("-o", "--output", type=FilePath(dir_okay=False),
               help="Output file (default: SOURCE with the suffix .rmrb).")
 @click.option("--target", "target", default="pibot", show_default=True,
               help="Robot profile the program must fit: a name from robots/ or a .toml path.")
@@ -51,10 +52,10 @@ def _signature(key_path: str, code: bytes) -> bytes:
               help="`ir`: print the node IR (as the disassembler shows it) instead of writing a file.")
 @click.option("--quiet", "-q", is_flag=True, help="Print only errors.")
 @click.option("--include-path", "-I", "include_paths", multiple=True,
-              type=click.Path(file_okay=False), metavar="DIR",
+              type=FilePath(file_okay=False), metavar="DIR",
               help="Also let `include` read files under DIR (repeatable). Without it, "
                    "includes stay in the source's directory tree and the stdlib.")
-@click.option("--sign", "sign_key", type=click.Path(dir_okay=False), default=None,
+@click.option("--sign", "sign_key", type=FilePath(dir_okay=False), default=None,
               help="Sign the bytecode with this Ed25519 key (a fleet's owner.key): writes "
                    "OUT.rmrb.sig beside it, which `rmr robot --trust` checks.")
 def compile_(source, output, target, no_debug, emit, quiet, include_paths, sign_key):
@@ -112,7 +113,7 @@ def compile_(source, output, target, no_debug, emit, quiet, include_paths, sign_
 
 
 @click.command()
-@click.argument("file", type=click.Path(dir_okay=False))
+@click.argument("file", type=FilePath(dir_okay=False))
 def disasm(file):
     """Verify a .rmrb file and print every section readably.
 

@@ -6,10 +6,12 @@ from pathlib import Path
 
 import click
 
+from rmr.cli.base import FilePath
+
 
 @click.command("experiment")
 @click.argument("name", type=click.Choice(["fig4.4", "formation", "fm", "natives", "all"]))
-@click.option("--out", "out", type=click.Path(file_okay=False, path_type=Path),
+@click.option("--out", "out", type=FilePath(file_okay=False, path_type=Path),
               default=Path("out/experiments"), show_default=True,
               help="Directory for the CSV files and PNG plots.")
 @click.option("--quick", is_flag=True, help="Smaller sizes and fewer seeds.")

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import click
 
+from rmr.cli.base import FilePath
 from rmr.cli.run_cmd import RunError, _limits, _report_faults, compile_source, report_result
 from rmr.diagnostics.render import Renderer
 
@@ -65,7 +66,7 @@ def firmware():
 
 
 @firmware.command()
-@click.argument("program", type=click.Path(dir_okay=False))
+@click.argument("program", type=FilePath(dir_okay=False))
 @click.option("--mcu", type=click.Choice(MCU_NAMES), required=True,
               help="cortex-m3 (QEMU lm3s6965evb) or atmega328p (simavr).")
 @click.option("--seed", "-s", type=int, default=0, help="Seed of every random choice [0].")
@@ -100,7 +101,7 @@ def run(program, mcu, seed, until, profile, capacity, work_budget, as_json, cons
 
 
 @firmware.command()
-@click.argument("program", type=click.Path(dir_okay=False))
+@click.argument("program", type=FilePath(dir_okay=False))
 @click.option("--mcu", type=click.Choice(MCU_NAMES + ("all",)), default="all", show_default=True)
 @click.option("--json", "as_json", is_flag=True, help="Print one JSON object.")
 @_guard

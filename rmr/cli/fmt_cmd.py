@@ -16,6 +16,7 @@ import sys
 
 import click
 
+from rmr.cli.base import FilePath
 from rmr.diagnostics import sort_key
 from rmr.diagnostics.render import Renderer, visible
 from rmr.parser.formatter import FormatError, format_source
@@ -101,7 +102,7 @@ def format_one(path: str, check: bool, diff: bool) -> int:
 
 
 @click.command("fmt")
-@click.argument("files", nargs=-1, required=True, type=click.Path(dir_okay=False, allow_dash=True))
+@click.argument("files", nargs=-1, required=True, type=FilePath(dir_okay=False, allow_dash=True))
 @click.option("--check", is_flag=True,
               help="Change nothing; exit 1 if any file is not in the canonical layout.")
 @click.option("--diff", is_flag=True,

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import click
 
+from rmr.cli.base import FilePath
+
 
 class NetCliError(click.ClickException):
     """A coded error of the distributed commands; exit status 1."""
@@ -72,7 +74,7 @@ def load_robot_program(path: str, trust: str | None):
 
 
 @click.command("robot")
-@click.argument("program", type=click.Path(dir_okay=False))
+@click.argument("program", type=FilePath(dir_okay=False))
 @click.option("--id", "rid", required=True, help="This robot's id (e.g. r1).")
 @click.option("--fleet", "fleet", required=True, help="The fleet's name (Zenoh key prefix).")
 @click.option("--robots", default=None,

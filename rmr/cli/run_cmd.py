@@ -12,6 +12,7 @@ from pathlib import Path
 
 import click
 
+from rmr.cli.base import FilePath
 from rmr.diagnostics import Diagnostic
 from rmr.diagnostics.render import Renderer, visible
 from rmr.diagnostics.render import console as terminal
@@ -568,7 +569,7 @@ def _options():
                      type=_opt("--wall-limit", "wall_seconds", S.LIMITS), default=None,
                      help="Wall-clock seconds the run may take [600]."),
         click.option("--include-path", "-I", "include_paths", multiple=True,
-                     type=click.Path(file_okay=False), metavar="DIR",
+                     type=FilePath(file_okay=False), metavar="DIR",
                      help="Also let `include` read files under DIR (repeatable); otherwise "
                           "includes stay in the program's directory tree and the stdlib."),
         click.option("--engine", type=click.Choice(["c", "py"]), default=None,
@@ -611,7 +612,7 @@ class PathText(click.ParamType):
               show_default=True,
               help="zenoh: each robot its own process on Zenoh (rmr/net); --until is then "
                    "the wall-clock limit.")
-@click.option("--replay-choices", "choices_path", type=click.Path(dir_okay=False), default=None,
+@click.option("--replay-choices", "choices_path", type=FilePath(dir_okay=False), default=None,
               help="Replay the run a choice file of `rmrc verify` records, step for step.")
 @click.option("--strict", is_flag=True,
               help="Exit 1 also when a goal stays open, an assertion is violated, an action "

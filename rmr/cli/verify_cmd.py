@@ -10,6 +10,7 @@ from pathlib import Path
 
 import click
 
+from rmr.cli.base import FilePath
 from rmr.cli.run_cmd import RunError, load_program, print_summary, robot_names
 from rmr.diagnostics import Diagnostic
 from rmr.diagnostics.render import Renderer
@@ -53,7 +54,7 @@ def _fleet(program, robots) -> tuple[str, ...]:
 
 
 @click.command()
-@click.argument("program", type=click.Path(dir_okay=False))
+@click.argument("program", type=FilePath(dir_okay=False))
 @click.option("--robots", "-n", type=int, default=2, show_default=True,
               help="Fleet size; robots are r1..rN.")
 @click.option("--world", default=None, help="Logical world TOML (areas, moveto travel times).")
@@ -71,9 +72,9 @@ def _fleet(program, robots) -> tuple[str, ...]:
 @click.option("--clone", type=click.Choice(["pickle", "deepcopy", "replay"]), default="pickle",
               show_default=True, help="How a state is copied for its successors.")
 @click.option("--capacity", type=int, default=None, help="Fact-store capacity per robot [pibot].")
-@click.option("--choices", "choices_path", type=click.Path(dir_okay=False), default=None,
+@click.option("--choices", "choices_path", type=FilePath(dir_okay=False), default=None,
               help="Where to save the counterexample's choice file [PROGRAM-stem.choices.json].")
-@click.option("--trace", "trace_path", type=click.Path(dir_okay=False), default=None,
+@click.option("--trace", "trace_path", type=FilePath(dir_okay=False), default=None,
               help="Write the counterexample as `rmr run --trace` JSON lines to this file.")
 @click.option("--format", "fmt", type=click.Choice(["text", "json"]), default="text",
               show_default=True)

@@ -25,6 +25,16 @@ CASES = [
     (rmrc, ["no\x1bsuch"], r"no\x1bsuch"),
     (rmr, ["run", "x", "extra\x17"], r"(extra\x17)"),
     (rmr, ["run", "--bogus\x07", "x"], r"--bogus\x07"),
+    # a NUL in a path (click.Path stat()ed it: ValueError, exit 3; found by
+    # the cli fuzzer, tests/fuzz/crashes/cli/4ff736f99b15c483.bin)
+    (rmrc, ["compile", "\x00"], r"\x00 contains a NUL byte"),
+    (rmrc, ["compile", "samples/token_ring.rmr", "-o", "x\x00.rmrb"], r"x\x00.rmrb contains a NUL"),
+    (rmrc, ["check", "a\x00b"], r"a\x00b contains a NUL byte"),
+    (rmrc, ["disasm", "a\x00b"], r"a\x00b contains a NUL byte"),
+    (rmrc, ["fmt", "a\x00b"], r"a\x00b contains a NUL byte"),
+    (rmrc, ["verify", "a\x00b"], r"a\x00b contains a NUL byte"),
+    (rmr, ["run", "samples/token_ring.rmr", "-I", "d\x00"], r"d\x00 contains a NUL byte"),
+    (rmr, ["run", "samples/token_ring.rmr", "--replay-choices", "c\x00"], r"c\x00 contains a NUL"),
 ]
 
 

@@ -9,8 +9,8 @@ Oracles, beyond "no exit 3, no traceback, no raw control bytes":
   in force, and file-writing options only ever point into the fuzzer's
   own directory.
 
-`rmrc`'s read-only commands join only with RMR_FUZZ_CLI_RMRC=1 (their
-options are the front end's; its findings are reported there).
+`rmrc`'s commands (check, compile into the fuzzer's directory, disasm,
+explain) join too; RMR_FUZZ_CLI_RMRC=0 leaves them out.
 
 Inputs are confined: the program and world arguments are taken from a
 fixed menu of copies in a temporary project, so no input reads or writes
@@ -163,7 +163,7 @@ def one(data: bytes):
         if "--wall-limit" not in args:
             args += ["--wall-limit", str(WALL_SECONDS)]
         r = cli("rmr", args, allowed=(0, 1, 2))
-    elif os.environ.get("RMR_FUZZ_CLI_RMRC") == "1" and ([command] + args[1:2] in RMRC
+    elif os.environ.get("RMR_FUZZ_CLI_RMRC", "1") != "0" and ([command] + args[1:2] in RMRC
                                                          or [command] in RMRC):
         if command in ("check", "compile", "disasm"):
             args = _confine(args, d)
