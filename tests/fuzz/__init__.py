@@ -474,7 +474,8 @@ def campaign(module, seconds: float, seed: int = 0, *, max_inputs: int | None = 
             elif status == "flaky":
                 stats.flaky += 1
                 if log:
-                    log(f"{name}: not confirmed by a re-run (not saved): {res.key}")
+                    log(f"{name}: not confirmed by a re-run (not saved): {res.key}\n"
+                        f"  {res.message.splitlines()[0][:200]}\n  input {data[:300]!r}")
             elif res.key not in stats.findings:
                 small = minimise(worker, data, res.key) if save else data
                 if small != data and worker.judge(small)[0] != "finding":
