@@ -37,6 +37,7 @@ number of inputs, the inputs tried are the same.
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import importlib
 import multiprocessing
@@ -263,6 +264,9 @@ def _worker(module_name: str, conn) -> None:
         except BaseException as e:  # noqa: BLE001 - one() itself failed
             f = finding_from_exception(e, "one() raised ")
             reply = ("finding", (f.kind, f.message, f.key))
+        # the next input starts without this one's cyclic garbage (a physical
+        # run leaves ~100 MB of it): the memory verdict is about one input
+        gc.collect()
         peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
         conn.send((reply, peak))
 
