@@ -26,6 +26,8 @@ import bisect
 import dataclasses
 import itertools
 import json
+import logging
+import operator
 import re
 from dataclasses import dataclass
 
@@ -39,6 +41,9 @@ from rmr.parser.parse import lex, parse_lexed
 from rmr.lsp.positions import UTF16, LineIndex, line_starts, units
 from rmr.typecheck import CheckedProgram, Module, Reference
 from rmr.typecheck.checker import check_program
+from rmr.typecheck.incremental import CheckState
+
+log = logging.getLogger(__name__)
 
 SLOT_BITS = 25                  # > log2 of the largest file (16 MB) and of its line count
 MASK = (1 << SLOT_BITS) - 1
@@ -158,6 +163,11 @@ def _build_chunks(text: str, path: str, slots) -> tuple[list[Chunk], bool]:
     return chunks, clean
 
 
+_STATEMENTS = operator.attrgetter("statements")
+_COMMENTS = operator.attrgetter("comments")
+_DIAGS = operator.attrgetter("diags")
+
+
 class Document:
     """The chunks of one buffer and where each starts in the real text."""
 
@@ -233,13 +243,13 @@ class Document:
                            self.rlines[k] - 1 - (slot << SLOT_BITS))
 
     def statements(self) -> tuple:
-        return tuple(s for c in self.chunks for s in c.statements)
+        return tuple(itertools.chain.from_iterable(map(_STATEMENTS, self.chunks)))
 
     def comments(self) -> tuple:
-        return tuple(x for c in self.chunks for x in c.comments)
+        return tuple(itertools.chain.from_iterable(map(_COMMENTS, self.chunks)))
 
     def parse_diags(self) -> list[Diagnostic]:
-        return [d for c in self.chunks for d in c.diags]
+        return list(itertools.chain.from_iterable(map(_DIAGS, self.chunks)))
 
     def program(self) -> A.Program:
         return A.Program(self.path, self.statements(), self.comments(), self.text)
@@ -404,6 +414,8 @@ class Snapshot:
     program: A.Program
     checked: CheckedProgram | None
     reused: bool                    # the check result was carried over
+    state: CheckState | None = None  # what an update re-checks from
+    rechecked: bool = False         # only the statements the edits replaced were checked
 
 
 class IncrementalAnalysis:
@@ -437,23 +449,38 @@ class IncrementalAnalysis:
         self.touched = None
 
     def analyse(self, check) -> Snapshot:
-        """`check(program, parse_diags)` -> CheckedProgram runs when the edits
-        since the last analysis changed what the checker sees."""
+        """`check(program, parse_diags)` -> CheckedProgram or CheckState runs
+        when the edits since the last analysis changed what the checker
+        sees and a `CheckState` from the last check cannot re-check only the
+        statements they replaced."""
         if self.snapshot is not None and self.touched == []:
             return self.snapshot
         program = self.doc.program()
-        checked = None
+        checked = state = None
         prev = self.snapshot
-        if (prev is not None and prev.checked is not None and self.touched is not None
-                and len(self.touched) == 1):
+        if prev is not None and prev.state is not None and self.touched is not None:
+            try:
+                state = prev.state.update(program, self.doc.parse_diags())
+            except RecursionError:
+                state = None
+            except Exception:           # noqa: BLE001 - a bug here must not cost the editor
+                log.exception("re-checking part of %s failed; checking all of it", self.path)
+                state = None
+            if state is not None:
+                checked = state.checked
+        rechecked = state is not None
+        if (checked is None and prev is not None and prev.state is None and prev.checked is not None
+                and self.touched is not None and len(self.touched) == 1):
             old, new = self.touched[0]
             checked = reuse_check(prev.checked, old, new, program, self.path)
-        reused = checked is not None
+        reused = checked is not None and not rechecked
         if checked is None:
-            checked = check(program, self.doc.parse_diags())
-        self.snapshot = Snapshot(program, checked, reused)
+            got = check(program, self.doc.parse_diags())
+            state = got if isinstance(got, CheckState) else None
+            checked = got.checked if isinstance(got, CheckState) else got
+        self.snapshot = Snapshot(program, checked, reused, state, rechecked)
         self.touched = []
-        if not reused:                   # a carried check has the same flags
+        if not reused and not rechecked:   # a carried or partial check has the same flags
             self._update_flags(checked)
         return self.snapshot
 
@@ -473,30 +500,47 @@ class IncrementalAnalysis:
         snap = self.snapshot
         diags = snap.checked.diagnostics if snap.checked is not None else self.doc.parse_diags()
         doc, path = self.doc, self.path
-        old = self._dcache if getattr(self, "_dcache_encoding", None) == encoding else {}
+        if getattr(self, "_dcache_encoding", None) != encoding:
+            self._dcache, self._dvalues, self._dcache_encoding = {}, {}, encoding
+        old, values = self._dcache, self._dvalues
         cache: dict = {}
         parts = []
-        base_of = {id(c): line for c, line in zip(doc.chunks, doc.llines)}
+        base_of = dict(zip(map(id, doc.chunks), doc.llines))
         for d in diags:
             if d.span.file != path:
                 continue
-            # By value: after a full re-check the diagnostics of the chunks the
-            # edit did not touch are equal (their virtual spans did not move).
-            ent = old.get(d)
-            if ent is None or not all(id(c) in base_of for c in ent[3]):
+            # By identity (the entry keeps `d` alive, so its id is not reused):
+            # a partial re-check keeps the diagnostics of untouched statements.
+            # Else by value: after a full re-check the diagnostics of the chunks
+            # the edit did not touch are equal (their virtual spans did not move).
+            ent = old.get(id(d))
+            if ent is None or ent[0] is not d:
+                ent = values.get(d)
+            if ent is not None:
+                lines = [base_of.get(id(c)) if c is not None else 0 for c, _ in ent[2]]
+                if None in lines:
+                    ent = None
+            if ent is None:
                 ent = self._template(d, encoding, uri, related, diagnostic_dict)
-            cache[d] = ent
-            _, tmpl, places, _ = ent
-            if places:
-                parts.append(tmpl % tuple(local + (base_of[id(c)] if c is not None else 0)
-                                          for c, local in places))
-            else:
+                lines = [base_of[id(c)] if c is not None else 0 for c, _ in ent[2]]
+                values[d] = ent
+            cache[id(d)] = ent
+            _, tmpl, places, _, last = ent
+            if not places:
                 parts.append(tmpl)
-        self._dcache, self._dcache_encoding = cache, encoding
+            elif last[0] == lines:
+                parts.append(last[1])
+            else:
+                last[:] = [lines, tmpl % tuple(local + line for (_, local), line in zip(places, lines))]
+                parts.append(last[1])
+        if len(values) > 2 * len(cache) + 64:       # forget what no longer shows
+            self._dvalues = {ent[0]: ent for ent in cache.values()}
+        self._dcache = cache
         return "[" + ",".join(parts) + "]"
 
     def _template(self, d, encoding, uri, related, diagnostic_dict):
-        """(d, JSON with %d for each line, [(slot, chunk-local line)], chunks)."""
+        """(d, JSON with %d for each line, [(chunk, chunk-local line)], chunks,
+        [the lines last filled in, the JSON with them])."""
         doc = self.doc
         marks: dict[int, tuple] = {}
 
@@ -525,7 +569,7 @@ class IncrementalAnalysis:
         text = re.sub(r'"\\u0000(\d+)\\u0000"', sub, text)
         placed = [((doc.chunks[doc.index_of_slot(slot)] if slot and doc.index_of_slot(slot) is not None
                     else None), local) for slot, local in places]
-        return d, text, placed, tuple(c for c, _ in placed if c is not None)
+        return d, text, placed, tuple(c for c, _ in placed if c is not None), [None, None]
 
     def own_diagnostics(self) -> list[Diagnostic]:
         snap = self.snapshot

@@ -44,7 +44,7 @@ from rmr.lsp.positions import UINTEGER_MAX, UTF16, LineIndex, choose_encoding
 from rmr.parser.ast import Span
 from rmr.parser.parse import MAX_FILE_BYTES, decode_source, parse
 from rmr.typecheck import stdlib_dir
-from rmr.typecheck.checker import check_program
+from rmr.typecheck.incremental import check_program_state
 
 log = logging.getLogger(__name__)
 DEBOUNCE_SECONDS = 0.15
@@ -310,7 +310,7 @@ class RmrServer(LanguageServer):
 
         def run(program, diags):
             try:
-                return check_program(program, diags, read_file=read_file, resolve=resolve)
+                return check_program_state(program, diags, read_file=read_file, resolve=resolve)
             except RecursionError:
                 log.warning("%s nests too deeply for the checker; syntax only", path)
             except Exception:           # noqa: BLE001 - a checker bug; keep serving

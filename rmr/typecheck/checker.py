@@ -451,13 +451,17 @@ class _Checker:
     # ---------------------------------------------------------- 4. statements
 
     def _statements(self):
-        for i, m, s in ((i, m, s) for i, m in enumerate(self.modules) for s in m.program.statements):
-            if isinstance(s, A.Fact):
-                self._fact(s)
-            elif isinstance(s, A.Rule):
-                self._rule(s, i)
-            elif isinstance(s, A.Assertion):
-                self._assertion(s)
+        for i, m in enumerate(self.modules):
+            for s in m.program.statements:
+                self._statement(s, i)
+
+    def _statement(self, s: A.Statement, module_index: int):
+        if isinstance(s, A.Fact):
+            self._fact(s)
+        elif isinstance(s, A.Rule):
+            self._rule(s, module_index)
+        elif isinstance(s, A.Assertion):
+            self._assertion(s)
 
     def _derive(self, atom: A.Atom, persistent: bool, span: Span):
         """Record that `atom` is stated or derived with (or without) `!`."""
@@ -810,14 +814,9 @@ class _Checker:
 
     def _remote_consumption(self):
         for b, home in self.remote_reads:
-            pred = self.preds.get(b.atom.name)
-            if pred is None or pred.is_action or pred.persistent_at is not None:
-                continue        # persistent facts are never consumed
-            owner = _show_key(_robot_key(b.atom.owner) or "?_")
-            self.error("E055", f"this `-o` rule would consume `{b.atom.name}` of robot {owner}, "
-                       "which is not the rule's home robot; write `!" + b.atom.name + "(...)` to "
-                       "read it without consuming", b.atom.span,
-                       Note(home.atom.span, "the rule's home robot owns this fact"))
+            d = _consumption_error(self.preds.get(b.atom.name), b, home)
+            if d is not None:
+                self.diags.append(d)
 
     def _program_limits(self):
         """Counts the bytecode numbers with 16 bits (E018). Conservative: a
@@ -841,46 +840,14 @@ class _Checker:
         derived: dict[str, Span] = {}
         stated: set[str] = set()
         read: set[str] = set()
-        ensured: set[str] = set()
         heads: list[A.Atom] = []
-        for _, m, s in ((i, m, s) for i, m in enumerate(self.modules) for s in m.program.statements):
-            if isinstance(s, A.Fact):
-                (read.add if s.kind == "goal" else stated.add)(s.atom.name)
-            elif isinstance(s, A.Rule):
-                for role, atom in A.rule_atoms(s):
-                    if role == "head":
-                        heads.append(atom)
-                        derived.setdefault(atom.name, atom.name_span)
-                    else:
-                        read.add(atom.name)
-            elif isinstance(s, A.Assertion):
-                for arg in (s.start, s.finish):
-                    atom = arg.atom if isinstance(arg, A.PersistentAtom) else arg
-                    if isinstance(atom, A.Atom):
-                        read.add(atom.name)
-                atom = s.violation.atom if isinstance(s.violation, A.PersistentAtom) else s.violation
-                if isinstance(atom, A.Atom):
-                    heads.append(atom)
-                    derived.setdefault(atom.name, atom.name_span)
-        for atom in heads:
-            pred = self.preds.get(atom.name)
-            if pred is not None and pred.is_action and pred.decl is not None:
-                for e in pred.decl.ensures:
-                    ensured.add(e.name)
+        for m in self.modules:
+            statement_usage(m.program.statements, derived, read, stated, heads)
+        ensured = {e for atom in heads for e in self._ensured_by(atom)}
         main_file = self.main.file if self.main else None
         for name, pred in self.preds.items():
-            if pred.is_action or pred.from_prelude:
-                continue
-            if (name in derived and name not in read and _in(derived[name], main_file)
-                    and name not in stdlib_actions()):
-                self.diags.append(Diagnostic("W001", f"`{name}` is derived but no rule, goal or "
-                                             "assertion reads it", derived[name]))
-            if (name in read and name not in derived and name not in stated
-                    and name not in ensured and pred.first_use is not None
-                    and _in(pred.first_use, main_file) and not self._sensed_by_stdlib(pred)):
-                self.diags.append(Diagnostic("W002", f"`{name}` is read but never derived: no "
-                                             "initial fact, rule or action produces it",
-                                             pred.first_use))
+            self.diags.extend(self._usage_warnings(name, pred, pred.first_use, derived, read,
+                                                   stated, ensured, main_file))
         for _, m, s in self._all(A.Fact):
             if s.kind != "goal" or m.is_prelude:
                 continue
@@ -891,6 +858,32 @@ class _Checker:
                 d.is_error and d.span.file == self.main.file for d in self.diags):
             self.diags.append(Diagnostic("W006", "the file contains no statements",
                                          Span(self.main.file, 1, 1, 1, 1)))
+
+    def _ensured_by(self, head: A.Atom) -> tuple[str, ...]:
+        """Names of the facts whose insertion deriving `head` (an action) ensures."""
+        pred = self.preds.get(head.name)
+        if pred is not None and pred.is_action and pred.decl is not None:
+            return tuple(e.name for e in pred.decl.ensures)
+        return ()
+
+    def _usage_warnings(self, name: str, pred: _Pred, first_use: Span | None, derived, read,
+                        stated, ensured, main_file: str | None) -> list[Diagnostic]:
+        """W001 (derived, never read) and W002 (read, never derived) for one
+        predicate, given the program's usage: `derived` maps a name to its
+        first derivation; `read`, `stated`, `ensured` hold names."""
+        out = []
+        if pred.is_action or pred.from_prelude:
+            return out
+        if (name in derived and name not in read and _in(derived[name], main_file)
+                and name not in stdlib_actions()):
+            out.append(Diagnostic("W001", f"`{name}` is derived but no rule, goal or "
+                                  "assertion reads it", derived[name]))
+        if (name in read and name not in derived and name not in stated
+                and name not in ensured and first_use is not None
+                and _in(first_use, main_file) and not self._sensed_by_stdlib(pred)):
+            out.append(Diagnostic("W002", f"`{name}` is read but never derived: no "
+                                  "initial fact, rule or action produces it", first_use))
+        return out
 
     def _could_derive(self, goal: A.Atom, head: A.Atom) -> bool:
         if head.name == goal.name:
@@ -941,6 +934,43 @@ class _Checker:
 
 
 # ------------------------------------------------------------------ helpers
+
+def statement_usage(statements, derived: dict, read, stated, heads: list) -> None:
+    """Add what `statements` do with each predicate: `derived` (name -> its
+    first derivation, kept if already there), names `read` and `stated`
+    (initial facts), and the head atoms (rule heads and violations).
+    `read` and `stated` need `.add`; counting multisets work too."""
+    for s in statements:
+        if isinstance(s, A.Fact):
+            (read.add if s.kind == "goal" else stated.add)(s.atom.name)
+        elif isinstance(s, A.Rule):
+            for role, atom in A.rule_atoms(s):
+                if role == "head":
+                    heads.append(atom)
+                    derived.setdefault(atom.name, atom.name_span)
+                else:
+                    read.add(atom.name)
+        elif isinstance(s, A.Assertion):
+            for arg in (s.start, s.finish):
+                atom = arg.atom if isinstance(arg, A.PersistentAtom) else arg
+                if isinstance(atom, A.Atom):
+                    read.add(atom.name)
+            atom = s.violation.atom if isinstance(s.violation, A.PersistentAtom) else s.violation
+            if isinstance(atom, A.Atom):
+                heads.append(atom)
+                derived.setdefault(atom.name, atom.name_span)
+
+
+def _consumption_error(pred: _Pred | None, b: A.BodyFact, home: A.BodyFact) -> Diagnostic | None:
+    """E055 for a linear rule's body fact `b` of another robot than `home`'s."""
+    if pred is None or pred.is_action or pred.persistent_at is not None:
+        return None        # persistent facts are never consumed
+    owner = _show_key(_robot_key(b.atom.owner) or "?_")
+    return Diagnostic("E055", f"this `-o` rule would consume `{b.atom.name}` of robot {owner}, "
+                      "which is not the rule's home robot; write `!" + b.atom.name + "(...)` to "
+                      "read it without consuming", b.atom.span,
+                      (Note(home.atom.span, "the rule's home robot owns this fact"),))
+
 
 def _text(e) -> str:
     if isinstance(e, (A.Var, A.Const)):
