@@ -6,6 +6,7 @@ refused rename raises `FeatureError` with the reason."""
 from __future__ import annotations
 
 import functools
+import itertools
 import os
 import re
 from dataclasses import dataclass
@@ -327,7 +328,9 @@ def completion(an: Analysis, pos: T.Position) -> T.CompletionList:
     word_start = offset - (len(m.group()) if m else 0)
     prefix = an.text[word_start:offset]
     lo, _ = an.statement_tokens(word_start)
-    before = [t for t in an.tokens[lo:] if t.end_pos <= word_start]
+    # the statement's tokens before the word (tokens are in order: a prefix of tokens[lo:])
+    before = list(itertools.takewhile(lambda t: t.end_pos <= word_start,
+                                      (an.tokens[i] for i in range(lo, len(an.tokens)))))
     expected = _expected(before)
     if expected is None:
         expected = {"NAME", "VAR", *KEYWORD_TOKENS}

@@ -29,6 +29,7 @@ import json
 import logging
 import operator
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 from lark import Token
@@ -38,6 +39,7 @@ from rmr.diagnostics import Diagnostic, Note, sort_key
 from rmr.parser import ast as A
 from rmr.parser.ast import Span
 from rmr.parser.parse import lex, parse_lexed
+from rmr.lsp.analysis import Analysis
 from rmr.lsp.positions import UTF16, LineIndex, line_starts, units
 from rmr.typecheck import CheckedProgram, Module, Reference
 from rmr.typecheck.checker import check_program
@@ -588,6 +590,7 @@ class IncrementalAnalysis:
                 if c.sem is not None and c.pred_names & changed:
                     c.sem = None
             self.flags = flags
+            self._sem_last = None        # chunks the edit did not touch may read differently
 
     def semantic_data(self, encoding: str = UTF16, lines: tuple[int, int] | None = None) -> list[int]:
         """LSP-encoded semantic tokens of the buffer (or of the chunks that
@@ -612,6 +615,68 @@ class IncrementalAnalysis:
             data[at] = base + first - prev_line
             prev_line = base + last
         return data
+
+    def semantic_full(self, encoding: str) -> list[int]:
+        """All the buffer's semantic tokens, remembered for `semantic_delta`."""
+        data = self.semantic_data(encoding)
+        doc = self.doc
+        at, n = [], 0                    # where each chunk's tokens start in `data`
+        for c in doc.chunks:
+            at.append(n)
+            n += len(c.sem[1]) if c.sem is not None and c.sem[0] == encoding else 0
+        at.append(n)
+        self._sem_last = (encoding, list(doc.chunks), at, data)
+        return data
+
+    def semantic_delta(self, encoding: str) -> tuple[list[int], T.SemanticTokensEdit | None]:
+        """The semantic tokens now and one edit from those of the last
+        `semantic_full` or `semantic_delta` (None: no previous data), from
+        the chunks that changed since: the others' tokens are relative to
+        their own first line, except each chunk's first token, whose line
+        is relative to the previous token's."""
+        from rmr.lsp.tokens import classify
+        last = getattr(self, "_sem_last", None)
+        if last is None or last[0] != encoding:
+            return self.semantic_full(encoding), None
+        _, old_chunks, old_at, old_data = last
+        doc = self.doc
+        chunks = doc.chunks
+        p = _same_prefix(old_chunks, chunks)
+        q = _same_prefix(old_chunks[p:][::-1], chunks[p:][::-1])
+        preds = self.snapshot.checked.predicates if self.snapshot and self.snapshot.checked else {}
+        # the line of the last token before the changed chunks
+        prev_line = 0
+        for k in range(p - 1, -1, -1):
+            sem = chunks[k].sem
+            if sem[1]:
+                prev_line = doc.llines[k] + sem[3]
+                break
+        mid: list[int] = []
+        mid_at = []
+        for k in range(p, len(chunks) - q):
+            c = chunks[k]
+            sem = c.sem
+            if sem is None or sem[0] != encoding:
+                sem = c.sem = (encoding, *_encode_chunk(c, preds, encoding, classify))
+            mid_at.append(old_at[p] + len(mid))
+            _, cdata, first, lastl = sem
+            if cdata:
+                at = len(mid)
+                mid += cdata
+                mid[at] = doc.llines[k] + first - prev_line
+                prev_line = doc.llines[k] + lastl
+        a, b = old_at[p], old_at[len(old_chunks) - q]
+        if b < len(old_data):            # the next token's line is relative to the changed ones'
+            k = len(chunks) - q
+            while not chunks[k].sem[1]:
+                k += 1
+            mid += [doc.llines[k] + chunks[k].sem[2] - prev_line] + old_data[b + 1:b + 5]
+            b += 5
+        data = old_data[:a] + mid + old_data[b:]
+        shift = len(data) - len(old_data)
+        at = old_at[:p] + mid_at + [x + shift for x in old_at[len(old_chunks) - q:]]
+        self._sem_last = (encoding, list(chunks), at, data)
+        return data, T.SemanticTokensEdit(start=a, delete_count=b - a, data=mid)
 
     # -- a view in real positions, for the features that walk the AST
     def real_view(self) -> tuple[A.Program, CheckedProgram | None]:
@@ -656,6 +721,19 @@ class IncrementalAnalysis:
             const_types=checked.const_types,
             references=tuple(Reference(r.name, rs(r.span), r.role) for r in checked.references),
             diagnostics=tuple(self.real_diagnostic(d) for d in checked.diagnostics))
+
+
+def _same_prefix(a, b) -> int:
+    """Length of the common prefix of two lists of the same objects."""
+    n = min(len(a), len(b))
+    i, step = 0, 4096
+    while step:
+        while i + step <= n and all(map(operator.is_, a[i:i + step], b[i:i + step])):
+            i += step
+        step //= 8
+    while i < n and a[i] is b[i]:
+        i += 1
+    return i
 
 
 class _MarkedRange:
@@ -748,3 +826,229 @@ def encode_tokens(text: str, spans, encoding: str) -> tuple[list[int], int, int]
         data += [dl, col - last_char if dl == 0 else col, length, TOKEN_INDEX[kind], mods]
         last_line, last_char = line0, col
     return data, first or 0, last_line
+
+
+# ------------------------------------------------------------------ a live view for the features
+
+_TOKENS = operator.attrgetter("tokens")
+
+
+class LiveAnalysis(Analysis):
+    """An `Analysis` of an open buffer answered from its chunks: what a
+    request looks at (the token under the cursor, its statement, one
+    predicate's declaration, a statement's variable types) is put in real
+    positions when asked, so a hover or a definition after an edit costs
+    nothing in proportion to the document. Whole-document views (the
+    program, the references, a full line index) are built on first use."""
+
+    def __init__(self, inc: IncrementalAnalysis, uri: str, encoding: str, editable):
+        doc = inc.doc
+        self.inc, self.doc = inc, doc
+        self.uri, self.path, self.text = uri, doc.path, doc.text
+        self.index = _LiveIndex(doc, encoding)
+        self.editable = editable
+        self._indexes = {}
+        self._cum = list(itertools.accumulate(map(len, map(_TOKENS, doc.chunks)), initial=0))
+        self._tokens = _TokenView(self)
+        self._token_starts = _StartView(self)
+        snap = inc.snapshot
+        self._checked = snap.checked if snap is not None else None
+        if isinstance(self._checked, Carried):
+            self._checked = self._checked.materialize()
+        self._live_checked = None
+        self._program = None
+        self._diagnostics = None
+
+    # -- positions
+    def shift(self, k: int) -> tuple[int, int]:
+        doc = self.doc
+        base = doc.chunks[k].slot << SLOT_BITS
+        return doc.roffs[k] - base, doc.rlines[k] - 1 - base
+
+    def chunk_at(self, offset: int) -> int:
+        return max(0, bisect.bisect_right(self.doc.roffs, offset) - 1)
+
+    def real_token(self, i: int) -> Token:
+        k = bisect.bisect_right(self._cum, i) - 1
+        t = self.doc.chunks[k].tokens[i - self._cum[k]]
+        ob, lb = self.shift(k)
+        return Token(t.type, t.value, t.start_pos + ob, t.line + lb, t.column, t.end_line + lb,
+                     t.end_column, t.end_pos + ob)
+
+    def real_statements(self, k: int) -> tuple[list, dict]:
+        """Chunk k's statements in real positions, and id(virtual node) -> real node."""
+        doc = self.doc
+        c = doc.chunks[k]
+        key = (doc.roffs[k], doc.rlines[k])
+        if c.real_cache is None or c.real_cache[0] != key:
+            ob, lb = self.shift(k)
+            local: dict[int, object] = {}
+            c.real_cache = (key, [_shift_node(s, ob, lb, doc.path, local) for s in c.statements], local)
+        return c.real_cache[1], c.real_cache[2]
+
+    def real_node(self, node):
+        """A node of the buffer's (virtual) AST in real positions."""
+        span = getattr(node, "span", None)
+        if span is None or span.file != self.path or not (span.start >> SLOT_BITS):
+            return node
+        k = self.doc.index_of_slot(span.start >> SLOT_BITS)
+        if k is None:
+            return node
+        got = self.real_statements(k)[1].get(id(node))
+        return got if got is not None else _shift_node(node, *self.shift(k), self.path, {})
+
+    def virtual_span(self, s: Span) -> Span:
+        if s.file != self.path:
+            return s
+        k = self.chunk_at(s.start)
+        ob, lb = self.shift(k)
+        return _shift_span(s, -ob, -lb)
+
+    # -- what Analysis offers
+    @property
+    def tokens(self):
+        return self._tokens
+
+    @property
+    def program(self) -> A.Program:
+        if self._program is None:
+            doc = self.doc
+            stmts = [s for k in range(len(doc.chunks)) for s in self.real_statements(k)[0]]
+            comments = tuple(A.Comment(x.text, doc.real_span(x.span)) for x in doc.comments())
+            self._program = A.Program(doc.path, tuple(stmts), comments, doc.text)
+        return self._program
+
+    @property
+    def checked(self):
+        if self._checked is None:
+            return None
+        if self._live_checked is None:
+            self._live_checked = _LiveChecked(self, self._checked)
+        return self._live_checked
+
+    @property
+    def diagnostics(self) -> list[Diagnostic]:
+        if self._diagnostics is None:
+            self._diagnostics = self.inc.own_diagnostics()
+        return self._diagnostics
+
+    def statement_at(self, offset: int):
+        k = self.chunk_at(offset)
+        for j in (k - 1, k):
+            if j >= 0:
+                for s in self.real_statements(j)[0]:
+                    if s.span.start <= offset <= s.span.end:
+                        return s
+        return None
+
+
+class _TokenView:
+    """The buffer's tokens in real positions, as a read-only sequence."""
+
+    def __init__(self, live: LiveAnalysis):
+        self.live = live
+
+    def __len__(self):
+        return self.live._cum[-1]
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self)))]
+        if i < 0:
+            i += len(self)
+        if not 0 <= i < len(self):
+            raise IndexError(i)
+        return self.live.real_token(i)
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+
+class _StartView(_TokenView):
+    def __getitem__(self, i):
+        return super().__getitem__(i).start_pos
+
+
+class _LiveIndex(ChunkedIndex):
+    """`ChunkedIndex`, and a whole-text `LineIndex` for what else is asked."""
+
+    def __getattr__(self, name):
+        full = self.__dict__.get("_full")
+        if full is None:
+            full = self.__dict__["_full"] = LineIndex(self.doc.text, self.encoding)
+        return getattr(full, name)
+
+
+class _LiveChecked:
+    """The buffer's `CheckedProgram` with real positions, converted when read."""
+
+    def __init__(self, live: LiveAnalysis, checked: CheckedProgram):
+        self.live, self.virtual = live, checked
+        self.predicates = _LivePredicates(live, checked.predicates)
+        self.var_types = _LiveVarTypes(live, checked.var_types)
+        self.const_types = checked.const_types
+        self._refs = None
+
+    @property
+    def references(self):
+        if self._refs is None:
+            rs = self.live.doc.real_span
+            self._refs = tuple(Reference(r.name, rs(r.span), r.role) for r in self.virtual.references)
+        return self._refs
+
+    def __getattr__(self, name):          # facts, goals, rules, assertions, main, diagnostics
+        value = getattr(self.virtual, name)
+        if name in ("facts", "goals", "rules", "assertions"):
+            value = tuple(self.live.real_node(s) for s in value)
+        elif name == "main":
+            value = self.live.program
+        elif name == "modules":
+            value = tuple(Module(m.path, self.live.program) if m.program is self.virtual.main else m
+                          for m in value)
+        elif name == "diagnostics":
+            value = tuple(self.live.inc.real_diagnostic(d) for d in value)
+        self.__dict__[name] = value
+        return value
+
+    @property
+    def ok(self) -> bool:
+        return self.virtual.ok
+
+
+class _LivePredicates(Mapping):
+    def __init__(self, live: LiveAnalysis, preds):
+        self.live, self.preds, self.cache = live, preds, {}
+
+    def __getitem__(self, name):
+        got = self.cache.get(name)
+        if got is None:
+            info = self.preds[name]
+            decl = self.live.real_node(info.decl) if info.decl is not None else None
+            got = self.cache[name] = dataclasses.replace(
+                info, decl=decl, ensures=decl.ensures if decl is not None else info.ensures,
+                first_use=self.live.doc.real_span(info.first_use) if info.first_use else None)
+        return got
+
+    def __iter__(self):
+        return iter(self.preds)
+
+    def __len__(self):
+        return len(self.preds)
+
+    def __contains__(self, name):
+        return name in self.preds
+
+
+class _LiveVarTypes(Mapping):
+    def __init__(self, live: LiveAnalysis, var_types):
+        self.live, self.var_types = live, var_types
+
+    def __getitem__(self, span):
+        return self.var_types[self.live.virtual_span(span)]
+
+    def __iter__(self):
+        rs = self.live.doc.real_span
+        return (rs(s) for s in self.var_types)
+
+    def __len__(self):
+        return len(self.var_types)

@@ -39,7 +39,7 @@ from rmr.diagnostics import Diagnostic
 from rmr.lsp import features as F
 from rmr.lsp.analysis import Analysis, analyze
 from rmr.lsp.fixes import code_actions
-from rmr.lsp.incremental import IncrementalAnalysis
+from rmr.lsp.incremental import IncrementalAnalysis, LiveAnalysis
 from rmr.lsp.positions import UINTEGER_MAX, UTF16, LineIndex, choose_encoding
 from rmr.parser.ast import Span
 from rmr.parser.parse import MAX_FILE_BYTES, decode_source, parse
@@ -386,11 +386,7 @@ class RmrServer(LanguageServer):
         snap = doc.inc.analyse(self.check(doc.path))
         if doc.view is not None and doc.view[0] is snap:
             return doc.view[1]
-        program, checked = doc.inc.real_view()
-        text = doc.inc.doc.text
-        an = Analysis(doc.uri, doc.path, text, LineIndex(text, self.encoding), program, checked,
-                      doc.inc.own_diagnostics())
-        an.editable = self.editable
+        an = LiveAnalysis(doc.inc, doc.uri, self.encoding, self.editable)
         doc.view = (snap, an)
         return an
 
@@ -664,7 +660,7 @@ def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
         if isinstance(doc, Analysis):
             return F.semantic_tokens(doc)
         doc.inc.analyse(ls.check(doc.path))
-        data = doc.inc.semantic_data(ls.encoding)
+        data = doc.inc.semantic_full(ls.encoding)
         return T.SemanticTokens(data=data, result_id=ls.tokens_result(doc, data))
 
     @server.feature(T.TEXT_DOCUMENT_SEMANTIC_TOKENS_FULL_DELTA, F.LEGEND)
@@ -673,12 +669,17 @@ def build_server(debounce: float = DEBOUNCE_SECONDS) -> RmrServer:
         if isinstance(doc, Analysis):
             return F.semantic_tokens(doc)
         doc.inc.analyse(ls.check(doc.path))
-        data = doc.inc.semantic_data(ls.encoding)
         old = doc.tokens.get(params.previous_result_id)
-        rid = ls.tokens_result(doc, data)
         if old is None:
-            return T.SemanticTokens(data=data, result_id=rid)
-        return T.SemanticTokensDelta(edits=_diff(old, data), result_id=rid)
+            data = doc.inc.semantic_full(ls.encoding)
+            return T.SemanticTokens(data=data, result_id=ls.tokens_result(doc, data))
+        # the server's last answer is the client's: one edit from the chunks that changed
+        data, edit = doc.inc.semantic_delta(ls.encoding)
+        rid = ls.tokens_result(doc, data)
+        if edit is None:
+            return T.SemanticTokensDelta(edits=_diff(old, data), result_id=rid)
+        return T.SemanticTokensDelta(edits=[edit] if edit.delete_count or edit.data else [],
+                                     result_id=rid)
 
     @server.feature(T.TEXT_DOCUMENT_SEMANTIC_TOKENS_RANGE, F.LEGEND)
     def semantic_tokens_range(ls: RmrServer, params: T.SemanticTokensRangeParams):

@@ -68,6 +68,7 @@ class _Tracking(_Checker):
 
     def _statements(self):
         self.early_first = {n for n, p in self.preds.items() if p.first_use is not None}
+        self.early_created = set(self.preds)
         for i, m in enumerate(self.modules):
             main = m.program is self.main
             if main:
@@ -419,9 +420,16 @@ class CheckState:
         # the result
         stmt_refs = self.stmt_refs[:p] + iso_new.stmt_refs + self.stmt_refs[len(old) - q:]
         preds = dict(self.checked.predicates)
+        moved = False
         for name in names:
             if name in preds and preds[name].first_use != first_use.get(name):
                 preds[name] = dataclasses.replace(preds[name], first_use=first_use.get(name))
+                moved = moved or name not in c.early_created
+        if moved:       # the checker meets predicates in the order of their first uses
+            early = [n for n in preds if n in c.early_created or preds[n].first_use.file != path]
+            later = sorted((n for n in preds if n not in c.early_created
+                            and preds[n].first_use.file == path), key=lambda n: preds[n].first_use.start)
+            preds = {n: preds[n] for n in itertools.chain(early, later)}
         var_types = dict(self.checked.var_types)
         for s in s_old:
             var_types.pop(s.span, None)

@@ -12,7 +12,7 @@ from pygls.protocol import default_converter
 
 from rmr.lsp import features as F
 from rmr.lsp.analysis import Analysis, analyze
-from rmr.lsp.incremental import IncrementalAnalysis
+from rmr.lsp.incremental import IncrementalAnalysis, LiveAnalysis
 from rmr.lsp.positions import ENCODINGS, LineIndex
 from rmr.typecheck.checker import check_program
 from tests.fmt.programs import programs
@@ -35,7 +35,16 @@ def full_and_incremental_agree(inc: IncrementalAnalysis, text: str, encoding: st
     got = inc.own_diagnostics()
     assert [(d.code, d.message, d.span, d.notes) for d in got] == \
         [(d.code, d.message, d.span, d.notes) for d in full.diagnostics]
-    assert inc.semantic_data(encoding) == F.semantic_tokens(full).data
+    want_tokens = F.semantic_tokens(full).data
+    assert inc.semantic_data(encoding) == want_tokens
+    # The delta from the last tokens sent, made from the changed chunks only.
+    last = getattr(inc, "_sem_last", None)
+    data, edit = inc.semantic_delta(encoding)
+    assert data == want_tokens
+    if edit is not None:
+        before = list(last[3])
+        before[edit.start:edit.start + edit.delete_count] = edit.data
+        assert before == want_tokens
     program, checked = inc.real_view()
     view = Analysis(URI, PATH, text, LineIndex(text, encoding), program, checked, got)
     assert F.document_symbols(view) == F.document_symbols(full)
@@ -53,6 +62,15 @@ def full_and_incremental_agree(inc: IncrementalAnalysis, text: str, encoding: st
     for off in range(0, len(text) + 1, max(1, len(text) // 7)):
         p = full.index.position(off)
         assert index.position(off) == p and index.offset(p) == full.index.offset(p)
+    # The server's live view answers requests as the full analysis does.
+    live = LiveAnalysis(inc, URI, encoding, lambda path: True)
+    for off in range(0, len(text) + 1, max(1, len(text) // 23)):
+        p = full.index.position(off)
+        for feature in (F.hover, F.definition, F.references, F.completion):
+            assert feature(live, p) == feature(full, p), (feature.__name__, off)
+    assert F.document_symbols(live) == F.document_symbols(full)
+    assert F.folding_ranges(live) == F.folding_ranges(full)
+    assert F.workspace_symbols([live], "") == F.workspace_symbols([full], "")
 
 
 @st.composite

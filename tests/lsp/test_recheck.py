@@ -76,7 +76,7 @@ def text_of(lines) -> str:
 
 def same_check(got, want):
     assert got.diagnostics == want.diagnostics
-    assert dict(got.predicates) == dict(want.predicates)
+    assert list(got.predicates.items()) == list(want.predicates.items())   # in order
     assert dict(got.var_types) == dict(want.var_types)
     assert dict(got.const_types) == dict(want.const_types)
     assert got.references == want.references
