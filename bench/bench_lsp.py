@@ -7,12 +7,15 @@ edits in the middle of the document.
     .venv/bin/python bench/bench_lsp.py [--lines 1000 10000 20000] [--edits 10]
                                         [--baseline REV] [--quick]
 
-Two kinds of edit are timed:
+Two kinds of edit are timed, with the targets of issue #13 for both:
 - `layout`: insert a space at the start of the middle line, then remove it
-  (what most keystrokes between tokens are; the targets of issue #13 are
-  for these): re-lexes and re-parses one chunk, the check is carried over;
+  (what most keystrokes between tokens are): re-lexes and re-parses one
+  chunk;
 - `token`: change a number in the middle rule, then change it back: the
-  chunk is re-parsed and the whole program is checked again.
+  chunk is re-parsed and only its statements are checked again
+  (rmr.typecheck.incremental; the rest of the program's check is kept).
+Hover is timed after each edit too (the server's live view: no rebuild of
+the whole document).
 
 `--baseline REV` also measures the server of git revision REV (extracted
 with `git archive` into a temporary directory) in the same command, so the
@@ -37,8 +40,9 @@ from pathlib import Path
 
 
 ROOT = Path(__file__).resolve().parents[1]
-TARGETS = {("layout", "change", 1000): 30, ("layout", "change", 10000): 100,
-           ("layout", "change", 20000): 100, ("layout", "tokens", 10000): 30}
+TARGETS = {(kind, what, n): ms for kind in ("layout", "token")
+           for (what, n), ms in {("change", 1000): 30, ("change", 10000): 100,
+                                 ("change", 20000): 100, ("tokens", 10000): 30}.items()}
 
 
 def generate(lines: int, seed: int = 1) -> str:
@@ -83,8 +87,8 @@ class Client:
         self.task = asyncio.ensure_future(self._read())
 
     @classmethod
-    async def start(cls, cmd, env):
-        proc = await asyncio.create_subprocess_exec(*cmd, env=env, stdin=asyncio.subprocess.PIPE,
+    async def start(cls, cmd, env, cwd=None):
+        proc = await asyncio.create_subprocess_exec(*cmd, env=env, cwd=cwd, stdin=asyncio.subprocess.PIPE,
                                                     stdout=asyncio.subprocess.PIPE,
                                                     limit=1 << 26)
         return cls(proc)
@@ -145,8 +149,8 @@ def _pos(text: str, offset: int) -> dict:
 
 
 async def measure(server_cmd: list[str], env: dict, text: str, edits: int,
-                  kind: str) -> dict[str, list[float]]:
-    client = await Client.start(server_cmd, env)
+                  kind: str, cwd=None) -> dict[str, list[float]]:
+    client = await Client.start(server_cmd, env, cwd)
     times: dict[str, list[float]] = {"open": [], "change": [], "tokens": [], "hover": []}
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.rmr"
@@ -250,6 +254,11 @@ def main():
         tmp = tempfile.TemporaryDirectory()
         servers.append((f"at {args.baseline}", baseline_server(args.baseline, Path(tmp.name))))
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    for name, root in servers:
+        env = {**os.environ, "PYTHONPATH": str(root)}
+        where = subprocess.run([sys.executable, "-c", "import rmr; print(rmr.__file__)"], cwd=root,
+                               env=env, capture_output=True, text=True).stdout.strip()
+        print(f"server {name}: {where}")
     one, many = long_line_tokens()
     print(f"H3, semantic tokens in process: 5,000 statements ({len(' '.join(f'p{i}(r1, {i}).' for i in range(5000))) // 1000} KB) "
           f"on one line {one * 1e3:.0f} ms, one per line {many * 1e3:.0f} ms (ratio {one / many:.2f})")
@@ -257,9 +266,11 @@ def main():
         text = generate(n)
         for name, root in servers:
             env = {**os.environ, "PYTHONPATH": str(root)}
+            # `-m` puts the current directory first on sys.path: run in `root`
+            # so that each server imports its own revision's `rmr`
             cmd = [sys.executable, "-m", "rmr.cli.rmr", "lsp", "--debounce-ms", "0"]
             for kind in ("layout", "token"):
-                times = asyncio.run(measure(cmd, env, text, args.edits, kind))
+                times = asyncio.run(measure(cmd, env, text, args.edits, kind, cwd=str(root)))
                 print(f"\n{text.count(chr(10))} lines, server {name}, {args.edits} {kind} edits")
                 print(row("open", times["open"]))
                 print(row("change -> diagnostics", times["change"], TARGETS.get((kind, "change", n))))

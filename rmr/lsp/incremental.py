@@ -1022,11 +1022,7 @@ class _LivePredicates(Mapping):
     def __getitem__(self, name):
         got = self.cache.get(name)
         if got is None:
-            info = self.preds[name]
-            decl = self.live.real_node(info.decl) if info.decl is not None else None
-            got = self.cache[name] = dataclasses.replace(
-                info, decl=decl, ensures=decl.ensures if decl is not None else info.ensures,
-                first_use=self.live.doc.real_span(info.first_use) if info.first_use else None)
+            got = self.cache[name] = _LiveInfo(self.live, self.preds[name])
         return got
 
     def __iter__(self):
@@ -1037,6 +1033,43 @@ class _LivePredicates(Mapping):
 
     def __contains__(self, name):
         return name in self.preds
+
+
+class _LiveInfo:
+    """A `PredicateInfo` whose spans (declaration, `ensures`, first use) are
+    put in real positions when first read; the rest is the checker's."""
+    __slots__ = ("live", "info", "real")
+    REAL = frozenset({"decl", "ensures", "first_use"})
+
+    def __init__(self, live: LiveAnalysis, info):
+        self.live, self.info, self.real = live, info, None
+
+    def __getattr__(self, name):
+        if name not in _LiveInfo.REAL:
+            return getattr(self.info, name)
+        if self.real is None:
+            info, live = self.info, self.live
+            decl = live.real_node(info.decl) if info.decl is not None else None
+            self.real = dataclasses.replace(
+                info, decl=decl, ensures=decl.ensures if decl is not None else info.ensures,
+                first_use=live.doc.real_span(info.first_use) if info.first_use else None)
+        return getattr(self.real, name)
+
+    def signature(self) -> str:
+        return self.info.signature()
+
+    def __eq__(self, other):
+        return self.real_info() == _plain(other)
+
+    __hash__ = None
+
+    def real_info(self):
+        self.__getattr__("decl")
+        return self.real
+
+
+def _plain(info):
+    return info.real_info() if isinstance(info, _LiveInfo) else info
 
 
 class _LiveVarTypes(Mapping):

@@ -1,5 +1,5 @@
 """`make vsix`: the VS Code extension bundled by esbuild and packaged by
-@vscode/vsce. The package holds the manifest (with `repository`), the
+@vscode/vsce. The package holds the manifest (no `repository`: there is no project URL), the
 LICENSE, the grammar and one bundled script that needs nothing but the
 `vscode` module VS Code provides, and that script activates."""
 
@@ -68,7 +68,8 @@ def test_the_package_holds_the_bundle_manifest_license_and_grammar(vsix):
         assert part in names, (part, sorted(names))
     assert not any("node_modules" in n or n.endswith(".ts") for n in names), sorted(names)
     packed = json.loads(zipfile.ZipFile(path).read("extension/package.json"))
-    assert packed["repository"]["url"] and packed["license"] == "MIT"
+    # no placeholder URL: the project has none to point at (pyproject.toml lists none)
+    assert "repository" not in packed and packed["license"] == "MIT"
     assert "MIT License" in zipfile.ZipFile(path).read("extension/LICENSE.txt").decode()
 
 
