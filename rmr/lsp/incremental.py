@@ -43,7 +43,7 @@ from rmr.lsp.analysis import Analysis
 from rmr.lsp.positions import UTF16, LineIndex, line_starts, units
 from rmr.typecheck import CheckedProgram, Module, Reference
 from rmr.typecheck.checker import check_program
-from rmr.typecheck.incremental import CheckState
+from rmr.typecheck.incremental import CheckState, common_prefix
 
 log = logging.getLogger(__name__)
 
@@ -641,8 +641,8 @@ class IncrementalAnalysis:
         _, old_chunks, old_at, old_data = last
         doc = self.doc
         chunks = doc.chunks
-        p = _same_prefix(old_chunks, chunks)
-        q = _same_prefix(old_chunks[p:][::-1], chunks[p:][::-1])
+        p = common_prefix(old_chunks, chunks)
+        q = common_prefix(old_chunks[p:][::-1], chunks[p:][::-1])
         preds = self.snapshot.checked.predicates if self.snapshot and self.snapshot.checked else {}
         # the line of the last token before the changed chunks
         prev_line = 0
@@ -721,19 +721,6 @@ class IncrementalAnalysis:
             const_types=checked.const_types,
             references=tuple(Reference(r.name, rs(r.span), r.role) for r in checked.references),
             diagnostics=tuple(self.real_diagnostic(d) for d in checked.diagnostics))
-
-
-def _same_prefix(a, b) -> int:
-    """Length of the common prefix of two lists of the same objects."""
-    n = min(len(a), len(b))
-    i, step = 0, 4096
-    while step:
-        while i + step <= n and all(map(operator.is_, a[i:i + step], b[i:i + step])):
-            i += step
-        step //= 8
-    while i < n and a[i] is b[i]:
-        i += 1
-    return i
 
 
 class _MarkedRange:

@@ -225,7 +225,7 @@ def _implies(iso: "_Isolated", summary) -> bool:
     return True
 
 
-def _common_prefix(a, b) -> int:
+def common_prefix(a, b) -> int:
     """Length of the common prefix of two sequences of the same objects,
     comparing blocks at C speed first (identical objects compare equal at once)."""
     n = min(len(a), len(b))
@@ -289,8 +289,8 @@ class CheckState:
         old, new = self.statements, program.statements
         if not old or not new:
             return None                 # W006 (no statements) comes and goes
-        p = _common_prefix(old, new)
-        q = _common_prefix(old[p:][::-1], new[p:][::-1])
+        p = common_prefix(old, new)
+        q = common_prefix(old[p:][::-1], new[p:][::-1])
         s_old, s_new = old[p:len(old) - q], new[p:len(new) - q]
         if any(_goal_or_structure(s) for s in itertools.chain(s_old, s_new)):
             return None
