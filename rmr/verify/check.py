@@ -113,7 +113,7 @@ def _verdict_json(v: Verdict) -> dict:
 
 def verify(program, config: ModelConfig, options: Options = Options(),
            always: list[Property] = (), eventually: list[Property] = ()) -> Report:
-    model = Model(program, config, clone="deepcopy" if options.clone == "deepcopy" else "pickle")
+    model = Model(program, config, clone="pickle" if options.clone == "replay" else options.clone)
     g = explore(model, options, always, eventually)
     fixed = set()
     for p in list(always) + list(eventually):

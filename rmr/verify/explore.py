@@ -48,7 +48,9 @@ class Options:
     max_depth: int | None = None
     symmetry: bool = True
     por: bool = True
-    clone: str = "pickle"                # "pickle", "deepcopy" (copy a changed VM), "replay"
+    # how a changed VM is copied: "snapshot" (rmr.verify.snapshot, pickle where it does
+    # not apply), "pickle", "deepcopy"; "replay" (pickle copies, states rebuilt from paths)
+    clone: str = "snapshot"
 
 
 @dataclass

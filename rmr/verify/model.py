@@ -42,6 +42,7 @@ from rmr.fleet.world import DEFAULT_WORLD, World
 from rmr.vm.errors import VMFault
 from rmr.vm.machine import VM, LoadedProgram
 from rmr.vm.values import Text, format_value
+from rmr.verify.snapshot import snapshot, supported as snapshot_supported
 
 # The checker replaces the work budget by cycle detection: a robot that
 # never reaches quiescence is a cycle of the state graph, reported as such.
@@ -202,7 +203,7 @@ class Model:
     """The transition system of one program on one fleet."""
 
     def __init__(self, program: LoadedProgram, config: ModelConfig, observe=None,
-                 log=None, clone: str = "pickle") -> None:
+                 log=None, clone: str = "snapshot") -> None:
         self.program = program
         self.config = config
         self.robots = config.robots
@@ -399,8 +400,11 @@ class Model:
         return vm, fired, area, vm.take_outputs(), violated
 
     def copy_vm(self, vm: VM) -> VM:
-        if self.observe is None and self.clone == "pickle":
-            return self._pickle_copy(vm)
+        if self.observe is None:
+            if self.clone == "snapshot" and snapshot_supported(vm):
+                return snapshot(vm)
+            if self.clone in ("pickle", "snapshot"):
+                return self._pickle_copy(vm)
         return copy.deepcopy(vm, dict(self._memo))
 
     def apply(self, state: State, label: tuple, picked=None) -> State:

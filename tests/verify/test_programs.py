@@ -117,7 +117,7 @@ def test_reductions_do_not_change_verdicts(path):
 def test_clone_strategies_explore_the_same_graph():
     _, program, config = setup(ROOT / "delivery_order.rmr")
     counts = set()
-    for clone in ("pickle", "deepcopy", "replay"):
+    for clone in ("snapshot", "pickle", "deepcopy", "replay"):
         r = verify(program, config, Options(clone=clone))
         counts.add((len(r.graph.keys), r.graph.transitions, outcome(r)[0]["assertion 0"]))
     assert len(counts) == 1
