@@ -34,8 +34,12 @@ s" is the same check's wall time (on a loaded machine, CPU time plus
 waiting). Maude time is the `in N ms cpu` of its `search`; SPIN time is pan's elapsed time (compilation
 of pan.c excluded). states/s = states / that time; "rmr/maude" is the ratio
 of the two states/s (the goal: at least 0.5 where Maude's time is
-measurable, i.e. not 0 ms). Every tool runs each model three times and
-its fastest run is shown. The load average is printed under the table.
+measurable, i.e. not 0 ms). rmr and Maude check each small model 100
+times and each throughput model 3 times, and their time is the mean per
+check: Maude's `ms cpu` counts in steps of 4 ms on this machine (a small
+search reads 0 or 4 ms), so only the mean of many searches measures it;
+rmr's CPU clock is exact, and its time covers the same runs. SPIN shows
+the fastest of 3 runs of pan. The load average is printed under the table.
 """
 
 from __future__ import annotations
@@ -54,8 +58,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from rmr.verify import ModelConfig, Options, load_source, verify  # noqa: E402
 
-# Each tool runs every model REPEAT times; its fastest run is reported.
+# rmr and Maude check the throughput models REPEAT times and the small ones
+# SMALL_RUNS times (Maude: every search in one session), and their time is the
+# mean per run. Maude's `ms cpu` counts in steps of 4 ms here (one small search
+# reads 0 or 4 ms), so only the mean of many runs measures a small search.
+# SPIN: the fastest of REPEAT runs of pan.
 REPEAT = 3
+SMALL_RUNS = 100
 
 # ------------------------------------------------------------------ RMR
 
@@ -70,21 +79,20 @@ def token_ring_rmr(n: int) -> str:
 S_TO_T = (Path(__file__).resolve().parents[1] / "samples" / "s_to_t.rmr").read_text()
 
 
-def run_rmr(source: str, n: int, workdir: Path, reductions: bool) -> dict:
+def run_rmr(source: str, n: int, workdir: Path, reductions: bool, runs: int) -> dict:
     path = workdir / f"model{n}.rmr"
     path.write_text(source)
     program, diags = load_source(str(path))
     assert program is not None, [d.message for d in diags]
     config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
-    best = None
-    for _ in range(REPEAT):
+    options = Options(symmetry=reductions, por=reductions)
+    cpu = wall = 0.0
+    for _ in range(runs):
         t0, w0 = time.process_time(), time.perf_counter()
-        report = verify(program, config, Options(symmetry=reductions, por=reductions))
-        seconds, wall = time.process_time() - t0, time.perf_counter() - w0
+        report = verify(program, config, options)
+        cpu, wall = cpu + time.process_time() - t0, wall + time.perf_counter() - w0
         assert report.complete and not report.failed
-        if best is None or seconds < best["seconds"]:
-            best = {"states": len(report.graph.keys), "seconds": seconds, "wall": wall}
-    return best
+    return {"states": len(report.graph.keys), "seconds": cpu / runs, "wall": wall / runs}
 
 
 # ------------------------------------------------------------------ Maude
@@ -137,22 +145,22 @@ quit
 """
 
 
-def run_maude(text: str, workdir: Path) -> dict | None:
+def run_maude(text: str, workdir: Path, runs: int) -> dict | None:
+    """Maude's `search` run `runs` times in one session: its state count and
+    the mean of its own `ms cpu` per search."""
     if not shutil.which("maude"):
         return None
+    body, command = text.rsplit("search", 1)
+    command = "search" + command.replace("quit\n", "")
     path = workdir / "model.maude"
-    path.write_text(text)
-    best = None
-    for _ in range(REPEAT):
-        out = subprocess.run(["maude", "-no-banner", "-no-advise", str(path)],
-                             capture_output=True, text=True, timeout=600).stdout
-        found = re.findall(r"states: (\d+)\s+rewrites: \d+ in (\d+)ms cpu", out)
-        if not found:
-            raise RuntimeError(f"unexpected maude output:\n{out}")
-        states, ms = found[-1]
-        if best is None or int(ms) / 1000 < best["seconds"]:
-            best = {"states": int(states), "seconds": int(ms) / 1000}
-    return best
+    path.write_text(body + command * runs + "quit\n")
+    out = subprocess.run(["maude", "-no-banner", "-no-advise", str(path)],
+                         capture_output=True, text=True, timeout=600).stdout
+    found = re.findall(r"No more solutions\.\s+states: (\d+)\s+rewrites: \d+ in (\d+)ms cpu",
+                       out)
+    if len(found) != runs:
+        raise RuntimeError(f"unexpected maude output:\n{out[-2000:]}")
+    return {"states": int(found[0][0]), "seconds": sum(int(ms) for _, ms in found) / runs / 1000}
 
 
 # ------------------------------------------------------------------ SPIN
@@ -260,9 +268,10 @@ def main() -> None:
         work = Path(tmp)
         for name, sizes, rmr_src, maude_src, pml_src in models:
             for n in sizes:
-                full = run_rmr(rmr_src(n), n, work, reductions=False)
-                reduced = run_rmr(rmr_src(n), n, work, reductions=True)
-                maude = run_maude(maude_src(n), work)
+                runs = REPEAT if "throughput" in name else SMALL_RUNS
+                full = run_rmr(rmr_src(n), n, work, reductions=False, runs=runs)
+                reduced = run_rmr(rmr_src(n), n, work, reductions=True, runs=runs)
+                maude = run_maude(maude_src(n), work, runs)
                 spin = run_spin(pml_src(n), work)
 
                 def secs(r):
@@ -284,20 +293,22 @@ def main() -> None:
 
 
 def clone_table(work: Path, quick: bool) -> None:
-    """How a changed VM is copied: pickled without the program (the default),
-    deep-copied with the program in the memo, or the state rebuilt by
-    replaying its path. No reductions, so every state is expanded."""
+    """How a changed VM is copied: by a snapshot of its mutable state (the
+    default), pickled without the program, deep-copied with the program in
+    the memo, or the state rebuilt by replaying its path (pickle copies). No
+    reductions, so every state is expanded."""
     root = Path(__file__).resolve().parents[1] / "samples"
     cases = [("s_to_t", root / "s_to_t.rmr", 4 if quick else 6),
              ("s_to_t_moveto", root / "s_to_t_moveto.rmr", 3 if quick else 4),
              ("countdown", root / "countdown.rmr", 2)]
-    print("| model | N | states | pickle states/s | deepcopy states/s | replay states/s |")
-    print("|---|---|---|---|---|---|")
+    print("| model | N | states | snapshot states/s | pickle states/s | deepcopy states/s | "
+          "replay states/s |")
+    print("|---|---|---|---|---|---|---|")
     for name, path, n in cases:
         program, _ = load_source(str(path))
         config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
         rates, states = [], 0
-        for clone in ("pickle", "deepcopy", "replay"):
+        for clone in ("snapshot", "pickle", "deepcopy", "replay"):
             t0 = time.process_time()
             report = verify(program, config, Options(symmetry=False, por=False, clone=clone))
             states = len(report.graph.keys)

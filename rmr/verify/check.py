@@ -6,7 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 
 from rmr.verify.canon import Canon
-from rmr.verify.explore import Found, Graph, Options, avoid, cycle_from, explore, path_to, sccs
+from rmr.verify.explore import (Found, Graph, Options, avoid, cycle_from, explore,
+                                fewer_collections, path_to, sccs)
 from rmr.verify.model import Model, ModelConfig
 from rmr.verify.props import Property
 from rmr.verify.replay import label_to_step
@@ -113,6 +114,12 @@ def _verdict_json(v: Verdict) -> dict:
 
 def verify(program, config: ModelConfig, options: Options = Options(),
            always: list[Property] = (), eventually: list[Property] = ()) -> Report:
+    with fewer_collections():
+        return _verify(program, config, options, always, eventually)
+
+
+def _verify(program, config: ModelConfig, options: Options,
+            always: list[Property], eventually: list[Property]) -> Report:
     model = Model(program, config, clone="pickle" if options.clone == "replay" else options.clone)
     g = explore(model, options, always, eventually)
     fixed = set()

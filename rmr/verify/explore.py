@@ -34,6 +34,7 @@ from __future__ import annotations
 import gc
 import time
 from collections import deque
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 from rmr.verify.canon import Canon
@@ -87,16 +88,24 @@ class Graph:
     key_of: object = None      # State -> its key in `keys` (comparable with them)
 
 
-def explore(model: Model, options: Options, always: list[Property] = (),
-            eventually: list[Property] = (), want_facts: bool = False) -> Graph:
-    # The explorer allocates many long-lived containers (interned states):
-    # collect cycles (dropped VMs) less often than the default, not never.
+@contextmanager
+def fewer_collections():
+    """The checker allocates many long-lived containers (interned states, VM
+    copies): collect cycles (dropped VMs) less often than the default, not
+    never. (With the default threshold the collector took 15-40% of a small
+    check's CPU time.)"""
     saved = gc.get_threshold()
     gc.set_threshold(max(saved[0], 50_000), *saved[1:])
     try:
-        return _explore(model, options, always, eventually, want_facts)
+        yield
     finally:
         gc.set_threshold(*saved)
+
+
+def explore(model: Model, options: Options, always: list[Property] = (),
+            eventually: list[Property] = (), want_facts: bool = False) -> Graph:
+    with fewer_collections():
+        return _explore(model, options, always, eventually, want_facts)
 
 
 def _explore(model: Model, options: Options, always, eventually, want_facts: bool) -> Graph:
@@ -162,6 +171,10 @@ def _explore(model: Model, options: Options, always, eventually, want_facts: boo
     expand = engine.expand
     queue = deque([0])
     stored, max_states, max_depth = g.keys, options.max_states, options.max_depth
+    parents, label_of, depth = g.parent, g.label, g.depth
+    # a new state needs only the graph's lists: its key is its compact form, no
+    # property reads its facts, and a fault shows in a Local first (`faulted`)
+    fast = plain and not props and not keep
     while queue:
         i = queue.popleft()
         if plain:
@@ -206,25 +219,46 @@ def _explore(model: Model, options: Options, always, eventually, want_facts: boo
                 succ = None
         if succ is None:
             succ = expand(cs, chosen)
-        keys = [t for t, _ in succ] if plain else [key_of(t) for t, _ in succ]
-        if len(chosen) < len(labels) and any(k in index for k in keys):
+        keys = None if plain else [key_of(t) for t, _ in succ]
+        if len(chosen) < len(labels) and any(
+                k in index for k in (keys or [t for t, _ in succ])):
             chosen = labels                       # cycle proviso
             succ = expand(cs, chosen)
-            keys = [t for t, _ in succ] if plain else [key_of(t) for t, _ in succ]
+            keys = None if plain else [key_of(t) for t, _ in succ]
         g.pruned += len(labels) - len(chosen)
         out = []
         g.transitions += len(succ)
-        for label, (nxt, violated), key in zip(chosen, succ, keys):
-            j = index.get(key)
-            if j is None:
-                if len(stored) >= max_states:
-                    g.truncated = True
-                    continue
-                j = add(nxt, i, label, key)
-                queue.append(j)
-            if violated:
-                _violations(model, label, violated, i, j, g, seen_violations)
-            out.append(j)
+        if fast and not engine.faulted:     # `add` inlined: nothing else to record
+            d = depth[i] + 1
+            for label, (key, violated) in zip(chosen, succ):
+                j = index.get(key)
+                if j is None:
+                    j = len(stored)
+                    if j >= max_states:
+                        g.truncated = True
+                        continue
+                    index[key] = j
+                    stored.append(key)
+                    parents.append(i)
+                    label_of.append(label)
+                    depth.append(d)
+                    g.succ.append(None)
+                    queue.append(j)
+                if violated:
+                    _violations(model, label, violated, i, j, g, seen_violations)
+                out.append(j)
+        else:
+            for label, (nxt, violated), key in zip(chosen, succ, keys or [t for t, _ in succ]):
+                j = index.get(key)
+                if j is None:
+                    if len(stored) >= max_states:
+                        g.truncated = True
+                        continue
+                    j = add(nxt, i, label, key)
+                    queue.append(j)
+                if violated:
+                    _violations(model, label, violated, i, j, g, seen_violations)
+                out.append(j)
         if g.truncated and len(out) < len(succ):
             g.frontier.add(i)
         g.succ[i] = out
