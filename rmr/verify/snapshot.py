@@ -66,10 +66,14 @@ def _ordered(o: Ordered) -> Ordered:
 def _relation(r: Relation) -> Relation:
     c = _new(Relation)
     c.persistent = r.persistent
-    c.facts = r.facts.copy()
-    c.stamps = r.stamps.copy()
-    c.indexes = {pos: {k: b.copy() for k, b in index.items()}
-                 for pos, index in r.indexes.items()}
+    if r.facts:
+        c.facts = r.facts.copy()
+        c.stamps = r.stamps.copy()
+        c.indexes = {pos: {k: b.copy() for k, b in index.items()}
+                     for pos, index in r.indexes.items()}
+    else:                             # empty: so are its stamps and indexes
+        c.facts, c.stamps = {}, {}
+        c.indexes = {pos: {} for pos in r.indexes}
     return c
 
 
