@@ -34,12 +34,14 @@ s" is the same check's wall time (on a loaded machine, CPU time plus
 waiting). Maude time is the `in N ms cpu` of its `search`; SPIN time is pan's elapsed time (compilation
 of pan.c excluded). states/s = states / that time; "rmr/maude" is the ratio
 of the two states/s (the goal: at least 0.5 where Maude's time is
-measurable, i.e. not 0 ms). rmr and Maude check each small model 100
-times and each throughput model 3 times, and their time is the mean per
-check: Maude's `ms cpu` counts in steps of 4 ms on this machine (a small
-search reads 0 or 4 ms), so only the mean of many searches measures it;
-rmr's CPU clock is exact, and its time covers the same runs. SPIN shows
-the fastest of 3 runs of pan. The load average is printed under the table.
+measurable, i.e. not 0 ms). rmr and Maude check each small model 50
+times in a batch (Maude: 50 searches in one session) and a throughput
+model once, 3 batches; each tool's time is its mean per check. Maude's
+`ms cpu` counts in steps of 4 ms on this machine (a small search reads 0
+or 4 ms, so the fastest of a few reads 0), and only the mean of many
+searches measures it; rmr's time is the same statistic.
+SPIN shows the fastest of 3 runs of pan. The load average is printed
+under the table.
 """
 
 from __future__ import annotations
@@ -58,13 +60,14 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from rmr.verify import ModelConfig, Options, load_source, verify  # noqa: E402
 
-# rmr and Maude check the throughput models REPEAT times and the small ones
-# SMALL_RUNS times (Maude: every search in one session), and their time is the
-# mean per run. Maude's `ms cpu` counts in steps of 4 ms here (one small search
-# reads 0 or 4 ms), so only the mean of many runs measures a small search.
-# SPIN: the fastest of REPEAT runs of pan.
+# rmr and Maude check a small model SMALL_RUNS times in a batch (Maude: every
+# search in one session) and a throughput model once, REPEAT batches; a tool's
+# time is its mean per check. Maude's `ms cpu` counts in steps of 4 ms here
+# (one small search reads 0 or 4 ms: the fastest of a few runs reads 0), so
+# only the mean of many searches measures a small one, and rmr gets the same
+# statistic. SPIN: the fastest of REPEAT runs of pan.
 REPEAT = 3
-SMALL_RUNS = 100
+SMALL_RUNS = 50
 
 # ------------------------------------------------------------------ RMR
 
@@ -80,19 +83,20 @@ S_TO_T = (Path(__file__).resolve().parents[1] / "samples" / "s_to_t.rmr").read_t
 
 
 def run_rmr(source: str, n: int, workdir: Path, reductions: bool, runs: int) -> dict:
+    """The check `runs` times, REPEAT times over: the mean per check."""
     path = workdir / f"model{n}.rmr"
     path.write_text(source)
     program, diags = load_source(str(path))
     assert program is not None, [d.message for d in diags]
     config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
     options = Options(symmetry=reductions, por=reductions)
-    cpu = wall = 0.0
-    for _ in range(runs):
-        t0, w0 = time.process_time(), time.perf_counter()
+    t0, w0 = time.process_time(), time.perf_counter()
+    for _ in range(REPEAT * runs):
         report = verify(program, config, options)
-        cpu, wall = cpu + time.process_time() - t0, wall + time.perf_counter() - w0
         assert report.complete and not report.failed
-    return {"states": len(report.graph.keys), "seconds": cpu / runs, "wall": wall / runs}
+    k = REPEAT * runs
+    return {"states": len(report.graph.keys), "seconds": (time.process_time() - t0) / k,
+            "wall": (time.perf_counter() - w0) / k}
 
 
 # ------------------------------------------------------------------ Maude
@@ -146,21 +150,24 @@ quit
 
 
 def run_maude(text: str, workdir: Path, runs: int) -> dict | None:
-    """Maude's `search` run `runs` times in one session: its state count and
-    the mean of its own `ms cpu` per search."""
+    """Maude's `search` `runs` times in one session, REPEAT sessions: its
+    state count and the mean `ms cpu` per search."""
     if not shutil.which("maude"):
         return None
     body, command = text.rsplit("search", 1)
     command = "search" + command.replace("quit\n", "")
     path = workdir / "model.maude"
     path.write_text(body + command * runs + "quit\n")
-    out = subprocess.run(["maude", "-no-banner", "-no-advise", str(path)],
-                         capture_output=True, text=True, timeout=600).stdout
-    found = re.findall(r"No more solutions\.\s+states: (\d+)\s+rewrites: \d+ in (\d+)ms cpu",
-                       out)
-    if len(found) != runs:
-        raise RuntimeError(f"unexpected maude output:\n{out[-2000:]}")
-    return {"states": int(found[0][0]), "seconds": sum(int(ms) for _, ms in found) / runs / 1000}
+    ms = 0
+    for _ in range(REPEAT):
+        out = subprocess.run(["maude", "-no-banner", "-no-advise", str(path)],
+                             capture_output=True, text=True, timeout=600).stdout
+        found = re.findall(r"No more solutions\.\s+states: (\d+)\s+rewrites: \d+ in "
+                           r"(\d+)ms cpu", out)
+        if len(found) != runs:
+            raise RuntimeError(f"unexpected maude output:\n{out[-2000:]}")
+        ms += sum(int(t) for _, t in found)
+    return {"states": int(found[0][0]), "seconds": ms / (REPEAT * runs) / 1000}
 
 
 # ------------------------------------------------------------------ SPIN
@@ -268,7 +275,7 @@ def main() -> None:
         work = Path(tmp)
         for name, sizes, rmr_src, maude_src, pml_src in models:
             for n in sizes:
-                runs = REPEAT if "throughput" in name else SMALL_RUNS
+                runs = 1 if "throughput" in name else SMALL_RUNS
                 full = run_rmr(rmr_src(n), n, work, reductions=False, runs=runs)
                 reduced = run_rmr(rmr_src(n), n, work, reductions=True, runs=runs)
                 maude = run_maude(maude_src(n), work, runs)
@@ -309,10 +316,14 @@ def clone_table(work: Path, quick: bool) -> None:
         config = ModelConfig(robots=tuple(f"r{i}" for i in range(1, n + 1)))
         rates, states = [], 0
         for clone in ("snapshot", "pickle", "deepcopy", "replay"):
-            t0 = time.process_time()
-            report = verify(program, config, Options(symmetry=False, por=False, clone=clone))
+            best = None
+            for _ in range(REPEAT):
+                t0 = time.process_time()
+                report = verify(program, config, Options(symmetry=False, por=False, clone=clone))
+                seconds = max(time.process_time() - t0, 1e-6)
+                best = seconds if best is None else min(best, seconds)
             states = len(report.graph.keys)
-            rates.append(f"{states / max(time.process_time() - t0, 1e-6):,.0f}")
+            rates.append(f"{states / best:,.0f}")
         print(f"| {name} | {n} | {states} | {' | '.join(rates)} |", flush=True)
 
 
