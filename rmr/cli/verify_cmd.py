@@ -69,7 +69,8 @@ def _fleet(program, robots) -> tuple[str, ...]:
               help="A property every maximal run reaches, e.g. 'done(R)'.")
 @click.option("--no-symmetry", is_flag=True, help="Switch robot-id symmetry reduction off.")
 @click.option("--no-por", is_flag=True, help="Switch partial-order reduction off.")
-@click.option("--clone", type=click.Choice(["pickle", "deepcopy", "replay"]), default="pickle",
+@click.option("--clone", type=click.Choice(["snapshot", "pickle", "deepcopy", "replay"]),
+              default="snapshot",
               show_default=True, help="How a state is copied for its successors.")
 @click.option("--capacity", type=int, default=None, help="Fact-store capacity per robot [pibot].")
 @click.option("--choices", "choices_path", type=FilePath(dir_okay=False), default=None,
