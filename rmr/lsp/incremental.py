@@ -31,6 +31,7 @@ import operator
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from lark import Token
 from lsprotocol import types as T
@@ -43,7 +44,7 @@ from rmr.lsp.analysis import Analysis
 from rmr.lsp.positions import UTF16, LineIndex, line_starts, units
 from rmr.typecheck import CheckedProgram, Module, Reference
 from rmr.typecheck.checker import check_program
-from rmr.typecheck.incremental import CheckState, common_prefix
+from rmr.typecheck.incremental import CheckState, _goal_or_structure, common_prefix
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +52,7 @@ SLOT_BITS = 25                  # > log2 of the largest file (16 MB) and of its 
 MASK = (1 << SLOT_BITS) - 1
 SPACING = 1 << 12               # distance between the slots of a fresh layout
 _INF = float("inf")
+MAX_PENDING = 64                # layout edits a check state is carried over, at most
 
 
 class Chunk:
@@ -292,7 +294,8 @@ def _fields(cls) -> tuple[str, ...]:
 
 
 def pair_edit(old_chunks, new_chunks):
-    """(old span -> new span, id(old node) -> new node, lo, hi) when the edit
+    """(old span -> new span, id(old node) -> new node, lo, hi, parse reports)
+    when the edit
     from `old_chunks` to `new_chunks` changed nothing the checker sees
     (layout, comments, spacing), else None. [lo, hi) is the old chunks'
     virtual range."""
@@ -314,11 +317,25 @@ def pair_edit(old_chunks, new_chunks):
         return None
     lo = min(c.slot for c in old_chunks) << SLOT_BITS
     hi = (max(c.slot for c in old_chunks) + 1) << SLOT_BITS
-    return spans, objs, lo, hi
+    # the parse reports of the old chunks -> the new chunks' own objects (an
+    # update identifies parse reports by identity); the entry keeps `a` alive
+    parsed = {id(a): (a, b) for a, b in zip(old_d, new_d)}
+    names = frozenset(t.value for c in old_chunks for t in c.tokens if t.type == "NAME")
+    return LayoutEdit(spans, objs, lo, hi, parsed, names)
+
+
+class LayoutEdit(NamedTuple):
+    """An edit that changed nothing the checker sees, as `pair_edit` found it."""
+    spans: dict                 # old span -> new span
+    objs: dict                  # id(old node) -> new node
+    lo: int                     # [lo, hi): the old chunks' virtual range
+    hi: int
+    parsed: dict                # id(old parse report) -> (it, the new chunk's report)
+    names: frozenset            # the names in the old chunks
 
 
 def _mapper(edit, path):
-    spans, _, lo, hi = edit
+    spans, lo, hi = edit.spans, edit.lo, edit.hi
 
     def m(s: Span):
         if not (lo <= s.start < hi) or s.file != path:
@@ -327,46 +344,81 @@ def _mapper(edit, path):
     return m
 
 
-def _map_diagnostics(diags, edit, path):
+def _map_diagnostics(diags, edit, path, moved: dict | None = None):
+    """`diags` carried over one edit; `moved` gets id(old) -> (old, new) of
+    those that changed."""
     m = _mapper(edit, path)
-    _, _, lo, hi = edit
+    lo, hi, parsed = edit.lo, edit.hi, edit.parsed
     out = []
     for d in diags:           # the order stays: the mapped spans keep theirs
         if (lo <= d.span.start < hi) or (d.notes and any(lo <= n.span.start < hi for n in d.notes)):
-            d = Diagnostic(d.code, d.message, m(d.span), tuple(Note(m(n.span), n.message) for n in d.notes))
+            got = parsed.get(id(d))
+            new = got[1] if got is not None and got[0] is d else Diagnostic(
+                d.code, d.message, m(d.span), tuple(Note(m(n.span), n.message) for n in d.notes))
+            if moved is not None:
+                moved[id(d)] = (d, new)
+            d = new
         out.append(d)
     return tuple(out)
 
 
-def _remap(checked: CheckedProgram, edit, program: A.Program, path: str) -> CheckedProgram:
-    """`checked` with the spans and nodes of one carried-over edit replaced."""
-    spans, objs, lo, hi = edit
+def _block(seq, lo: int, hi: int, path: str, span_of=operator.attrgetter("span")) -> tuple[int, int]:
+    """[a, b): the items of `seq` whose span starts in the virtual range
+    [lo, hi) of `path`. Valid for sequences with the other files' items
+    first and the main file's in statement order (references, facts,
+    rules...): no statement crosses a chunk boundary, so `start >= lo` is
+    monotone along them."""
+    def at_or_after(bound):
+        def key(x):
+            sp = span_of(x)
+            return sp.file == path and sp.start >= bound
+        return key
+    a = bisect.bisect_left(seq, True, key=at_or_after(lo))
+    return a, bisect.bisect_left(seq, True, lo=a, key=at_or_after(hi))
+
+
+def _remap(checked: CheckedProgram, edit, program: A.Program, path: str, diagnostics) -> CheckedProgram:
+    """`checked` with the spans and nodes of one carried-over edit replaced
+    (`diagnostics`: its diagnostics, already carried over). What is copied
+    whole is copied at C speed; what is looked at is what the edit touched."""
+    spans, objs, lo, hi = edit.spans, edit.objs, edit.lo, edit.hi
     m = _mapper(edit, path)
 
     def obj(x):
         return objs.get(id(x), x)
 
     preds = dict(checked.predicates)
-    for name, info in preds.items():
+    for name in edit.names:         # a declaration or first use in the edit names the predicate
+        info = preds.get(name)
+        if info is None:
+            continue
         decl = obj(info.decl)
         first = info.first_use
-        if decl is not info.decl or (first is not None and lo <= first.start < hi):
+        if decl is not info.decl or _in(first, path, lo, hi):
             preds[name] = dataclasses.replace(
                 info, decl=decl, ensures=decl.ensures if decl is not None else info.ensures,
                 first_use=m(first) if first is not None else None)
-    var_types = {(spans[k] if lo <= k.start < hi and k.file == path else k): v
-                 for k, v in checked.var_types.items()}
-    refs = tuple([r if not (lo <= r.span.start < hi) else Reference(r.name, m(r.span), r.role)
-                  for r in checked.references])
+    var_types = dict(checked.var_types)
+    for k, v in spans.items():          # the keys are statements' spans
+        got = var_types.pop(k, None) if k.file == path else None
+        if got is not None:
+            var_types[v] = got
+
+    def nodes(seq):
+        a, b = _block(seq, lo, hi, path)
+        return seq[:a] + tuple(obj(x) for x in seq[a:b]) + seq[b:] if a < b else seq
+    refs = checked.references
+    a, b = _block(refs, lo, hi, path)
+    if a < b:
+        refs = refs[:a] + tuple(Reference(r.name, m(r.span), r.role) for r in refs[a:b]) + refs[b:]
     modules = tuple(Module(path, program) if mod.program is checked.main else mod
                     for mod in checked.modules)
     return CheckedProgram(
         main=program, modules=modules, predicates=preds,
-        facts=tuple(obj(s) for s in checked.facts), goals=tuple(obj(s) for s in checked.goals),
-        rules=tuple(obj(s) for s in checked.rules),
-        assertions=tuple(obj(s) for s in checked.assertions),
+        facts=nodes(checked.facts), goals=nodes(checked.goals), rules=nodes(checked.rules),
+        assertions=nodes(checked.assertions),
         var_types=var_types, const_types=checked.const_types, references=refs,
-        diagnostics=_map_diagnostics(checked.diagnostics, edit, path))
+        diagnostics=diagnostics)
 
 
 class Carried:
@@ -386,8 +438,11 @@ class Carried:
     def materialize(self) -> CheckedProgram:
         if self._done is None:
             checked = self.base
-            for edit, program in zip(self.edits, self.programs):
-                checked = _remap(checked, edit, program, self.path)
+            last = len(self.edits) - 1
+            for k, (edit, program) in enumerate(zip(self.edits, self.programs)):
+                diags = self.diagnostics if k == last else _map_diagnostics(
+                    checked.diagnostics, edit, self.path)
+                checked = _remap(checked, edit, program, self.path, diags)
             self._done = checked
         return self._done
 
@@ -402,10 +457,68 @@ def reuse_check(checked, old_chunks, new_chunks, program: A.Program, path: str):
         diags = _map_diagnostics(checked.diagnostics, edit, path)
     except KeyError:
         return None
+    if isinstance(checked, Carried) and checked._done is not None:
+        return Carried(checked._done, [edit], [program], diags, path)
     if isinstance(checked, Carried) and len(checked.edits) < Carried.MAX_EDITS:
         return Carried(checked.base, checked.edits + [edit], checked.programs + [program], diags, path)
     base = checked.materialize() if isinstance(checked, Carried) else checked
     return Carried(base, [edit], [program], diags, path)
+
+
+def _start(s):
+    return s.span.start
+
+
+def rebase_state(state: CheckState, pending: list, checked: CheckedProgram, path: str):
+    """`state` carried over the layout edits `pending` ((edit, program) in
+    order), whose check result is `checked`: a `CheckState` of the last
+    program that `update` can re-check from, or None (check in full). The
+    checker inside keeps its own spans, so an edit of a declaration, an
+    include or a goal (whose spans it reports) gives up."""
+    statements = list(state.statements)
+    stmt_refs = list(state.stmt_refs)
+    diags = state.diagnostics
+    parse_diags = state.parse_diags
+    usage = state.usage_diags
+    first_use, first_derived = state.first_use, state.first_derived
+    try:
+        for edit, _program in pending:
+            objs, lo, hi, parsed = edit.objs, edit.lo, edit.hi, edit.parsed
+            m = _mapper(edit, path)
+            i = bisect.bisect_left(statements, lo, key=_start)
+            j = bisect.bisect_left(statements, hi, key=_start)
+            for k in range(i, j):
+                s = statements[k]
+                if _goal_or_structure(s):
+                    return None
+                statements[k] = objs[id(s)]
+                stmt_refs[k] = tuple(Reference(r.name, m(r.span), r.role) for r in stmt_refs[k])
+            moved: dict[int, tuple] = {}
+            diags = list(_map_diagnostics(diags, edit, path, moved))
+            parse_diags = [got[1] if (got := parsed.get(id(d))) is not None and got[0] is d else d
+                           for d in parse_diags]
+            new_usage = {}
+            for name, ds in usage.items():
+                out = []
+                for d in ds:
+                    got = moved.get(id(d))
+                    if got is None and _in(d.span, path, lo, hi):
+                        return None     # not among the diagnostics: cannot be matched
+                    out.append(got[1] if got is not None else d)
+                new_usage[name] = out
+            usage = new_usage
+            first_use = {n: m(x) if _in(x, path, lo, hi) else x for n, x in first_use.items()}
+            first_derived = {n: m(x) if _in(x, path, lo, hi) else x for n, x in first_derived.items()}
+    except KeyError:                    # a span or node the pairing did not see
+        return None
+    return dataclasses.replace(
+        state, checked=checked, statements=tuple(statements), stmt_refs=stmt_refs,
+        parse_diags=parse_diags, parse_ids={id(d) for d in parse_diags}, diagnostics=diags,
+        usage_diags=usage, first_use=first_use, first_derived=first_derived)
+
+
+def _in(span, path, lo, hi) -> bool:
+    return span is not None and span.file == path and lo <= span.start < hi
 
 
 # ------------------------------------------------------------------ the buffer's analysis
@@ -416,8 +529,9 @@ class Snapshot:
     program: A.Program
     checked: CheckedProgram | None
     reused: bool                    # the check result was carried over
-    state: CheckState | None = None  # what an update re-checks from
-    rechecked: bool = False         # only the statements the edits replaced were checked
+    state: CheckState | None = None  # what an update re-checks from: of `program`, or of
+    rechecked: bool = False         # an earlier one when `pending` is not empty
+    pending: tuple = ()             # (edit, program) of the layout edits carried since `state`
 
 
 class IncrementalAnalysis:
@@ -459,10 +573,25 @@ class IncrementalAnalysis:
             return self.snapshot
         program = self.doc.program()
         checked = state = None
+        pending = ()
         prev = self.snapshot
-        if prev is not None and prev.state is not None and self.touched is not None:
+        # a layout edit of one place: the check result is carried over, and
+        # the state stays with the edits to map it through when next needed
+        if (prev is not None and prev.checked is not None and self.touched is not None
+                and len(self.touched) == 1):
+            old, new = self.touched[0]
+            checked = reuse_check(prev.checked, old, new, program, self.path)
+            if checked is not None and prev.state is not None and len(prev.pending) < MAX_PENDING:
+                state, pending = prev.state, prev.pending + ((checked.edits[-1], program),)
+        reused = checked is not None
+        if checked is None and prev is not None and prev.state is not None and self.touched is not None:
             try:
-                state = prev.state.update(program, self.doc.parse_diags())
+                base = prev.state
+                if prev.pending:
+                    carried = prev.checked
+                    base = rebase_state(base, prev.pending, carried.materialize()
+                                        if isinstance(carried, Carried) else carried, self.path)
+                state = base.update(program, self.doc.parse_diags()) if base is not None else None
             except RecursionError:
                 state = None
             except Exception:           # noqa: BLE001 - a bug here must not cost the editor
@@ -470,17 +599,12 @@ class IncrementalAnalysis:
                 state = None
             if state is not None:
                 checked = state.checked
-        rechecked = state is not None
-        if (checked is None and prev is not None and prev.state is None and prev.checked is not None
-                and self.touched is not None and len(self.touched) == 1):
-            old, new = self.touched[0]
-            checked = reuse_check(prev.checked, old, new, program, self.path)
-        reused = checked is not None and not rechecked
+        rechecked = state is not None and not reused
         if checked is None:
             got = check(program, self.doc.parse_diags())
             state = got if isinstance(got, CheckState) else None
             checked = got.checked if isinstance(got, CheckState) else got
-        self.snapshot = Snapshot(program, checked, reused, state, rechecked)
+        self.snapshot = Snapshot(program, checked, reused, state, rechecked, pending)
         self.touched = []
         if not reused and not rechecked:   # a carried or partial check has the same flags
             self._update_flags(checked)

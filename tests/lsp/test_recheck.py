@@ -8,7 +8,7 @@ from __future__ import annotations
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rmr.lsp.incremental import IncrementalAnalysis
+from rmr.lsp.incremental import Carried, IncrementalAnalysis
 from rmr.typecheck.checker import check_program
 from rmr.typecheck.incremental import check_program_state
 from tests.lsp.test_incremental import PATH, full_and_incremental_agree
@@ -45,10 +45,12 @@ def sessions(draw):
     lines = draw(st.lists(statements(), min_size=3, max_size=14))
     edits = []
     size = len(lines)
-    for _ in range(draw(st.integers(1, 8))):
-        op = draw(st.sampled_from(["replace", "replace", "insert", "delete"]))
+    for _ in range(draw(st.integers(1, 10))):
+        op = draw(st.sampled_from(["replace", "replace", "insert", "delete", "layout", "layout"]))
         k = draw(st.integers(0, max(0, size - 1)))
-        if op == "delete" and size > 1:
+        if op == "layout":              # what the checker does not see: spacing, comments
+            edits.append(("layout", k, draw(st.sampled_from(LAYOUTS))))
+        elif op == "delete" and size > 1:
             edits.append(("delete", k, None))
             size -= 1
         elif op == "insert":
@@ -59,9 +61,16 @@ def sessions(draw):
     return lines, edits
 
 
+LAYOUTS = [lambda x: " " + x, lambda x: x + "  // note", lambda x: x.replace(", ", ",\n   ", 1),
+           lambda x: x.replace(" ", "", 1), lambda x: "// above\n" + x,
+           lambda x: x.replace("(", "( ", 1)]
+
+
 def apply(lines, op, k, new):
     lines = list(lines)
-    if op == "delete":
+    if op == "layout":
+        lines[k] = new(lines[k])
+    elif op == "delete":
         del lines[k]
     elif op == "insert":
         lines.insert(k, new)
@@ -74,7 +83,16 @@ def text_of(lines) -> str:
     return HEADER + "".join(line + "\n" for line in lines)
 
 
+def common_prefix_length(a: str, b: str) -> int:
+    n = 0
+    while n < min(len(a), len(b)) and a[n] == b[n]:
+        n += 1
+    return n
+
+
 def same_check(got, want):
+    if isinstance(got, Carried):        # carried over layout edits: mapped when read
+        got = got.materialize()
     assert got.diagnostics == want.diagnostics
     assert list(got.predicates.items()) == list(want.predicates.items())   # in order
     assert dict(got.var_types) == dict(want.var_types)
@@ -97,17 +115,10 @@ def test_a_partial_recheck_equals_a_full_check(case):
         before = inc.doc.text
         lines = apply(lines, op, k, new)
         text = text_of(lines)
-        # one edit of the buffer: the changed line
-        a = len(HEADER) + sum(len(x) + 1 for x in lines[:k]) if op != "delete" else None
-        if op == "delete":
-            old_lines = before[len(HEADER):].split("\n")
-            a = len(HEADER) + sum(len(x) + 1 for x in old_lines[:k])
-            inc.edit(a, a + len(old_lines[k]) + 1, "")
-        elif op == "insert":
-            inc.edit(a, a, new + "\n")
-        else:
-            old_lines = before[len(HEADER):].split("\n")
-            inc.edit(a, a + len(old_lines[k]), new)
+        # one edit of the buffer: the smallest that makes `text`
+        a = common_prefix_length(before, text)
+        z = common_prefix_length(before[a:][::-1], text[a:][::-1])
+        inc.edit(a, len(before) - z, text[a:len(text) - z])
         assert inc.doc.text == text
         snap = inc.analyse(lambda p, d: check_program_state(p, d))
         want = check_program(snap.program, inc.doc.parse_diags())
@@ -150,3 +161,39 @@ def test_edits_that_change_the_program_s_types_check_it_all():
         snap = inc.analyse(check_program_state)
         assert not snap.rechecked, old
         full_and_incremental_agree(inc, inc.doc.text, "utf-16")
+
+
+def test_layout_edits_carry_the_check_and_keep_the_state_for_a_token_edit():
+    text = _program(60)
+    inc = IncrementalAnalysis(PATH, text)
+    inc.analyse(check_program_state)
+    for old, new in [("p10(R, N), N", "p10( R,  N),\n   N"),     # spacing and a line break
+                     ("p40(", "// a note\np40(")]:                # a comment
+        at = inc.doc.text.index(old)
+        inc.edit(at, at + len(old), new)
+        snap = inc.analyse(check_program_state)
+        assert snap.reused and snap.state is not None and len(snap.pending) >= 1
+        same_check(snap.checked, check_program(snap.program, inc.doc.parse_diags()))
+    # a token edit after them, below and above them: only its statement is checked
+    for old, new in [("N > 3", "N > 6"), ("N > 5", "N > 2")]:
+        at = inc.doc.text.index(old)
+        inc.edit(at, at + len(old), new)
+        snap = inc.analyse(check_program_state)
+        assert snap.rechecked and not snap.pending
+        same_check(snap.checked, check_program(snap.program, inc.doc.parse_diags()))
+    full_and_incremental_agree(inc, inc.doc.text, "utf-8")
+
+
+def test_a_layout_edit_of_a_declaration_then_a_token_edit_checks_it_all():
+    text = _program(20)
+    inc = IncrementalAnalysis(PATH, text)
+    inc.analyse(check_program_state)
+    at = inc.doc.text.index("type at(robot, area)")
+    inc.edit(at + 4, at + 5, "   ")                  # the checker's own spans point here
+    assert inc.analyse(check_program_state).reused
+    at = inc.doc.text.index("N > 3") + 4
+    inc.edit(at, at + 1, "9")
+    snap = inc.analyse(check_program_state)
+    assert not snap.rechecked and not snap.reused
+    same_check(snap.checked, check_program(snap.program, inc.doc.parse_diags()))
+    full_and_incremental_agree(inc, inc.doc.text, "utf-16")
