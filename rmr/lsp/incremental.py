@@ -170,6 +170,10 @@ def _build_chunks(text: str, path: str, slots) -> tuple[list[Chunk], bool]:
 _STATEMENTS = operator.attrgetter("statements")
 _COMMENTS = operator.attrgetter("comments")
 _DIAGS = operator.attrgetter("diags")
+_SLOT = operator.attrgetter("slot")
+_TEXT = operator.attrgetter("text")
+_NLINES = operator.attrgetter("nlines")
+_LSP_NLINES = operator.attrgetter("lsp_nlines")
 
 
 class Document:
@@ -186,10 +190,11 @@ class Document:
 
     def _layout(self) -> None:
         chunks = self.chunks
-        self.slots = [c.slot for c in chunks]
-        self.roffs = list(itertools.accumulate((len(c.text) for c in chunks[:-1]), initial=0))
-        self.rlines = list(itertools.accumulate((c.nlines for c in chunks[:-1]), initial=1))
-        self.llines = list(itertools.accumulate((c.lsp_nlines for c in chunks[:-1]), initial=0))
+        head = chunks[:-1]          # (map over attrgetters: C speed; this runs on every edit)
+        self.slots = list(map(_SLOT, chunks))
+        self.roffs = list(itertools.accumulate(map(len, map(_TEXT, head)), initial=0))
+        self.rlines = list(itertools.accumulate(map(_NLINES, head), initial=1))
+        self.llines = list(itertools.accumulate(map(_LSP_NLINES, head), initial=0))
 
     def index_of_slot(self, slot: int) -> int | None:
         k = bisect.bisect_left(self.slots, slot)
@@ -621,48 +626,89 @@ class IncrementalAnalysis:
     def diagnostics_json(self, encoding: str, uri: str, related) -> str:
         """The buffer's LSP diagnostics as a JSON array. Each diagnostic's
         JSON is made once per chunk it lies in (chunks never change), as a
-        template that only needs the chunks' first lines."""
+        template that only needs the chunks' first lines. The runs of
+        diagnostics before and after what an edit changed are the last
+        call's JSON, reused without looking at them one by one: a run is
+        kept while every chunk its diagnostics point into is before the
+        chunks the edit replaced (or after them, when no line moved)."""
         from rmr.lsp.tokens import diagnostic_dict
         snap = self.snapshot
-        diags = snap.checked.diagnostics if snap.checked is not None else self.doc.parse_diags()
+        diags = list(snap.checked.diagnostics if snap.checked is not None else self.doc.parse_diags())
         doc, path = self.doc, self.path
-        if getattr(self, "_dcache_encoding", None) != encoding:
-            self._dcache, self._dvalues, self._dcache_encoding = {}, {}, encoding
-        old, values = self._dcache, self._dvalues
-        cache: dict = {}
-        parts = []
-        base_of = dict(zip(map(id, doc.chunks), doc.llines))
-        for d in diags:
+        chunks = doc.chunks
+        if getattr(self, "_dcache_key", None) != (encoding, uri):
+            self._dcache, self._dvalues, self._dcache_key = {}, {}, (encoding, uri)
+            self._dlast = None
+        cache, values = self._dcache, self._dvalues
+        n = len(diags)
+        pp = qq = 0
+        last = self._dlast
+        if last is not None:
+            odiags, oparts, oents, omax, omin, ochunks, ollines, cummax, cummin = last
+            m = len(odiags)
+            cp = common_prefix(ochunks, chunks)
+            cq = common_prefix(ochunks[cp:][::-1], chunks[cp:][::-1])
+            p = common_prefix(odiags, diags)
+            s0 = chunks[cp - 1].slot + 1 if cp else 0      # the slots of the kept chunks before
+            pp = bisect.bisect_left(cummax, s0, hi=p)       # cummax: max slot up to each one
+            if cq and ollines[len(ochunks) - cq] == doc.llines[len(chunks) - cq]:
+                q = min(common_prefix(odiags[::-1], diags[::-1]), n - pp)   # may overlap the prefix
+                s1 = ochunks[len(ochunks) - cq].slot       # the kept chunks after start here
+                qq = m - bisect.bisect_left(cummin, s1, lo=m - q)   # cummin: min slot from each one on
+        else:
+            oparts = oents = omax = omin = []
+            m = 0
+        mid_parts, mid_ents, mid_max, mid_min = [], [], [], []
+
+        def line_of(c):
+            k = doc.index_of_slot(c.slot)
+            return doc.llines[k] if k is not None and chunks[k] is c else None
+        for d in diags[pp:n - qq]:
             if d.span.file != path:
+                mid_parts.append(None)
+                mid_ents.append(None)
+                mid_max.append(-1)
+                mid_min.append(_INF)
                 continue
             # By identity (the entry keeps `d` alive, so its id is not reused):
             # a partial re-check keeps the diagnostics of untouched statements.
             # Else by value: after a full re-check the diagnostics of the chunks
             # the edit did not touch are equal (their virtual spans did not move).
-            ent = old.get(id(d))
+            ent = cache.get(id(d))
             if ent is None or ent[0] is not d:
                 ent = values.get(d)
             if ent is not None:
-                lines = [base_of.get(id(c)) if c is not None else 0 for c, _ in ent[2]]
+                lines = [line_of(c) if c is not None else 0 for c, _ in ent[2]]
                 if None in lines:
                     ent = None
             if ent is None:
                 ent = self._template(d, encoding, uri, related, diagnostic_dict)
-                lines = [base_of[id(c)] if c is not None else 0 for c, _ in ent[2]]
+                lines = [line_of(c) if c is not None else 0 for c, _ in ent[2]]
                 values[d] = ent
             cache[id(d)] = ent
-            _, tmpl, places, _, last = ent
+            _, tmpl, places, used, memo = ent
             if not places:
-                parts.append(tmpl)
-            elif last[0] == lines:
-                parts.append(last[1])
+                part = tmpl
+            elif memo[0] == lines:
+                part = memo[1]
             else:
-                last[:] = [lines, tmpl % tuple(local + line for (_, local), line in zip(places, lines))]
-                parts.append(last[1])
-        if len(values) > 2 * len(cache) + 64:       # forget what no longer shows
-            self._dvalues = {ent[0]: ent for ent in cache.values()}
-        self._dcache = cache
-        return "[" + ",".join(parts) + "]"
+                memo[:] = [lines, tmpl % tuple(local + line for (_, local), line in zip(places, lines))]
+                part = memo[1]
+            mid_parts.append(part)
+            mid_ents.append(ent)
+            mid_max.append(max((c.slot for c in used), default=-1))
+            mid_min.append(min((c.slot for c in used), default=_INF))
+        parts = oparts[:pp] + mid_parts + oparts[m - qq:]
+        ents = oents[:pp] + mid_ents + oents[m - qq:]
+        maxs = omax[:pp] + mid_max + omax[m - qq:]
+        mins = omin[:pp] + mid_min + omin[m - qq:]
+        self._dlast = (diags, parts, ents, maxs, mins, list(chunks), list(doc.llines),
+                       list(itertools.accumulate(maxs, max)),
+                       list(itertools.accumulate(reversed(mins), min))[::-1])
+        if len(cache) > 2 * n + 64 or len(values) > 2 * n + 64:     # forget what no longer shows
+            self._dcache = {id(e[0]): e for e in ents if e is not None}
+            self._dvalues = {e[0]: e for e in ents if e is not None}
+        return "[" + ",".join(filter(None, parts)) + "]"
 
     def _template(self, d, encoding, uri, related, diagnostic_dict):
         """(d, JSON with %d for each line, [(chunk, chunk-local line)], chunks,
