@@ -139,3 +139,19 @@ def test_an_unterminated_comment_reaches_to_the_end_and_back():
         text = text[:a] + new + text[b:]
         inc.edit(a, b, new)
         full_and_incremental_agree(inc, text, "utf-8")
+
+
+def test_published_json_follows_notes_and_lines_across_reused_runs():
+    # E040's note points back at the first use: edits between the two, above
+    # and below them must move what the reused JSON says
+    text = ("p0(R, N) -o p1(R, N).\n" + "".join(f"p{i}(R, N) -o p{i + 1}(R, N).\n" for i in range(1, 30))
+            + "p1(R) -o p2(R, 1).\n" + "".join(f"q{i}(R) -o q{i + 1}(R).\n" for i in range(20))
+            + "p0(r1, 3). q0(r1).\n")
+    inc = IncrementalAnalysis(PATH, text)
+    full_and_incremental_agree(inc, text, "utf-16")
+    for at_text, new in [("p10(R", "\n\n"), ("q5(R)", "// c\n"), ("p0(R, N) -o", " "),
+                         ("q3(R) -o q4", "q3(R) -o q44"), ("p20(R", "\n")]:
+        at = text.index(at_text)
+        text = text[:at] + new + text[at + (len(at_text) if new.startswith("q3") else 0):]
+        inc.edit(at, at + (len(at_text) if new.startswith("q3") else 0), new)
+        full_and_incremental_agree(inc, text, "utf-16")
