@@ -52,7 +52,7 @@ SLOT_BITS = 25                  # > log2 of the largest file (16 MB) and of its 
 MASK = (1 << SLOT_BITS) - 1
 SPACING = 1 << 12               # distance between the slots of a fresh layout
 _INF = float("inf")
-MAX_PENDING = 64                # layout edits a check state is carried over, at most
+MAX_PENDING = 32                # layout edits a check state is carried over before it is mapped
 
 
 class Chunk:
@@ -512,8 +512,12 @@ def rebase_state(state: CheckState, pending: list, checked: CheckedProgram, path
                     out.append(got[1] if got is not None else d)
                 new_usage[name] = out
             usage = new_usage
-            first_use = {n: m(x) if _in(x, path, lo, hi) else x for n, x in first_use.items()}
-            first_derived = {n: m(x) if _in(x, path, lo, hi) else x for n, x in first_derived.items()}
+            first_use, first_derived = dict(first_use), dict(first_derived)
+            for table in (first_use, first_derived):
+                for name in edit.names:     # a span in the edit is of a name in it
+                    x = table.get(name)
+                    if _in(x, path, lo, hi):
+                        table[name] = m(x)
     except KeyError:                    # a span or node the pairing did not see
         return None
     return dataclasses.replace(
@@ -586,8 +590,15 @@ class IncrementalAnalysis:
                 and len(self.touched) == 1):
             old, new = self.touched[0]
             checked = reuse_check(prev.checked, old, new, program, self.path)
-            if checked is not None and prev.state is not None and len(prev.pending) < MAX_PENDING:
+            if checked is not None and prev.state is not None:
                 state, pending = prev.state, prev.pending + ((checked.edits[-1], program),)
+                if len(pending) >= MAX_PENDING:         # map the state now: the chain stays short
+                    try:
+                        state = rebase_state(state, pending, checked.materialize(), self.path)
+                    except Exception:   # noqa: BLE001 - a bug here must not cost the editor
+                        log.exception("carrying the check state of %s failed", self.path)
+                        state = None
+                    pending = ()
         reused = checked is not None
         if checked is None and prev is not None and prev.state is not None and self.touched is not None:
             try:

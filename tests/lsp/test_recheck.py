@@ -8,7 +8,7 @@ from __future__ import annotations
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from rmr.lsp.incremental import Carried, IncrementalAnalysis
+from rmr.lsp.incremental import MAX_PENDING, Carried, IncrementalAnalysis
 from rmr.typecheck.checker import check_program
 from rmr.typecheck.incremental import check_program_state
 from tests.lsp.test_incremental import PATH, full_and_incremental_agree
@@ -197,3 +197,23 @@ def test_a_layout_edit_of_a_declaration_then_a_token_edit_checks_it_all():
     assert not snap.rechecked and not snap.reused
     same_check(snap.checked, check_program(snap.program, inc.doc.parse_diags()))
     full_and_incremental_agree(inc, inc.doc.text, "utf-16")
+
+
+def test_a_long_run_of_layout_edits_keeps_the_state_mapped():
+    text = _program(40)
+    inc = IncrementalAnalysis(PATH, text)
+    inc.analyse(check_program_state)
+    for k in range(2 * MAX_PENDING + 3):        # spaces in and out at two places
+        at = inc.doc.text.index(f"p{5 if k % 4 < 2 else 25}(R, N), N")
+        if k % 2 == 0:
+            inc.edit(at, at, "  ")
+        else:
+            inc.edit(at - 2, at, "")
+        snap = inc.analyse(check_program_state)
+        assert snap.reused and snap.state is not None and len(snap.pending) < MAX_PENDING
+    at = inc.doc.text.index("N > 4") + 4
+    inc.edit(at, at + 1, "0")
+    snap = inc.analyse(check_program_state)
+    assert snap.rechecked
+    same_check(snap.checked, check_program(snap.program, inc.doc.parse_diags()))
+    full_and_incremental_agree(inc, inc.doc.text, "utf-8")
