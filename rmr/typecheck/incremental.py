@@ -283,7 +283,10 @@ class CheckState:
 
     def update(self, program: A.Program, parse_diags) -> "CheckState | None":
         """The state after the main file became `program` (parse
-        diagnostics `parse_diags`), or None: check in full."""
+        diagnostics `parse_diags`), or None: check in full. It consumes this
+        state (its usage multisets become the new state's, updated in place:
+        copying them would cost in proportion to the program), so whatever
+        it returns, this state is not used again (`blocked` says so)."""
         if self.blocked or program.file != self.path or self.checked.main is None:
             return None
         old, new = self.statements, program.statements
@@ -311,25 +314,30 @@ class CheckState:
         # usage multisets and derivations
         use_old, first_old = _usage(s_old, c)
         use_new, first_new = _usage(s_new, c)
-        counts = {k: _Counts(v) for k, v in self.counts.items()}
+        # From here on the multisets are updated in place (see the docstring).
+        self.blocked = True
+        counts = self.counts
+        shapes_before = {key: key in counts["shapes"]
+                         for key in itertools.chain(use_old["shapes"], use_new["shapes"])}
         for k in counts:
             for name, m in use_old[k].items():
                 counts[k].bump(name, -m)
             for name, m in use_new[k].items():
                 counts[k].bump(name, m)
-        if any((key in counts["shapes"]) != (key in self.counts["shapes"])
-               for key in itertools.chain(use_old["shapes"], use_new["shapes"])):
+        if any((key in counts["shapes"]) != was for key, was in shapes_before.items()):
             return None                 # W003 for the goals might change
-        derives = _Counts(self.derives)
+        derives = self.derives
+        persistent_before = {name: (name, True) in derives
+                             for name, _ in itertools.chain(iso_old.derives, iso_new.derives)}
         for key, m in iso_old.derives.items():
             derives.bump(key, -m)
         for key, m in iso_new.derives.items():
             derives.bump(key, m)
-        for name, _ in itertools.chain(iso_old.derives, iso_new.derives):
-            if ((name, True) in derives) != ((name, True) in self.derives) or (
+        for name, was in persistent_before.items():
+            if ((name, True) in derives) != was or (
                     (name, True) in derives and (name, False) in derives):
                 return None             # persistence changes, or an E034 conflict
-        uses = _Counts(self.uses)
+        uses = self.uses
         refs_old = [r for t in self.stmt_refs[p:len(old) - q] for r in t]
         refs_new = [r for t in iso_new.stmt_refs for r in t]
         for r in refs_old:
