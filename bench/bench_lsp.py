@@ -15,7 +15,9 @@ Two kinds of edit are timed, with the targets of issue #13 for both:
   chunk is re-parsed and only its statements are checked again
   (rmr.typecheck.incremental; the rest of the program's check is kept).
 Hover is timed after each edit too (the server's live view: no rebuild of
-the whole document).
+the whole document). The same edits are also timed in process (edit,
+analysis, diagnostics JSON; no pipe, no protocol library), which is less
+noisy on a loaded machine.
 
 `--baseline REV` also measures the server of git revision REV (extracted
 with `git archive` into a temporary directory) in the same command, so the
@@ -225,6 +227,34 @@ def long_line_tokens() -> tuple[float, float]:
     return out[0], out[1]
 
 
+def in_process(n: int, kind: str, edits: int) -> float:
+    """The server's own work for one didChange (the edit, the analysis, the
+    diagnostics' JSON), in process, without the pipe and the protocol
+    library: median seconds over `edits` edits made as `measure` makes them."""
+    from rmr.lsp.incremental import IncrementalAnalysis
+    from rmr.typecheck.incremental import check_program_state
+    text = generate(n)
+    inc = IncrementalAnalysis("/tmp/bench.rmr", text)
+
+    def check(program, diags):
+        return check_program_state(program, diags)
+    inc.analyse(check)
+    inc.diagnostics_json("utf-16", "file:///tmp/bench.rmr", lambda f: None)
+    middle = text.index("\n", len(text) // 2) + 1
+    number = text.index("N > ", middle) + 4
+    times = []
+    for k in range(edits):
+        t0 = time.perf_counter()
+        if kind == "layout":
+            inc.edit(middle, middle, " ") if k % 2 == 0 else inc.edit(middle, middle + 1, "")
+        else:
+            inc.edit(number, number + 1, "9" if k % 2 == 0 else text[number])
+        inc.analyse(check)
+        inc.diagnostics_json("utf-16", "file:///tmp/bench.rmr", lambda f: None)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
 def baseline_server(rev: str, into: Path) -> Path:
     archive = subprocess.run(["git", "archive", rev, "rmr"], cwd=ROOT, capture_output=True, check=True)
     subprocess.run(["tar", "-x", "-C", str(into)], input=archive.stdout, check=True)
@@ -245,7 +275,11 @@ def main():
     ap.add_argument("--edits", type=int, default=10)
     ap.add_argument("--baseline", metavar="REV", help="also measure the server of this git revision")
     ap.add_argument("--quick", action="store_true", help="1,000 lines, 4 edits")
+    ap.add_argument("--in-process", nargs=2, metavar=("LINES", "KIND"), help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.in_process:             # a worker: the `rmr` on PYTHONPATH, timed in process
+        print(in_process(int(args.in_process[0]), args.in_process[1], args.edits))
+        return
     if args.quick:
         args.lines, args.edits = [1000], 4
     servers = [("now", ROOT)]
@@ -276,6 +310,16 @@ def main():
                 print(row("change -> diagnostics", times["change"], TARGETS.get((kind, "change", n))))
                 print(row("semantic tokens", times["tokens"], TARGETS.get((kind, "tokens", n))))
                 print(row("hover", times["hover"]))
+        # the same edits in process (no pipe, no protocol library): less noise
+        for kind in ("layout", "token"):
+            got = []
+            for name, root in servers:
+                env = {**os.environ, "PYTHONPATH": str(root)}
+                out = subprocess.run([sys.executable, __file__, "--in-process", str(n), kind,
+                                      "--edits", str(args.edits)], cwd=str(root), env=env,
+                                     capture_output=True, text=True)
+                got.append(f"{name} {1e3 * float(out.stdout.strip() or 'nan'):.1f} ms")
+            print(f"\n{n} lines, {kind} edit -> diagnostics JSON, in process: " + ", ".join(got))
     if tmp is not None:
         tmp.cleanup()
 
