@@ -31,6 +31,7 @@ import operator
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import NamedTuple
 
 from lark import Token
 from lsprotocol import types as T
@@ -43,7 +44,7 @@ from rmr.lsp.analysis import Analysis
 from rmr.lsp.positions import UTF16, LineIndex, line_starts, units
 from rmr.typecheck import CheckedProgram, Module, Reference
 from rmr.typecheck.checker import check_program
-from rmr.typecheck.incremental import CheckState, common_prefix
+from rmr.typecheck.incremental import CheckState, _goal_or_structure, common_prefix
 
 log = logging.getLogger(__name__)
 
@@ -51,6 +52,7 @@ SLOT_BITS = 25                  # > log2 of the largest file (16 MB) and of its 
 MASK = (1 << SLOT_BITS) - 1
 SPACING = 1 << 12               # distance between the slots of a fresh layout
 _INF = float("inf")
+MAX_PENDING = 32                # layout edits a check state is carried over before it is mapped
 
 
 class Chunk:
@@ -168,6 +170,10 @@ def _build_chunks(text: str, path: str, slots) -> tuple[list[Chunk], bool]:
 _STATEMENTS = operator.attrgetter("statements")
 _COMMENTS = operator.attrgetter("comments")
 _DIAGS = operator.attrgetter("diags")
+_SLOT = operator.attrgetter("slot")
+_TEXT = operator.attrgetter("text")
+_NLINES = operator.attrgetter("nlines")
+_LSP_NLINES = operator.attrgetter("lsp_nlines")
 
 
 class Document:
@@ -184,10 +190,11 @@ class Document:
 
     def _layout(self) -> None:
         chunks = self.chunks
-        self.slots = [c.slot for c in chunks]
-        self.roffs = list(itertools.accumulate((len(c.text) for c in chunks[:-1]), initial=0))
-        self.rlines = list(itertools.accumulate((c.nlines for c in chunks[:-1]), initial=1))
-        self.llines = list(itertools.accumulate((c.lsp_nlines for c in chunks[:-1]), initial=0))
+        head = chunks[:-1]          # (map over attrgetters: C speed; this runs on every edit)
+        self.slots = list(map(_SLOT, chunks))
+        self.roffs = list(itertools.accumulate(map(len, map(_TEXT, head)), initial=0))
+        self.rlines = list(itertools.accumulate(map(_NLINES, head), initial=1))
+        self.llines = list(itertools.accumulate(map(_LSP_NLINES, head), initial=0))
 
     def index_of_slot(self, slot: int) -> int | None:
         k = bisect.bisect_left(self.slots, slot)
@@ -292,7 +299,8 @@ def _fields(cls) -> tuple[str, ...]:
 
 
 def pair_edit(old_chunks, new_chunks):
-    """(old span -> new span, id(old node) -> new node, lo, hi) when the edit
+    """(old span -> new span, id(old node) -> new node, lo, hi, parse reports)
+    when the edit
     from `old_chunks` to `new_chunks` changed nothing the checker sees
     (layout, comments, spacing), else None. [lo, hi) is the old chunks'
     virtual range."""
@@ -314,11 +322,25 @@ def pair_edit(old_chunks, new_chunks):
         return None
     lo = min(c.slot for c in old_chunks) << SLOT_BITS
     hi = (max(c.slot for c in old_chunks) + 1) << SLOT_BITS
-    return spans, objs, lo, hi
+    # the parse reports of the old chunks -> the new chunks' own objects (an
+    # update identifies parse reports by identity); the entry keeps `a` alive
+    parsed = {id(a): (a, b) for a, b in zip(old_d, new_d)}
+    names = frozenset(t.value for c in old_chunks for t in c.tokens if t.type == "NAME")
+    return LayoutEdit(spans, objs, lo, hi, parsed, names)
+
+
+class LayoutEdit(NamedTuple):
+    """An edit that changed nothing the checker sees, as `pair_edit` found it."""
+    spans: dict                 # old span -> new span
+    objs: dict                  # id(old node) -> new node
+    lo: int                     # [lo, hi): the old chunks' virtual range
+    hi: int
+    parsed: dict                # id(old parse report) -> (it, the new chunk's report)
+    names: frozenset            # the names in the old chunks
 
 
 def _mapper(edit, path):
-    spans, _, lo, hi = edit
+    spans, lo, hi = edit.spans, edit.lo, edit.hi
 
     def m(s: Span):
         if not (lo <= s.start < hi) or s.file != path:
@@ -327,46 +349,81 @@ def _mapper(edit, path):
     return m
 
 
-def _map_diagnostics(diags, edit, path):
+def _map_diagnostics(diags, edit, path, moved: dict | None = None):
+    """`diags` carried over one edit; `moved` gets id(old) -> (old, new) of
+    those that changed."""
     m = _mapper(edit, path)
-    _, _, lo, hi = edit
+    lo, hi, parsed = edit.lo, edit.hi, edit.parsed
     out = []
     for d in diags:           # the order stays: the mapped spans keep theirs
         if (lo <= d.span.start < hi) or (d.notes and any(lo <= n.span.start < hi for n in d.notes)):
-            d = Diagnostic(d.code, d.message, m(d.span), tuple(Note(m(n.span), n.message) for n in d.notes))
+            got = parsed.get(id(d))
+            new = got[1] if got is not None and got[0] is d else Diagnostic(
+                d.code, d.message, m(d.span), tuple(Note(m(n.span), n.message) for n in d.notes))
+            if moved is not None:
+                moved[id(d)] = (d, new)
+            d = new
         out.append(d)
     return tuple(out)
 
 
-def _remap(checked: CheckedProgram, edit, program: A.Program, path: str) -> CheckedProgram:
-    """`checked` with the spans and nodes of one carried-over edit replaced."""
-    spans, objs, lo, hi = edit
+def _block(seq, lo: int, hi: int, path: str, span_of=operator.attrgetter("span")) -> tuple[int, int]:
+    """[a, b): the items of `seq` whose span starts in the virtual range
+    [lo, hi) of `path`. Valid for sequences with the other files' items
+    first and the main file's in statement order (references, facts,
+    rules...): no statement crosses a chunk boundary, so `start >= lo` is
+    monotone along them."""
+    def at_or_after(bound):
+        def key(x):
+            sp = span_of(x)
+            return sp.file == path and sp.start >= bound
+        return key
+    a = bisect.bisect_left(seq, True, key=at_or_after(lo))
+    return a, bisect.bisect_left(seq, True, lo=a, key=at_or_after(hi))
+
+
+def _remap(checked: CheckedProgram, edit, program: A.Program, path: str, diagnostics) -> CheckedProgram:
+    """`checked` with the spans and nodes of one carried-over edit replaced
+    (`diagnostics`: its diagnostics, already carried over). What is copied
+    whole is copied at C speed; what is looked at is what the edit touched."""
+    spans, objs, lo, hi = edit.spans, edit.objs, edit.lo, edit.hi
     m = _mapper(edit, path)
 
     def obj(x):
         return objs.get(id(x), x)
 
     preds = dict(checked.predicates)
-    for name, info in preds.items():
+    for name in edit.names:         # a declaration or first use in the edit names the predicate
+        info = preds.get(name)
+        if info is None:
+            continue
         decl = obj(info.decl)
         first = info.first_use
-        if decl is not info.decl or (first is not None and lo <= first.start < hi):
+        if decl is not info.decl or _in(first, path, lo, hi):
             preds[name] = dataclasses.replace(
                 info, decl=decl, ensures=decl.ensures if decl is not None else info.ensures,
                 first_use=m(first) if first is not None else None)
-    var_types = {(spans[k] if lo <= k.start < hi and k.file == path else k): v
-                 for k, v in checked.var_types.items()}
-    refs = tuple([r if not (lo <= r.span.start < hi) else Reference(r.name, m(r.span), r.role)
-                  for r in checked.references])
+    var_types = dict(checked.var_types)
+    for k, v in spans.items():          # the keys are statements' spans
+        got = var_types.pop(k, None) if k.file == path else None
+        if got is not None:
+            var_types[v] = got
+
+    def nodes(seq):
+        a, b = _block(seq, lo, hi, path)
+        return seq[:a] + tuple(obj(x) for x in seq[a:b]) + seq[b:] if a < b else seq
+    refs = checked.references
+    a, b = _block(refs, lo, hi, path)
+    if a < b:
+        refs = refs[:a] + tuple(Reference(r.name, m(r.span), r.role) for r in refs[a:b]) + refs[b:]
     modules = tuple(Module(path, program) if mod.program is checked.main else mod
                     for mod in checked.modules)
     return CheckedProgram(
         main=program, modules=modules, predicates=preds,
-        facts=tuple(obj(s) for s in checked.facts), goals=tuple(obj(s) for s in checked.goals),
-        rules=tuple(obj(s) for s in checked.rules),
-        assertions=tuple(obj(s) for s in checked.assertions),
+        facts=nodes(checked.facts), goals=nodes(checked.goals), rules=nodes(checked.rules),
+        assertions=nodes(checked.assertions),
         var_types=var_types, const_types=checked.const_types, references=refs,
-        diagnostics=_map_diagnostics(checked.diagnostics, edit, path))
+        diagnostics=diagnostics)
 
 
 class Carried:
@@ -386,8 +443,11 @@ class Carried:
     def materialize(self) -> CheckedProgram:
         if self._done is None:
             checked = self.base
-            for edit, program in zip(self.edits, self.programs):
-                checked = _remap(checked, edit, program, self.path)
+            last = len(self.edits) - 1
+            for k, (edit, program) in enumerate(zip(self.edits, self.programs)):
+                diags = self.diagnostics if k == last else _map_diagnostics(
+                    checked.diagnostics, edit, self.path)
+                checked = _remap(checked, edit, program, self.path, diags)
             self._done = checked
         return self._done
 
@@ -402,10 +462,72 @@ def reuse_check(checked, old_chunks, new_chunks, program: A.Program, path: str):
         diags = _map_diagnostics(checked.diagnostics, edit, path)
     except KeyError:
         return None
+    if isinstance(checked, Carried) and checked._done is not None:
+        return Carried(checked._done, [edit], [program], diags, path)
     if isinstance(checked, Carried) and len(checked.edits) < Carried.MAX_EDITS:
         return Carried(checked.base, checked.edits + [edit], checked.programs + [program], diags, path)
     base = checked.materialize() if isinstance(checked, Carried) else checked
     return Carried(base, [edit], [program], diags, path)
+
+
+def _start(s):
+    return s.span.start
+
+
+def rebase_state(state: CheckState, pending: list, checked: CheckedProgram, path: str):
+    """`state` carried over the layout edits `pending` ((edit, program) in
+    order), whose check result is `checked`: a `CheckState` of the last
+    program that `update` can re-check from, or None (check in full). The
+    checker inside keeps its own spans, so an edit of a declaration, an
+    include or a goal (whose spans it reports) gives up."""
+    statements = list(state.statements)
+    stmt_refs = list(state.stmt_refs)
+    diags = state.diagnostics
+    parse_diags = state.parse_diags
+    usage = state.usage_diags
+    first_use, first_derived = state.first_use, state.first_derived
+    try:
+        for edit, _program in pending:
+            objs, lo, hi, parsed = edit.objs, edit.lo, edit.hi, edit.parsed
+            m = _mapper(edit, path)
+            i = bisect.bisect_left(statements, lo, key=_start)
+            j = bisect.bisect_left(statements, hi, key=_start)
+            for k in range(i, j):
+                s = statements[k]
+                if _goal_or_structure(s):
+                    return None
+                statements[k] = objs[id(s)]
+                stmt_refs[k] = tuple(Reference(r.name, m(r.span), r.role) for r in stmt_refs[k])
+            moved: dict[int, tuple] = {}
+            diags = list(_map_diagnostics(diags, edit, path, moved))
+            parse_diags = [got[1] if (got := parsed.get(id(d))) is not None and got[0] is d else d
+                           for d in parse_diags]
+            new_usage = {}
+            for name, ds in usage.items():
+                out = []
+                for d in ds:
+                    got = moved.get(id(d))
+                    if got is None and _in(d.span, path, lo, hi):
+                        return None     # not among the diagnostics: cannot be matched
+                    out.append(got[1] if got is not None else d)
+                new_usage[name] = out
+            usage = new_usage
+            first_use, first_derived = dict(first_use), dict(first_derived)
+            for table in (first_use, first_derived):
+                for name in edit.names:     # a span in the edit is of a name in it
+                    x = table.get(name)
+                    if _in(x, path, lo, hi):
+                        table[name] = m(x)
+    except KeyError:                    # a span or node the pairing did not see
+        return None
+    return dataclasses.replace(
+        state, checked=checked, statements=tuple(statements), stmt_refs=stmt_refs,
+        parse_diags=parse_diags, parse_ids={id(d) for d in parse_diags}, diagnostics=diags,
+        usage_diags=usage, first_use=first_use, first_derived=first_derived)
+
+
+def _in(span, path, lo, hi) -> bool:
+    return span is not None and span.file == path and lo <= span.start < hi
 
 
 # ------------------------------------------------------------------ the buffer's analysis
@@ -416,8 +538,9 @@ class Snapshot:
     program: A.Program
     checked: CheckedProgram | None
     reused: bool                    # the check result was carried over
-    state: CheckState | None = None  # what an update re-checks from
-    rechecked: bool = False         # only the statements the edits replaced were checked
+    state: CheckState | None = None  # what an update re-checks from: of `program`, or of
+    rechecked: bool = False         # an earlier one when `pending` is not empty
+    pending: tuple = ()             # (edit, program) of the layout edits carried since `state`
 
 
 class IncrementalAnalysis:
@@ -459,10 +582,32 @@ class IncrementalAnalysis:
             return self.snapshot
         program = self.doc.program()
         checked = state = None
+        pending = ()
         prev = self.snapshot
-        if prev is not None and prev.state is not None and self.touched is not None:
+        # a layout edit of one place: the check result is carried over, and
+        # the state stays with the edits to map it through when next needed
+        if (prev is not None and prev.checked is not None and self.touched is not None
+                and len(self.touched) == 1):
+            old, new = self.touched[0]
+            checked = reuse_check(prev.checked, old, new, program, self.path)
+            if checked is not None and prev.state is not None:
+                state, pending = prev.state, prev.pending + ((checked.edits[-1], program),)
+                if len(pending) >= MAX_PENDING:         # map the state now: the chain stays short
+                    try:
+                        state = rebase_state(state, pending, checked.materialize(), self.path)
+                    except Exception:   # noqa: BLE001 - a bug here must not cost the editor
+                        log.exception("carrying the check state of %s failed", self.path)
+                        state = None
+                    pending = ()
+        reused = checked is not None
+        if checked is None and prev is not None and prev.state is not None and self.touched is not None:
             try:
-                state = prev.state.update(program, self.doc.parse_diags())
+                base = prev.state
+                if prev.pending:
+                    carried = prev.checked
+                    base = rebase_state(base, prev.pending, carried.materialize()
+                                        if isinstance(carried, Carried) else carried, self.path)
+                state = base.update(program, self.doc.parse_diags()) if base is not None else None
             except RecursionError:
                 state = None
             except Exception:           # noqa: BLE001 - a bug here must not cost the editor
@@ -470,17 +615,12 @@ class IncrementalAnalysis:
                 state = None
             if state is not None:
                 checked = state.checked
-        rechecked = state is not None
-        if (checked is None and prev is not None and prev.state is None and prev.checked is not None
-                and self.touched is not None and len(self.touched) == 1):
-            old, new = self.touched[0]
-            checked = reuse_check(prev.checked, old, new, program, self.path)
-        reused = checked is not None and not rechecked
+        rechecked = state is not None and not reused
         if checked is None:
             got = check(program, self.doc.parse_diags())
             state = got if isinstance(got, CheckState) else None
             checked = got.checked if isinstance(got, CheckState) else got
-        self.snapshot = Snapshot(program, checked, reused, state, rechecked)
+        self.snapshot = Snapshot(program, checked, reused, state, rechecked, pending)
         self.touched = []
         if not reused and not rechecked:   # a carried or partial check has the same flags
             self._update_flags(checked)
@@ -497,48 +637,89 @@ class IncrementalAnalysis:
     def diagnostics_json(self, encoding: str, uri: str, related) -> str:
         """The buffer's LSP diagnostics as a JSON array. Each diagnostic's
         JSON is made once per chunk it lies in (chunks never change), as a
-        template that only needs the chunks' first lines."""
+        template that only needs the chunks' first lines. The runs of
+        diagnostics before and after what an edit changed are the last
+        call's JSON, reused without looking at them one by one: a run is
+        kept while every chunk its diagnostics point into is before the
+        chunks the edit replaced (or after them, when no line moved)."""
         from rmr.lsp.tokens import diagnostic_dict
         snap = self.snapshot
-        diags = snap.checked.diagnostics if snap.checked is not None else self.doc.parse_diags()
+        diags = list(snap.checked.diagnostics if snap.checked is not None else self.doc.parse_diags())
         doc, path = self.doc, self.path
-        if getattr(self, "_dcache_encoding", None) != encoding:
-            self._dcache, self._dvalues, self._dcache_encoding = {}, {}, encoding
-        old, values = self._dcache, self._dvalues
-        cache: dict = {}
-        parts = []
-        base_of = dict(zip(map(id, doc.chunks), doc.llines))
-        for d in diags:
+        chunks = doc.chunks
+        if getattr(self, "_dcache_key", None) != (encoding, uri):
+            self._dcache, self._dvalues, self._dcache_key = {}, {}, (encoding, uri)
+            self._dlast = None
+        cache, values = self._dcache, self._dvalues
+        n = len(diags)
+        pp = qq = 0
+        last = self._dlast
+        if last is not None:
+            odiags, oparts, oents, omax, omin, ochunks, ollines, cummax, cummin = last
+            m = len(odiags)
+            cp = common_prefix(ochunks, chunks)
+            cq = common_prefix(ochunks[cp:][::-1], chunks[cp:][::-1])
+            p = common_prefix(odiags, diags)
+            s0 = chunks[cp - 1].slot + 1 if cp else 0      # the slots of the kept chunks before
+            pp = bisect.bisect_left(cummax, s0, hi=p)       # cummax: max slot up to each one
+            if cq and ollines[len(ochunks) - cq] == doc.llines[len(chunks) - cq]:
+                q = min(common_prefix(odiags[::-1], diags[::-1]), n - pp)   # may overlap the prefix
+                s1 = ochunks[len(ochunks) - cq].slot       # the kept chunks after start here
+                qq = m - bisect.bisect_left(cummin, s1, lo=m - q)   # cummin: min slot from each one on
+        else:
+            oparts = oents = omax = omin = []
+            m = 0
+        mid_parts, mid_ents, mid_max, mid_min = [], [], [], []
+
+        def line_of(c):
+            k = doc.index_of_slot(c.slot)
+            return doc.llines[k] if k is not None and chunks[k] is c else None
+        for d in diags[pp:n - qq]:
             if d.span.file != path:
+                mid_parts.append(None)
+                mid_ents.append(None)
+                mid_max.append(-1)
+                mid_min.append(_INF)
                 continue
             # By identity (the entry keeps `d` alive, so its id is not reused):
             # a partial re-check keeps the diagnostics of untouched statements.
             # Else by value: after a full re-check the diagnostics of the chunks
             # the edit did not touch are equal (their virtual spans did not move).
-            ent = old.get(id(d))
+            ent = cache.get(id(d))
             if ent is None or ent[0] is not d:
                 ent = values.get(d)
             if ent is not None:
-                lines = [base_of.get(id(c)) if c is not None else 0 for c, _ in ent[2]]
+                lines = [line_of(c) if c is not None else 0 for c, _ in ent[2]]
                 if None in lines:
                     ent = None
             if ent is None:
                 ent = self._template(d, encoding, uri, related, diagnostic_dict)
-                lines = [base_of[id(c)] if c is not None else 0 for c, _ in ent[2]]
+                lines = [line_of(c) if c is not None else 0 for c, _ in ent[2]]
                 values[d] = ent
             cache[id(d)] = ent
-            _, tmpl, places, _, last = ent
+            _, tmpl, places, used, memo = ent
             if not places:
-                parts.append(tmpl)
-            elif last[0] == lines:
-                parts.append(last[1])
+                part = tmpl
+            elif memo[0] == lines:
+                part = memo[1]
             else:
-                last[:] = [lines, tmpl % tuple(local + line for (_, local), line in zip(places, lines))]
-                parts.append(last[1])
-        if len(values) > 2 * len(cache) + 64:       # forget what no longer shows
-            self._dvalues = {ent[0]: ent for ent in cache.values()}
-        self._dcache = cache
-        return "[" + ",".join(parts) + "]"
+                memo[:] = [lines, tmpl % tuple(local + line for (_, local), line in zip(places, lines))]
+                part = memo[1]
+            mid_parts.append(part)
+            mid_ents.append(ent)
+            mid_max.append(max((c.slot for c in used), default=-1))
+            mid_min.append(min((c.slot for c in used), default=_INF))
+        parts = oparts[:pp] + mid_parts + oparts[m - qq:]
+        ents = oents[:pp] + mid_ents + oents[m - qq:]
+        maxs = omax[:pp] + mid_max + omax[m - qq:]
+        mins = omin[:pp] + mid_min + omin[m - qq:]
+        self._dlast = (diags, parts, ents, maxs, mins, list(chunks), list(doc.llines),
+                       list(itertools.accumulate(maxs, max)),
+                       list(itertools.accumulate(reversed(mins), min))[::-1])
+        if len(cache) > 2 * n + 64 or len(values) > 2 * n + 64:     # forget what no longer shows
+            self._dcache = {id(e[0]): e for e in ents if e is not None}
+            self._dvalues = {e[0]: e for e in ents if e is not None}
+        return "[" + ",".join(filter(None, parts)) + "]"
 
     def _template(self, d, encoding, uri, related, diagnostic_dict):
         """(d, JSON with %d for each line, [(chunk, chunk-local line)], chunks,
